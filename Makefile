@@ -1,0 +1,38 @@
+# ecolc — the two commands of the README:
+#   make demo   set up (if needed) and run the shipped default scenario end to end
+#   make test   set up (if needed) and run the whole test suite
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+ENV := source tools/env.sh &&
+SCENARIO ?= scenarios/default.yaml
+CONTROLLER ?= krauss
+PYTEST_ARGS ?=
+
+.PHONY: help setup demo test bench lock clean
+
+help:
+	@echo "make demo    set up and run the default scenario (bag + summary under runs/)"
+	@echo "make test    set up and run the test suite"
+	@echo "make bench   run the benchmark scripts (numbers printed)"
+	@echo "make setup   only set up .venv and build ros2_ws"
+
+setup:
+	@tools/setup.sh
+
+demo: setup
+	@$(ENV) python -m sumo_bridge.demo --scenario $(SCENARIO) --controller $(CONTROLLER)
+
+test: setup
+	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+bench: setup
+	@$(ENV) for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done
+
+# Re-pin requirements.lock from requirements.in in a scratch venv.
+lock:
+	rm -rf /tmp/ecolc-lock && python3 -m venv /tmp/ecolc-lock
+	/tmp/ecolc-lock/bin/pip install -q -r requirements.in
+	/tmp/ecolc-lock/bin/pip freeze | grep -v '^-e' > requirements.lock
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .venv/.ecolc-stamps/colcon

@@ -1,0 +1,12 @@
+# Acceleration command for the CAV.
+uint8 MODE_OPTIMAL = 0            # MPC plan applied
+uint8 MODE_FALLBACK = 1           # documented safe law applied (solver failed, stale inputs, ...)
+uint8 MODE_HOLD = 2               # previous plan held (no new plan this step)
+
+std_msgs/Header header            # stamp = the EgoState stamp this command answers (lockstep)
+float64 accel_mps2                # acceleration to apply now [m/s^2]
+float64 plan_dt_s                 # step of the planned sequence [s]
+float64[] planned_accel_mps2      # the whole plan, first entry = accel_mps2
+uint8 mode
+string reason                     # why this mode (empty when optimal)
+float64 solve_time_s              # wall time of the last solve [s]

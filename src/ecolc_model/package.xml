@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ecolc_model</name>
+  <version>0.1.0</version>
+  <description>Shared traffic-model code of ecolc (modified Payne-Whitham cell model, lane-change model, parameters); no ROS imports.</description>
+  <maintainer email="ecolc@example.org">ecolc developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,18 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "ecolc_model"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description="Shared traffic-model code of ecolc (modified Payne-Whitham cell model, lane-change model, parameters); no ROS imports.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)
