@@ -8,7 +8,7 @@ SCENARIO ?= scenarios/default.yaml
 CONTROLLER ?= krauss
 PYTEST_ARGS ?=
 
-.PHONY: help setup demo test bench lock clean
+.PHONY: help setup demo test bench lock clean test-native
 
 help:
 	@echo "make demo    set up and run the default scenario (bag + summary under runs/)"
@@ -20,7 +20,7 @@ setup:
 	@tools/setup.sh
 
 demo: setup
-	@$(ENV) python -m sumo_bridge.demo --scenario $(SCENARIO) --controller $(CONTROLLER)
+	@$(ENV) python -m ecolc_system.demo --scenario $(SCENARIO) --controller $(CONTROLLER)
 
 test: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
@@ -36,3 +36,7 @@ lock:
 
 clean:
 	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log .venv/.ecolc-stamps/colcon
+
+# Inside the Docker image (native ROS install, no .venv): run the tests directly.
+test-native:
+	@source /opt/ros/jazzy/setup.bash && source ros2_ws/install/setup.bash && python3 -m pytest tests $(PYTEST_ARGS)

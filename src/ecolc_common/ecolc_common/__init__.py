@@ -1,0 +1,1 @@
+"""rclpy helpers shared by every ecolc node (QoS, time, diagnostics)."""

@@ -1,0 +1,102 @@
+"""Run one scenario through the real node graph, in one process, in lockstep.
+
+This is the single code path behind ``make demo``, the in-process integration
+tests and the evaluation runner: the same node classes a vehicle runs, spun in an
+:class:`~ecolc_system.graph.InProcessGraph` on a private DDS domain.
+
+Controllers (DESIGN §5):
+
+* ``krauss`` — SUMO drives the CAV (Krauss car following);
+* ``glosa`` — SUMO's GLOSA device drives the CAV;
+* ``eco-nolc`` / ``eco-lc`` — estimator, predictor and MPC controller drive it
+  (standard PW baseline / modified PW with lane-change prediction); these need the
+  node packages ``ecolc_estimator``, ``ecolc_predictor`` and ``ecolc_controller``.
+"""
+from __future__ import annotations
+
+import importlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rclpy.parameter import Parameter
+
+from ecolc_system.graph import InProcessGraph
+
+CONTROLLERS = ("krauss", "glosa", "eco-nolc", "eco-lc")
+
+#: Nodes that make up the vehicle side of each controller: (module, class, extra params).
+_VEHICLE_NODES = {
+    "eco-nolc": [("ecolc_estimator.node", "EstimatorNode", {}),
+                 ("ecolc_predictor.node", "PredictorNode", {"lane_change_model": False}),
+                 ("ecolc_controller.node", "ControllerNode", {})],
+    "eco-lc": [("ecolc_estimator.node", "EstimatorNode", {}),
+               ("ecolc_predictor.node", "PredictorNode", {"lane_change_model": True}),
+               ("ecolc_controller.node", "ControllerNode", {})],
+}
+
+
+@dataclass
+class GraphRun:
+    """What one run produced."""
+    run_dir: Path
+    summary: dict
+    bag_path: Path | None
+    exit_code: int
+    wall_time_s: float
+    topic_counts: dict = field(default_factory=dict)
+
+
+def _params(values: dict) -> list[Parameter]:
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+def run_scenario(scenario: str | Path, controller: str, run_dir: Path, *,
+                 record: bool = True, overrides: dict | None = None,
+                 node_params: dict | None = None, domain_id: int | None = None,
+                 timeout_s: float = 3600.0) -> GraphRun:
+    """Run ``scenario`` with ``controller`` until the bridge finishes; return its results.
+
+    ``overrides`` are dotted scenario keys (``{"demand.mpr": 0.5}``); ``node_params``
+    maps a node class name to extra ROS parameters.
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller '{controller}' is not one of {', '.join(CONTROLLERS)}")
+    from sumo_bridge.node import SumoBridge
+
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    node_params = node_params or {}
+    cav_mode = controller if controller in ("krauss", "glosa") else "external"
+    override_items = [f"{k}={v}" for k, v in (overrides or {}).items()]
+    wall_start = time.monotonic()
+    bag_path = run_dir / "bag" if record else None
+    recorder = None
+    with InProcessGraph(domain_id=domain_id) as graph:
+        if record:
+            from ecolc_bag.recorder_node import Recorder
+
+            recorder = graph.add(Recorder, parameter_overrides=_params({"output": str(bag_path)}))
+        for module_name, class_name, extra in _VEHICLE_NODES.get(controller, []):
+            node_class = getattr(importlib.import_module(module_name), class_name)
+            params = {"use_sim_time": True, **extra, **node_params.get(class_name, {})}
+            graph.add(node_class, parameter_overrides=_params(params))
+        bridge_params = {"scenario": str(scenario), "run_dir": str(run_dir), "cav_mode": cav_mode,
+                         "clock_mode": "lockstep", **node_params.get("SumoBridge", {})}
+        if override_items:
+            bridge_params["overrides"] = override_items
+        if recorder is not None:
+            # The recorder subscribes when it sees a topic; give it the bridge's topics first.
+            bridge_params.setdefault("start_delay_s", 1.0)
+        bridge = graph.add(SumoBridge, parameter_overrides=_params(bridge_params))
+        graph.spin_until(lambda: bridge.finished, timeout_s=timeout_s, poll_s=0.05)
+        if not bridge.finished:
+            bridge.interrupt()
+        counts = {}
+        if recorder is not None:
+            time.sleep(1.0)   # the executor keeps spinning: let the last samples arrive
+            counts = dict(recorder.counts)
+            graph.remove(recorder)   # closes the bag
+    return GraphRun(run_dir=run_dir, summary=bridge.summary or {}, bag_path=bag_path,
+                    exit_code=bridge.exit_code, wall_time_s=time.monotonic() - wall_start,
+                    topic_counts=counts)

@@ -1,0 +1,301 @@
+"""``sumo_bridge`` node: SUMO (libsumo) as the road of the ecolc graph.
+
+Every simulation step it publishes ``/clock``, ``/v2v`` (connected vehicles only),
+``/ego/state``, ``/spat`` (within V2I range) and ``/sim/ground_truth``; it applies
+``/ego/accel_cmd`` to the CAV. Clocking modes (DESIGN §1):
+
+* ``lockstep`` (default): after publishing step *k* the bridge waits for the
+  ``AccelCommand`` stamped with step *k*'s time, then advances. A command that does
+  not arrive within ``lockstep_timeout_s`` (wall time) is logged and counted, and the
+  last command holds for that step. Deterministic; used by tests and evaluation.
+* ``realtime``: SUMO advances at ``realtime_factor`` × wall-clock rate; a late
+  command means the last one holds.
+
+With ``cav_mode`` ``krauss`` or ``glosa`` SUMO drives the CAV and commands are
+ignored. At the end of a run (CAV left the segment, end time, SIGINT/SIGTERM or a
+SUMO error) it writes ``summary.json`` into the run folder and exits.
+"""
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from ecolc_common.diagnostics import ERROR, OK, WARN, DiagnosticsReporter
+from ecolc_common.qos import CLOCK_QOS, DATA_QOS
+from ecolc_common.timeconv import to_time_msg
+from ecolc_msgs.msg import AccelCommand, EgoState, GroundTruth, SPaT, V2VArray
+from sumo_bridge import conversions
+from sumo_bridge.paths import default_scenario_path, new_run_dir
+from sumo_bridge.scenario import ScenarioError, load_scenario
+from sumo_bridge.sim import SimulationError, SumoSession
+
+CAV_MODES = ("external", "krauss", "glosa")
+CLOCK_MODES = ("lockstep", "realtime")
+
+
+def _ns(t_s: float) -> int:
+    return int(round(t_s * 1e9))
+
+
+class SumoBridge(Node):
+    """Thin rclpy adapter around :class:`sumo_bridge.sim.SumoSession`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("sumo_bridge", **kwargs)
+        self.declare_parameter("scenario", "")
+        self.declare_parameter("run_dir", "")
+        self.declare_parameter("overrides", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("cav_mode", "external")
+        self.declare_parameter("clock_mode", "lockstep")
+        self.declare_parameter("lockstep_timeout_s", 1.0)
+        self.declare_parameter("realtime_factor", 1.0)
+        self.declare_parameter("publish_ground_truth", True)
+        self.declare_parameter("start_delay_s", 0.0)
+
+        self.cav_mode = self._choice("cav_mode", CAV_MODES)
+        self.clock_mode = self._choice("clock_mode", CLOCK_MODES)
+        self.lockstep_timeout_s = float(self.get_parameter("lockstep_timeout_s").value)
+        self.realtime_factor = float(self.get_parameter("realtime_factor").value)
+        self.publish_truth = bool(self.get_parameter("publish_ground_truth").value)
+        # Wall time to wait before the first step, so that subscribers (a recorder)
+        # have discovered the topics and miss nothing.
+        self.start_delay_s = float(self.get_parameter("start_delay_s").value)
+        self._created = time.monotonic()
+
+        scenario_path = self.get_parameter("scenario").value or str(default_scenario_path())
+        overrides = _parse_overrides(self.get_parameter("overrides").value or [])
+        self.scenario = load_scenario(scenario_path, overrides=overrides)
+        run_dir = self.get_parameter("run_dir").value
+        self.run_dir = Path(run_dir) if run_dir else new_run_dir(self.scenario.name, self.cav_mode)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+
+        self.finished = False
+        self.exit_code = 0
+        self.summary: dict | None = None
+        self._session: SumoSession | None = None
+        self._awaiting_ns: int | None = None     # stamp of the step whose command we wait for
+        self._wait_started = 0.0
+        self._last_accel_mps2: float | None = None
+        self._stats = {"commands_received": 0, "commands_rejected": 0, "commands_late": 0,
+                       "lockstep_timeouts": 0, "steps": 0}
+        self._wall_start = time.monotonic()
+        self._next_wall = self._wall_start
+        self._last_diag_t = -math.inf
+        self._t_s = 0.0
+
+        group = MutuallyExclusiveCallbackGroup()
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.pub_v2v = self.create_publisher(V2VArray, "/v2v", DATA_QOS)
+        self.pub_ego = self.create_publisher(EgoState, "/ego/state", DATA_QOS)
+        self.pub_spat = self.create_publisher(SPaT, "/spat", DATA_QOS)
+        self.pub_truth = self.create_publisher(GroundTruth, "/sim/ground_truth", DATA_QOS)
+        self.diagnostics = DiagnosticsReporter(self)
+        self.create_subscription(AccelCommand, "/ego/accel_cmd", self._on_command, DATA_QOS,
+                                 callback_group=group)
+        self._timer = self.create_timer(0.001, self._tick, callback_group=group)
+        self.get_logger().info(
+            f"scenario '{self.scenario.name}' (seed {self.scenario.seed}), cav_mode={self.cav_mode}, "
+            f"clock_mode={self.clock_mode}, run_dir={self.run_dir}")
+
+    # -- parameters ------------------------------------------------------------------
+    def _choice(self, name: str, allowed: tuple[str, ...]) -> str:
+        value = self.get_parameter(name).value
+        if value not in allowed:
+            raise ValueError(f"parameter {name}: '{value}' is not one of {', '.join(allowed)}")
+        return value
+
+    # -- command input -----------------------------------------------------------------
+    def _on_command(self, msg: AccelCommand) -> None:
+        if self.finished:
+            return
+        if not math.isfinite(msg.accel_mps2):
+            self._stats["commands_rejected"] += 1
+            self.diagnostics.count("commands_rejected_nonfinite")
+            self.get_logger().warning("rejected /ego/accel_cmd with non-finite acceleration",
+                                      throttle_duration_sec=5.0)
+            return
+        self._stats["commands_received"] += 1
+        self._last_accel_mps2 = float(msg.accel_mps2)
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._awaiting_ns is not None:
+            if stamp_ns == self._awaiting_ns:
+                self._awaiting_ns = None
+                self._advance()
+            elif stamp_ns < self._awaiting_ns:
+                self._stats["commands_late"] += 1
+                self.diagnostics.count("commands_for_older_steps")
+
+    # -- stepping ----------------------------------------------------------------------
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        if self._session is None:
+            if time.monotonic() - self._created >= self.start_delay_s:
+                self._start_session()
+            return
+        if self._awaiting_ns is not None:
+            if time.monotonic() - self._wait_started < self.lockstep_timeout_s:
+                return
+            self._stats["lockstep_timeouts"] += 1
+            self.diagnostics.count("lockstep_timeouts")
+            self.get_logger().warning(
+                f"no /ego/accel_cmd for t={self._t_s:.1f} s within {self.lockstep_timeout_s} s: "
+                "holding the last command", throttle_duration_sec=5.0)
+            self._awaiting_ns = None
+        if self.clock_mode == "realtime":
+            now = time.monotonic()
+            if now < self._next_wall:
+                return
+            self._next_wall = max(self._next_wall + self._session.step_length_s / self.realtime_factor,
+                                  now - 1.0)
+        self._advance()
+
+    def _start_session(self) -> None:
+        try:
+            self._session = SumoSession(self.scenario, self.run_dir, cav_mode=self.cav_mode)
+            self._session.start()
+        except (SimulationError, ScenarioError, OSError) as exc:
+            self._fail(f"could not start SUMO: {exc}")
+            return
+        self._wall_start = self._next_wall = time.monotonic()
+
+    def _advance(self) -> None:
+        """Apply the current command, step SUMO once, publish the step."""
+        session = self._session
+        try:
+            if self.cav_mode == "external" and self._last_accel_mps2 is not None:
+                session.apply_accel(self._last_accel_mps2)
+            result = session.step()
+        except SimulationError as exc:
+            self._fail(f"SUMO error at t={self._t_s:.1f} s: {exc}")
+            return
+        self._stats["steps"] += 1
+        t_s = self._t_s = result.time_s
+        stamp = to_time_msg(t_s)
+        self.pub_clock.publish(Clock(clock=stamp))
+        self.pub_v2v.publish(conversions.v2v_array_msg(result.v2v, t_s))
+        if result.spat is not None:
+            self.pub_spat.publish(conversions.spat_msg(result.spat, t_s))
+        if self.publish_truth:
+            self.pub_truth.publish(conversions.ground_truth_msg(result.truth, t_s))
+        if result.ego is not None:
+            self.pub_ego.publish(conversions.ego_state_msg(result.ego, session.cav_id, t_s))
+            if self.cav_mode == "external" and self.clock_mode == "lockstep":
+                self._awaiting_ns = _ns(t_s)
+                self._wait_started = time.monotonic()
+        if t_s - self._last_diag_t >= 1.0:
+            self._publish_diagnostics(stamp)
+        if session.done:
+            self._finish()
+
+    def _publish_diagnostics(self, stamp) -> None:
+        self._last_diag_t = self._t_s
+        for key, value in self._stats.items():
+            self.diagnostics.set(key, value)
+        self.diagnostics.set("sim_time_s", f"{self._t_s:.1f}")
+        overrides = getattr(self._session, "n_overrides", 0)
+        self.diagnostics.set("sumo_overrides", overrides)
+        if self._stats["lockstep_timeouts"]:
+            self.diagnostics.set_level(WARN, "lockstep timeouts: controller answered late")
+        else:
+            self.diagnostics.set_level(OK, "running")
+        self.diagnostics.publish(stamp)
+
+    # -- end of run --------------------------------------------------------------------
+    def _fail(self, message: str) -> None:
+        self.get_logger().error(message)
+        self.diagnostics.set_level(ERROR, message)
+        self.diagnostics.publish()
+        self.exit_code = 2
+        self._finish(error=message)
+
+    def _finish(self, error: str | None = None, interrupted: bool = False) -> None:
+        """Write summary.json, close SUMO; idempotent."""
+        if self.finished:
+            return
+        self.finished = True
+        self._timer.cancel()
+        summary: dict = {}
+        if self._session is not None:
+            try:
+                summary = self._session.summary()
+            except Exception as exc:  # noqa: BLE001 - the summary must still be written
+                summary = {"summary_error": str(exc)}
+            try:
+                self._session.close()
+            except Exception as exc:  # noqa: BLE001
+                self.get_logger().warning(f"closing SUMO: {exc}")
+        wall_s = time.monotonic() - self._wall_start
+        summary["bridge"] = dict(self._stats, cav_mode=self.cav_mode, clock_mode=self.clock_mode,
+                                 wall_time_s=round(wall_s, 3), sim_time_s=self._t_s,
+                                 sim_seconds_per_wall_second=round(self._t_s / wall_s, 2) if wall_s > 0 else None)
+        summary["scenario"] = {"name": self.scenario.name, "seed": self.scenario.seed}
+        summary["error"] = error
+        summary["interrupted"] = interrupted
+        self.summary = summary
+        path = self.run_dir / "summary.json"
+        path.write_text(json.dumps(summary, indent=2, default=float) + "\n")
+        self.get_logger().info(f"run finished at t={self._t_s:.1f} s; summary written to {path}")
+
+    def interrupt(self) -> None:
+        self._finish(interrupted=True)
+
+
+def _parse_overrides(items) -> dict:
+    """``["demand.mpr=0.5", ...]`` -> ``{"demand.mpr": 0.5}`` (values parsed as YAML)."""
+    import yaml
+
+    out = {}
+    for item in items:
+        if not item.strip():
+            continue
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"override '{item}' is not of the form key=value")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
+def main(args=None) -> int:
+    """Executable: ``ros2 run sumo_bridge bridge --ros-args -p cav_mode:=krauss``."""
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        node = SumoBridge()
+    except (ScenarioError, ValueError) as exc:
+        print(f"sumo_bridge: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not node.finished:
+            if stop["signal"] is not None:
+                node.get_logger().info(f"signal {stop['signal']}: shutting down")
+                node.interrupt()
+                break
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return node.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
