@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 from ecolc_system.run_graph import CONTROLLERS, run_scenario
-from sumo_bridge.paths import default_scenario_path, new_run_dir
+from sumo_bridge.paths import new_run_dir
+from sumo_bridge.scenario import default_scenario_path
 
 
 def default_controller() -> str:

@@ -27,7 +27,6 @@ from pathlib import Path
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from ecolc_common.diagnostics import ERROR, OK, WARN, DiagnosticsReporter
@@ -35,8 +34,8 @@ from ecolc_common.qos import CLOCK_QOS, DATA_QOS
 from ecolc_common.timeconv import to_time_msg
 from ecolc_msgs.msg import AccelCommand, EgoState, GroundTruth, SPaT, V2VArray
 from sumo_bridge import conversions
-from sumo_bridge.paths import default_scenario_path, new_run_dir
-from sumo_bridge.scenario import ScenarioError, load_scenario
+from sumo_bridge.paths import new_run_dir
+from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario
 from sumo_bridge.sim import SimulationError, SumoSession
 
 CAV_MODES = ("external", "krauss", "glosa")
@@ -54,7 +53,7 @@ class SumoBridge(Node):
         super().__init__("sumo_bridge", **kwargs)
         self.declare_parameter("scenario", "")
         self.declare_parameter("run_dir", "")
-        self.declare_parameter("overrides", Parameter.Type.STRING_ARRAY)
+        self.declare_parameter("overrides", [""])   # "key=value" items; "" entries ignored
         self.declare_parameter("cav_mode", "external")
         self.declare_parameter("clock_mode", "lockstep")
         self.declare_parameter("lockstep_timeout_s", 1.0)
@@ -73,7 +72,7 @@ class SumoBridge(Node):
         self._created = time.monotonic()
 
         scenario_path = self.get_parameter("scenario").value or str(default_scenario_path())
-        overrides = _parse_overrides(self.get_parameter("overrides").value or [])
+        overrides = _parse_overrides(self.get_parameter("overrides").value)
         self.scenario = load_scenario(scenario_path, overrides=overrides)
         run_dir = self.get_parameter("run_dir").value
         self.run_dir = Path(run_dir) if run_dir else new_run_dir(self.scenario.name, self.cav_mode)
@@ -156,7 +155,7 @@ class SumoBridge(Node):
             now = time.monotonic()
             if now < self._next_wall:
                 return
-            self._next_wall = max(self._next_wall + self._session.step_length_s / self.realtime_factor,
+            self._next_wall = max(self._next_wall + self.scenario.simulation.step_s / self.realtime_factor,
                                   now - 1.0)
         self._advance()
 
@@ -189,7 +188,7 @@ class SumoBridge(Node):
         if self.publish_truth:
             self.pub_truth.publish(conversions.ground_truth_msg(result.truth, t_s))
         if result.ego is not None:
-            self.pub_ego.publish(conversions.ego_state_msg(result.ego, session.cav_id, t_s))
+            self.pub_ego.publish(conversions.ego_state_msg(result.ego, self.scenario.controlled_cav.vehicle_id, t_s))
             if self.cav_mode == "external" and self.clock_mode == "lockstep":
                 self._awaiting_ns = _ns(t_s)
                 self._wait_started = time.monotonic()
@@ -203,8 +202,7 @@ class SumoBridge(Node):
         for key, value in self._stats.items():
             self.diagnostics.set(key, value)
         self.diagnostics.set("sim_time_s", f"{self._t_s:.1f}")
-        overrides = getattr(self._session, "n_overrides", 0)
-        self.diagnostics.set("sumo_overrides", overrides)
+        self.diagnostics.set("sumo_overrides", self._session.overrides)
         if self._stats["lockstep_timeouts"]:
             self.diagnostics.set_level(WARN, "lockstep timeouts: controller answered late")
         else:

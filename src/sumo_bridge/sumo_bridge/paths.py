@@ -18,16 +18,6 @@ def project_root() -> Path | None:
     return None
 
 
-def default_scenario_path() -> Path:
-    """The paper's two-lane scenario: the checkout's copy, else the installed share/ copy."""
-    root = project_root()
-    if root is not None and (root / "scenarios" / "default.yaml").is_file():
-        return root / "scenarios" / "default.yaml"
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory("sumo_bridge")) / "scenarios" / "default.yaml"
-
-
 def new_run_dir(scenario_name: str, label: str) -> Path:
     """``runs/<UTC time>-<scenario>-<label>`` under the checkout (or the current folder)."""
     base = Path(os.environ.get("ECOLC_RUNS", (project_root() or Path.cwd()) / "runs"))

@@ -1,0 +1,140 @@
+"""Per-run CAV metrics over the evaluated segment (pure Python, fed by the session).
+
+Segment: ``[geometry.segment_start_m, geometry.segment_end_m]`` (350 m before the signal
+to 350 m after it).  A step whose travelled distance straddles a segment boundary
+contributes the fraction of that distance that lies inside.
+
+* Road-load traction energy: ``max(P(v_mid, a), 0) * dt`` per step, with ``a`` the
+  step's acceleration and ``v_mid`` the mean of the speeds at both ends of the step
+  (exact for the kinetic-energy term).  ``P`` comes from ``ecolc_controller.road_load``
+  when importable, otherwise from :mod:`sumo_bridge.energy` (same physics).
+* Battery energy: SUMO's ``vehicle.getElectricityConsumption`` (Wh/s during the step)
+  times the step length, converted to J; the net value includes recuperation
+  (negative steps), ``battery_consumed`` counts the positive steps only.
+* Stops: transitions from moving (>= 0.1 m/s) to stopped (< 0.1 m/s) inside the segment.
+* Travel time: interpolated crossing times of the segment start and end.
+* Minimum gap and time-to-collision: inside the segment, from the CAV's leader sensor;
+  TTC only while closing in (``v > v_leader``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Dict, Optional
+
+__all__ = ["CavMetrics", "road_load_model", "STOP_SPEED_MPS"]
+
+STOP_SPEED_MPS = 0.1
+J_PER_WH = 3600.0
+
+
+def road_load_model(cav_energy) -> tuple:
+    """``(power_fn(v, a) -> W, model_name)`` for the scenario's CAV."""
+    try:
+        from ecolc_controller import road_load as rl  # shared with the controller
+        name = "ecolc_controller.road_load"
+    except ImportError:
+        from . import energy as rl
+        name = "sumo_bridge.energy"
+    params = rl.RoadLoadParams(
+        mass_kg=cav_energy.mass_kg, rotating_mass_factor=cav_energy.rotating_mass_factor,
+        rolling_resistance=cav_energy.rolling_resistance,
+        drag_coefficient=cav_energy.drag_coefficient,
+        frontal_area_m2=cav_energy.frontal_area_m2,
+        air_density_kgpm3=cav_energy.air_density_kgpm3)
+
+    def power_fn(speed_mps: float, accel_mps2: float) -> float:
+        return float(rl.positive_traction_power_w(speed_mps, accel_mps2, params))
+
+    return power_fn, name
+
+
+def _inside_fraction(x0: float, x1: float, lo: float, hi: float) -> float:
+    if x1 - x0 <= 1e-9:
+        return 1.0 if lo <= x1 <= hi else 0.0
+    overlap = min(x1, hi) - max(x0, lo)
+    return max(0.0, overlap) / (x1 - x0)
+
+
+class CavMetrics:
+    """Accumulates the CAV's metrics step by step."""
+
+    def __init__(self, segment_start_m: float, segment_end_m: float, step_s: float,
+                 power_fn: Callable[[float, float], float]) -> None:
+        self.start_m = segment_start_m
+        self.end_m = segment_end_m
+        self.step_s = step_s
+        self._power = power_fn
+        self._prev: Optional[tuple] = None  # (t, x, v)
+        self.energy_road_load_J = 0.0
+        self.energy_battery_J = 0.0
+        self.energy_battery_consumed_J = 0.0
+        self.entry_s: Optional[float] = None
+        self.exit_s: Optional[float] = None
+        self.stops = 0
+        self._stopped = False
+        self._moved = False
+        self.min_gap_m = math.inf
+        self.min_ttc_s = math.inf
+        self.samples_in_segment = 0
+
+    def observe(self, time_s: float, position_m: float, speed_mps: float, accel_mps2: float,
+                electricity_Wh_per_s: float, has_leader: bool, gap_m: float,
+                leader_speed_mps: float) -> None:
+        """One CAV sample taken after a simulation step."""
+        x, v = position_m, speed_mps
+        if self._prev is None:
+            if x >= self.start_m and self.entry_s is None and x <= self.end_m:
+                self.entry_s = time_s
+        else:
+            t0, x0, v0 = self._prev
+            w = _inside_fraction(x0, x, self.start_m, self.end_m)
+            if w > 0.0:
+                dt = time_s - t0
+                self.energy_road_load_J += w * self._power(0.5 * (v0 + v), accel_mps2) * dt
+                e_batt = w * electricity_Wh_per_s * dt * J_PER_WH
+                self.energy_battery_J += e_batt
+                self.energy_battery_consumed_J += max(0.0, e_batt)
+            if self.entry_s is None and x0 < self.start_m <= x:
+                self.entry_s = t0 + (self.start_m - x0) / (x - x0) * (time_s - t0)
+            if self.exit_s is None and x0 < self.end_m <= x:
+                self.exit_s = t0 + (self.end_m - x0) / (x - x0) * (time_s - t0)
+        inside = self.start_m <= x <= self.end_m
+        if v >= STOP_SPEED_MPS:
+            self._moved = True
+            self._stopped = False
+        elif self._moved and not self._stopped:
+            self._stopped = True
+            if inside:
+                self.stops += 1
+        if inside:
+            self.samples_in_segment += 1
+            if has_leader:
+                self.min_gap_m = min(self.min_gap_m, gap_m)
+                closing = v - leader_speed_mps
+                if closing > 1e-6:
+                    self.min_ttc_s = min(self.min_ttc_s, gap_m / closing)
+        self._prev = (time_s, x, v)
+
+    @property
+    def completed(self) -> bool:
+        return self.entry_s is not None and self.exit_s is not None
+
+    def as_dict(self) -> Dict[str, Any]:
+        fin = lambda x: None if (x is None or not math.isfinite(x)) else x  # noqa: E731
+        ratio = (self.energy_battery_consumed_J / self.energy_road_load_J
+                 if self.energy_road_load_J > 0 else None)
+        return {
+            "segment_m": [self.start_m, self.end_m],
+            "segment_completed": self.completed,
+            "energy_road_load_J": self.energy_road_load_J,
+            "energy_battery_J": self.energy_battery_J,
+            "energy_battery_consumed_J": self.energy_battery_consumed_J,
+            "battery_consumed_to_road_load_ratio": ratio,
+            "segment_entry_s": self.entry_s,
+            "segment_exit_s": self.exit_s,
+            "travel_time_s": (self.exit_s - self.entry_s) if self.completed else None,
+            "stops": self.stops,
+            "min_gap_m": fin(self.min_gap_m),
+            "min_ttc_s": fin(self.min_ttc_s),
+        }

@@ -1,0 +1,102 @@
+"""Plain records the SUMO session produces each step (SI units in the field names).
+
+Conventions: positions are metres along the corridor from its entrance to the front
+bumper; lanes are SUMO lane indices (0 = rightmost); times are simulation seconds (the
+bridge's ``/clock``).  When ``has_leader`` is false, ``gap_m`` is ``inf`` and
+``leader_speed_mps`` is ``nan``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+__all__ = ["V2VReport", "EgoState", "PhaseInterval", "Spat", "VehicleTruth", "StepResult",
+           "CAV_WAITING", "CAV_DRIVING", "CAV_DONE"]
+
+CAV_WAITING = "waiting"
+CAV_DRIVING = "driving"
+CAV_DONE = "done"
+
+
+@dataclass(frozen=True)
+class V2VReport:
+    """What one connected vehicle broadcasts: its own state and what its sensor sees of
+    its leader (bumper-to-bumper gap, leader speed)."""
+
+    vehicle_id: str
+    lane: int
+    position_m: float
+    speed_mps: float
+    accel_mps2: float
+    stamp_s: float
+    has_leader: bool
+    gap_m: float
+    leader_speed_mps: float
+
+
+@dataclass(frozen=True)
+class EgoState:
+    """The controlled CAV's own state and its leader as seen by its sensor."""
+
+    position_m: float
+    speed_mps: float
+    accel_mps2: float
+    lane: int
+    has_leader: bool
+    gap_m: float
+    leader_speed_mps: float
+    leader_id: str  # "" when there is no leader
+
+
+@dataclass(frozen=True)
+class PhaseInterval:
+    """One interval of the fixed-time plan for the CAV's signal group."""
+
+    state: str  # 'green' | 'yellow' | 'red'
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class Spat:
+    """Signal phase and timing for the CAV's movement (SAE J2735-like).
+
+    ``min_end_s``, ``max_end_s`` and ``likely_end_s`` are absolute simulation times of
+    the end of the current state (equal for a fixed-time plan).  ``upcoming`` starts
+    with the current interval (``start_s <= now``) and covers at least 60 s ahead.
+    """
+
+    intersection_id: str
+    signal_group: int  # 1-based: SUMO link index of the CAV's lane + 1
+    stop_line_m: float
+    distance_to_stop_line_m: float
+    state: str  # 'green' | 'yellow' | 'red'
+    min_end_s: float
+    max_end_s: float
+    likely_end_s: float
+    upcoming: Tuple[PhaseInterval, ...]
+
+
+@dataclass(frozen=True)
+class VehicleTruth:
+    """Ground truth of one vehicle (evaluation and recording only)."""
+
+    vehicle_id: str
+    vtype: str  # 'hv' | 'cv' | 'slow' | 'cav'
+    lane: int
+    position_m: float
+    speed_mps: float
+    accel_mps2: float
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Everything observed after one simulation step."""
+
+    time_s: float
+    v2v: Tuple[V2VReport, ...]
+    ego: Optional[EgoState]
+    spat: Optional[Spat]
+    truth: Tuple[VehicleTruth, ...]
+    cav_state: str  # 'waiting' | 'driving' | 'done'

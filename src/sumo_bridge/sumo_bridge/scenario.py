@@ -1,0 +1,597 @@
+"""Scenario as data: schema, validation and loading of scenario YAML files.
+
+A scenario describes the corridor (geometry, signal plan, V2I/V2V ranges), the traffic
+demand (volumes per lane, market-penetration rate, slow-vehicle share), the vehicle
+types (paper, tables ``tableparams`` and ``tableparameters``), the controlled CAV and
+the simulation settings.  It is loaded into frozen dataclasses; every field has a
+type and an allowed range, and a wrong file raises :class:`ScenarioError` whose message
+names the dotted field path and the allowed range or type, for example::
+
+    demand.mpr: 1.7 is out of range [0, 1]
+
+Unknown keys are errors too.  Missing keys take the paper's values (the dataclass
+defaults), so a scenario file may be partial; the shipped ``scenarios/default.yaml``
+spells every field out and equals the defaults.
+
+:func:`generate_run_files` (re-exported from :mod:`sumo_bridge.run_files`) turns a
+scenario into the SUMO files of one run.
+
+Lane indices are SUMO's: 0 is the rightmost lane (the paper's slow "lane 1"), 1 the
+fast target lane (the paper's "lane 2").  Positions are metres along the corridor from
+its entrance.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Optional, Tuple, Union
+
+import yaml
+
+__all__ = [
+    "ScenarioError",
+    "SimulationSettings",
+    "Geometry",
+    "SignalPlan",
+    "V2I",
+    "V2V",
+    "Demand",
+    "ControlledCav",
+    "VehicleType",
+    "CavEnergy",
+    "Glosa",
+    "VehicleTypes",
+    "Scenario",
+    "load_scenario",
+    "default_scenario_path",
+    "scenario_to_dict",
+    "apply_overrides",
+    "generate_run_files",
+    "RunFiles",
+    "PlannedVehicle",
+    "GenerationError",
+]
+
+
+class ScenarioError(ValueError):
+    """A scenario file or dict is invalid; the message names the field path."""
+
+
+# --------------------------------------------------------------------------------------
+# field specification helpers
+# --------------------------------------------------------------------------------------
+
+
+def _spec(default: Any, lo: Optional[float] = None, hi: Optional[float] = None, *,
+          lo_open: bool = False, hi_open: bool = False,
+          choices: Optional[Tuple[str, ...]] = None, doc: str = "") -> Any:
+    """A dataclass field with its validation rule stored in the metadata."""
+    meta = {"lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
+            "choices": choices, "doc": doc}
+    if isinstance(default, (list, dict)):
+        raise TypeError("mutable defaults are not allowed; use tuples")
+    return field(default=default, metadata=meta)
+
+
+def _range_text(meta: Mapping[str, Any]) -> str:
+    lo, hi = meta.get("lo"), meta.get("hi")
+    left = "(" if (meta.get("lo_open") or lo is None) else "["
+    right = ")" if (meta.get("hi_open") or hi is None) else "]"
+    lo_s = "-inf" if lo is None else _num_text(lo)
+    hi_s = "inf" if hi is None else _num_text(hi)
+    return f"{left}{lo_s}, {hi_s}{right}"
+
+
+def _num_text(x: float) -> str:
+    if isinstance(x, float) and x.is_integer():
+        return str(int(x))
+    return str(x)
+
+
+# --------------------------------------------------------------------------------------
+# schema
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """SUMO run settings."""
+
+    step_s: float = _spec(0.5, 0.01, 5.0, doc="SUMO step length; the estimator runs every 0.5 s")
+    end_s: float = _spec(300.0, 1.0, 86400.0, doc="simulation end time")
+    done_margin_m: float = _spec(
+        10.0, 0.0, 1000.0,
+        doc="the run is done once the CAV is this far past the end of the 700 m segment")
+    collision_check_junctions: bool = _spec(True, doc="SUMO --collision.check-junctions")
+    eager_insert: bool = _spec(
+        True, doc="SUMO --eager-insert: a vehicle blocked in one lane does not delay "
+                  "insertions in the other lane")
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """One-way multi-lane corridor with one signal.
+
+    Layout along the corridor: ``approach_m`` (before the V2I range) + ``before_signal_m``
+    (inside the V2I range, up to the stop line) + ``after_signal_m`` + ``runout_m``
+    (a short exit beyond the evaluated segment so the CAV can leave it cleanly).
+    """
+
+    approach_m: float = _spec(150.0, 0.0, 10000.0)
+    before_signal_m: float = _spec(350.0, 10.0, 10000.0)
+    after_signal_m: float = _spec(350.0, 10.0, 10000.0)
+    runout_m: float = _spec(50.0, 0.0, 10000.0)
+    lanes: int = _spec(2, 1, 6)
+    lane_width_m: float = _spec(3.2, 2.0, 5.0)
+    speed_limit_mps: float = _spec(15.0, 1.0, 70.0)
+
+    @property
+    def signal_m(self) -> float:
+        """Nominal stop-line position (the generated network places it exactly here)."""
+        return self.approach_m + self.before_signal_m
+
+    @property
+    def segment_start_m(self) -> float:
+        """Start of the evaluated segment (before_signal_m upstream of the signal)."""
+        return self.approach_m
+
+    @property
+    def segment_end_m(self) -> float:
+        """End of the evaluated segment (after_signal_m downstream of the signal)."""
+        return self.signal_m + self.after_signal_m
+
+    @property
+    def length_m(self) -> float:
+        """Total corridor length."""
+        return self.segment_end_m + self.runout_m
+
+
+@dataclass(frozen=True)
+class SignalPlan:
+    """Fixed-time plan: green, then yellow, then red; ``offset_s`` as in SUMO's tlLogic."""
+
+    intersection_id: str = _spec("tls")
+    green_s: float = _spec(20.0, 1.0, 600.0)
+    yellow_s: float = _spec(2.0, 0.0, 60.0)
+    red_s: float = _spec(20.0, 1.0, 600.0)
+    offset_s: float = _spec(0.0, -3600.0, 3600.0)
+
+    @property
+    def cycle_s(self) -> float:
+        return self.green_s + self.yellow_s + self.red_s
+
+
+@dataclass(frozen=True)
+class V2I:
+    """Vehicle-to-infrastructure (SPaT) range, measured upstream of the stop line."""
+
+    range_m: float = _spec(350.0, 0.0, 10000.0)
+
+
+@dataclass(frozen=True)
+class V2V:
+    """What connected vehicles report."""
+
+    sensing_range_m: float = _spec(
+        150.0, 1.0, 1000.0, doc="how far a CV's own sensor sees its leader")
+    comm_range_m: Optional[float] = _spec(
+        None, 1.0, 10000.0,
+        doc="reports from CVs farther than this from the CAV are not received; "
+            "null = the whole corridor")
+
+
+@dataclass(frozen=True)
+class Demand:
+    """Random departures over ``window_s``; one volume and one slow share per lane."""
+
+    window_s: float = _spec(50.0, 1.0, 86400.0)
+    volumes_vphpl: Tuple[float, ...] = _spec((1300.0, 1300.0), 0.0, 3600.0,
+                                             doc="veh/h per lane, one value per lane index")
+    mpr: float = _spec(0.7, 0.0, 1.0, doc="expected share of connected vehicles per lane")
+    slow_share: Tuple[float, ...] = _spec((0.15, 0.0), 0.0, 1.0,
+                                          doc="share of slow vehicles, one value per lane")
+    depart_speed: str = _spec("max", choices=("max", "desired", "speedLimit", "0"))
+
+
+@dataclass(frozen=True)
+class ControlledCav:
+    """Which generated vehicle becomes the controlled CAV.
+
+    Rule ``last_connected``: in ``lane``, take the connected vehicles in departure
+    order and pick the ``index_from_end``-th from the end (0 = the last connected
+    vehicle of the platoon, as in the paper).  If the lane has fewer connected
+    vehicles than that, the last vehicle of the lane is taken instead (and counted
+    as connected).
+    """
+
+    vehicle_id: str = _spec("cav")
+    lane: int = _spec(1, 0, 5)
+    rule: str = _spec("last_connected", choices=("last_connected",))
+    index_from_end: int = _spec(0, 0, 1000)
+    allow_lane_change: bool = _spec(False, doc="if false the CAV keeps its lane")
+
+
+@dataclass(frozen=True)
+class VehicleType:
+    """SUMO vType parameters (Krauss car following, LC2013 lane changing)."""
+
+    length_m: float = _spec(5.0, 1.0, 30.0)
+    min_gap_m: float = _spec(2.5, 0.0, 20.0)
+    accel_mps2: float = _spec(2.6, 0.1, 10.0)
+    decel_mps2: float = _spec(4.5, 0.1, 15.0)
+    emergency_decel_mps2: float = _spec(9.0, 0.1, 15.0)
+    tau_s: float = _spec(1.0, 0.1, 5.0)
+    sigma: float = _spec(0.5, 0.0, 1.0, doc="Krauss driver imperfection")
+    max_speed_mps: float = _spec(15.0, 0.5, 70.0)
+    speed_factor: float = _spec(1.0, 0.1, 2.0)
+    speed_dev: float = _spec(0.1, 0.0, 1.0)
+    lc_model: str = _spec("LC2013", choices=("LC2013",))
+    lc_speed_gain: float = _spec(1.0, 0.0, 100.0)
+    lc_keep_right: float = _spec(0.0, 0.0, 100.0)
+    lc_cooperative: float = _spec(1.0, 0.0, 1.0)
+    color: str = _spec("1,1,0")
+
+
+@dataclass(frozen=True)
+class CavEnergy:
+    """Electric powertrain of the CAV, shared by SUMO's battery device and the
+    road-load model used in the summary (DESIGN §3: m = 1550 kg, k_m = 1.1,
+    C_RR = 0.8 % = 0.008; C_D and A_f are our choice: a compact EV)."""
+
+    emission_class: str = _spec("Energy/unknown", choices=("Energy/unknown",))
+    mass_kg: float = _spec(1550.0, 100.0, 50000.0)
+    rotating_mass_factor: float = _spec(1.1, 1.0, 2.0, doc="k_m")
+    rolling_resistance: float = _spec(0.008, 0.0, 0.1, doc="C_RR (0.8 %)")
+    drag_coefficient: float = _spec(0.30, 0.0, 2.0, doc="C_D")
+    frontal_area_m2: float = _spec(2.3, 0.1, 15.0, doc="A_f")
+    air_density_kgpm3: float = _spec(1.2041, 0.5, 2.0)
+    propulsion_efficiency: float = _spec(0.9, 0.01, 1.0)
+    recuperation_efficiency: float = _spec(0.6, 0.0, 1.0)
+    auxiliary_power_W: float = _spec(0.0, 0.0, 20000.0)
+    battery_capacity_Wh: float = _spec(60000.0, 1.0, 1.0e6)
+    initial_charge_Wh: float = _spec(30000.0, 0.0, 1.0e6)
+
+
+@dataclass(frozen=True)
+class Glosa:
+    """SUMO GLOSA device settings for ``cav_mode='glosa'``."""
+
+    range_m: float = _spec(350.0, 1.0, 10000.0)
+    min_speed_mps: float = _spec(5.0, 0.0, 70.0)
+    max_speedfactor: float = _spec(1.0, 1.0, 2.0)
+
+
+def _hv() -> VehicleType:
+    return VehicleType()
+
+
+def _cv() -> VehicleType:
+    # Paper Table "tableparameters": headway 0.9 s; "imperfection 1" read as driving
+    # perfection 1 (sigma = 0): the text says CVs are partially automated and less
+    # imperfect than HVs (HV 0.5 is the same under both readings).
+    return VehicleType(tau_s=0.9, sigma=0.0, color="0,0.6,1")
+
+
+def _slow() -> VehicleType:
+    # The paper's "bus" row: decel 3 m/s^2; slower maximum speed.
+    return VehicleType(decel_mps2=3.0, max_speed_mps=8.0, speed_dev=0.0, color="0.5,0.5,0.5")
+
+
+def _cav() -> VehicleType:
+    return VehicleType(sigma=0.0, speed_dev=0.0, lc_speed_gain=0.0, lc_cooperative=0.0,
+                       color="1,0,0")
+
+
+@dataclass(frozen=True)
+class VehicleTypes:
+    """The four vehicle types; their SUMO vType ids are the field names."""
+
+    hv: VehicleType = field(default_factory=_hv)
+    cv: VehicleType = field(default_factory=_cv)
+    slow: VehicleType = field(default_factory=_slow)
+    cav: VehicleType = field(default_factory=_cav)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete scenario.  Build it with :func:`load_scenario`."""
+
+    version: int = _spec(1, 1, 1)
+    name: str = _spec("paper_two_lane")
+    seed: int = _spec(1, 0, 2**31 - 1)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    geometry: Geometry = field(default_factory=Geometry)
+    signal: SignalPlan = field(default_factory=SignalPlan)
+    v2i: V2I = field(default_factory=V2I)
+    v2v: V2V = field(default_factory=V2V)
+    demand: Demand = field(default_factory=Demand)
+    controlled_cav: ControlledCav = field(default_factory=ControlledCav)
+    vehicle_types: VehicleTypes = field(default_factory=VehicleTypes)
+    cav_energy: CavEnergy = field(default_factory=CavEnergy)
+    glosa: Glosa = field(default_factory=Glosa)
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> "Scenario":
+        """A copy with dotted-key overrides applied (validated)."""
+        return load_scenario(scenario_to_dict(self), overrides)
+
+
+# --------------------------------------------------------------------------------------
+# conversion: dict -> dataclasses with validation
+# --------------------------------------------------------------------------------------
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _check_number(path: str, value: Any, meta: Mapping[str, Any], integer: bool) -> Any:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = "an integer" if integer else "a number"
+        raise ScenarioError(f"{path}: expected {kind} in {_range_text(meta)}, "
+                            f"got {value!r} ({_type_name(value)})")
+    if integer:
+        if isinstance(value, float):
+            if not value.is_integer():
+                raise ScenarioError(f"{path}: expected an integer in {_range_text(meta)}, "
+                                    f"got {value!r}")
+            value = int(value)
+    else:
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(f"{path}: {value!r} is not a finite number; "
+                                f"allowed range {_range_text(meta)}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    bad_lo = lo is not None and (value <= lo if meta.get("lo_open") else value < lo)
+    bad_hi = hi is not None and (value >= hi if meta.get("hi_open") else value > hi)
+    if bad_lo or bad_hi:
+        raise ScenarioError(f"{path}: {_num_text(value)} is out of range {_range_text(meta)}")
+    return value
+
+
+def _convert(path: str, value: Any, hint: Any, meta: Mapping[str, Any],
+             base: Any = None) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin is Union:  # Optional[X]
+        inner = [a for a in args if a is not type(None)]
+        if value is None:
+            return None
+        return _convert(path, value, inner[0], meta)
+    if dataclasses.is_dataclass(hint):
+        return _build(hint, value, path, base)
+    if origin in (tuple, Tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ScenarioError(f"{path}: expected a list of numbers in {_range_text(meta)}, "
+                                f"got {value!r} ({_type_name(value)})")
+        return tuple(_convert(f"{path}[{i}]", v, args[0], meta) for i, v in enumerate(value))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{path}: expected true or false, got {value!r} "
+                                f"({_type_name(value)})")
+        return value
+    if hint is int:
+        return _check_number(path, value, meta, integer=True)
+    if hint is float:
+        return _check_number(path, value, meta, integer=False)
+    if hint is str:
+        if not isinstance(value, str) or value == "":
+            raise ScenarioError(f"{path}: expected a non-empty string, got {value!r} "
+                                f"({_type_name(value)})")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            raise ScenarioError(f"{path}: {value!r} is not one of {', '.join(choices)}")
+        return value
+    raise TypeError(f"unsupported field type {hint!r} at {path}")  # pragma: no cover
+
+
+def _build(cls: type, data: Any, path: str, base: Any = None) -> Any:
+    """Validate ``data`` into ``cls``; missing keys keep the values of ``base``
+    (default: ``cls()``), so a partial ``vehicle_types.cv`` keeps the CV defaults."""
+    where = path or "scenario"
+    if base is None:
+        base = cls()
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"{where}: expected a mapping of keys, got {data!r} "
+                            f"({_type_name(data)})")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in data:
+        if key not in names:
+            sub = f"{path}.{key}" if path else str(key)
+            raise ScenarioError(f"{sub}: unknown key; allowed keys in {where}: "
+                                f"{', '.join(names)}")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name in data:
+            sub = f"{path}.{f.name}" if path else f.name
+            kwargs[f.name] = _convert(sub, data[f.name], hints[f.name], f.metadata,
+                                      getattr(base, f.name))
+    return dataclasses.replace(base, **kwargs)
+
+
+def _cross_check(s: Scenario) -> None:
+    """Checks that involve more than one field."""
+    lanes = s.geometry.lanes
+    for name in ("volumes_vphpl", "slow_share"):
+        values = getattr(s.demand, name)
+        if len(values) != lanes:
+            raise ScenarioError(f"demand.{name}: expected {lanes} values (one per lane, "
+                                f"geometry.lanes = {lanes}), got {len(values)}")
+    if not 0 <= s.controlled_cav.lane < lanes:
+        raise ScenarioError(f"controlled_cav.lane: {s.controlled_cav.lane} is out of range "
+                            f"[0, {lanes - 1}] (geometry.lanes = {lanes})")
+    for tname in ("hv", "cv", "slow", "cav"):
+        vt: VehicleType = getattr(s.vehicle_types, tname)
+        if vt.emergency_decel_mps2 < vt.decel_mps2:
+            raise ScenarioError(
+                f"vehicle_types.{tname}.emergency_decel_mps2: {_num_text(vt.emergency_decel_mps2)}"
+                f" is out of range [{_num_text(vt.decel_mps2)}, 15] (must be >= decel_mps2)")
+    if s.simulation.end_s <= s.demand.window_s:
+        raise ScenarioError(f"simulation.end_s: {_num_text(s.simulation.end_s)} is out of range "
+                            f"({_num_text(s.demand.window_s)}, 86400] (must exceed "
+                            f"demand.window_s)")
+    if s.cav_energy.initial_charge_Wh > s.cav_energy.battery_capacity_Wh:
+        raise ScenarioError(
+            f"cav_energy.initial_charge_Wh: {_num_text(s.cav_energy.initial_charge_Wh)} is out "
+            f"of range [0, {_num_text(s.cav_energy.battery_capacity_Wh)}] "
+            f"(battery_capacity_Wh)")
+    if "." in s.controlled_cav.vehicle_id:
+        raise ScenarioError(f"controlled_cav.vehicle_id: {s.controlled_cav.vehicle_id!r} "
+                            f"must not contain '.' (reserved for generated ids like 'l0.003')")
+
+
+# --------------------------------------------------------------------------------------
+# overrides, loading, serialisation
+# --------------------------------------------------------------------------------------
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Optional[Mapping[str, Any]]) -> dict:
+    """Return a deep copy of ``data`` with dotted-key overrides applied.
+
+    ``{"demand.mpr": 0.5}`` sets ``data["demand"]["mpr"]``; an integer segment indexes a
+    list (``{"demand.volumes_vphpl.1": 900}``).  Unknown keys are not created silently:
+    they are set and then rejected by validation with their full path.
+    """
+    result: dict = copy.deepcopy(dict(data))
+    for dotted, value in (overrides or {}).items():
+        parts = str(dotted).split(".")
+        if not all(parts):
+            raise ScenarioError(f"{dotted}: malformed override key")
+        node: Any = result
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            sub_path = ".".join(parts[: i + 1])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ScenarioError(f"{sub_path}: index out of range [0, {len(node) - 1}]")
+                if last:
+                    node[int(part)] = value
+                else:
+                    node = node[int(part)]
+                continue
+            if not isinstance(node, dict):
+                raise ScenarioError(f"{sub_path}: cannot set a key inside a "
+                                    f"{_type_name(node)}")
+            if last:
+                node[part] = value
+            else:
+                child = node.get(part)
+                if child is None:
+                    child = {}
+                elif isinstance(child, tuple):
+                    child = list(child)
+                node[part] = child
+                node = child
+    return result
+
+
+def _deep_merge(base: Mapping[str, Any], data: Mapping[str, Any]) -> dict:
+    """``data`` laid over ``base`` (mappings merge key by key; anything else replaces).
+
+    Loading merges a file over the built-in defaults before the overrides are applied,
+    so an override may address any field (``demand.volumes_vphpl.1``) even when the
+    file omits it; unknown keys survive the merge and are rejected by validation.
+    """
+    out = dict(base)
+    for key, value in data.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def default_scenario_path() -> Path:
+    """Path of the shipped default scenario.
+
+    Looked up, in order: ``$ECOLC_SCENARIO_DIR/default.yaml``, the source tree
+    (``<repo>/scenarios/default.yaml``) and the installed share directory
+    (``share/sumo_bridge/scenarios/default.yaml``).
+    """
+    candidates = []
+    env = os.environ.get("ECOLC_SCENARIO_DIR")
+    if env:
+        candidates.append(Path(env) / "default.yaml")
+    candidates.append(Path(__file__).resolve().parents[3] / "scenarios" / "default.yaml")
+    try:  # installed by colcon (no rclpy needed)
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("sumo_bridge"))
+                          / "scenarios" / "default.yaml")
+    except Exception:  # noqa: BLE001 - not installed / ament index missing
+        pass
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ScenarioError("default scenario not found; looked in: "
+                        + ", ".join(str(c) for c in candidates))
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file: {exc}") from exc
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
+
+
+def load_scenario(source: Union[str, os.PathLike, Mapping[str, Any], Scenario, None] = None,
+                  overrides: Optional[Mapping[str, Any]] = None) -> Scenario:
+    """Load and validate a scenario.
+
+    ``source`` is a YAML path, a mapping, a :class:`Scenario`, or ``None`` for the
+    shipped default.  ``overrides`` are dotted keys (``{"demand.mpr": 0.5}``).
+    Raises :class:`ScenarioError` naming the field path and the allowed range/type.
+    """
+    origin = ""
+    if source is None:
+        source = default_scenario_path()
+    if isinstance(source, Scenario):
+        data: Any = scenario_to_dict(source)
+    elif isinstance(source, Mapping):
+        data = source
+    else:
+        path = Path(source)
+        origin = f"{path}: "
+        data = _read_yaml(path)
+        if data is None:
+            data = {}
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"{origin}scenario: expected a mapping at the top level, "
+                            f"got {_type_name(data)}")
+    try:
+        merged = apply_overrides(_deep_merge(scenario_to_dict(Scenario()), data), overrides)
+        scenario = _build(Scenario, merged, "")
+        _cross_check(scenario)
+    except ScenarioError as exc:
+        if origin:
+            raise ScenarioError(f"{origin}{exc}") from None
+        raise
+    return scenario
+
+
+def scenario_to_dict(scenario: Any) -> dict:
+    """Plain-data form (tuples become lists) suitable for YAML/JSON."""
+    def conv(x: Any) -> Any:
+        if dataclasses.is_dataclass(x):
+            return {f.name: conv(getattr(x, f.name)) for f in dataclasses.fields(x)}
+        if isinstance(x, tuple):
+            return [conv(v) for v in x]
+        return x
+
+    return conv(scenario)
+
+
+# Re-exported at the end to avoid an import cycle (run_files imports the schema above).
+from .run_files import GenerationError, PlannedVehicle, RunFiles, generate_run_files  # noqa: E402
