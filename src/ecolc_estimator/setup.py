@@ -14,5 +14,5 @@ setup(
     zip_safe=True,
     description="UKF traffic-state estimator node of ecolc.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["estimator = ecolc_estimator.node:main"]},
 )

@@ -42,8 +42,14 @@ class DiagnosticsReporter:
     def set_level(self, level: int, message: str) -> None:
         """Set the current level; a change of level or message is logged once."""
         if (level, message) != (self.level, self.message):
+            # rclpy ties one severity to each call site, hence one call per level.
             log = self._node.get_logger()
-            {OK: log.info, WARN: log.warning}.get(level, log.error)(f"status: {message}")
+            if level == OK:
+                log.info(f"status: {message}")
+            elif level == WARN:
+                log.warning(f"status: {message}")
+            else:
+                log.error(f"status: {message}")
         self.level, self.message = level, message
 
     def publish(self, stamp=None) -> DiagnosticArray:

@@ -32,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 from ecolc_common.diagnostics import ERROR, OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import CLOCK_QOS, DATA_QOS
 from ecolc_common.timeconv import to_time_msg
-from ecolc_msgs.msg import AccelCommand, EgoState, GroundTruth, SPaT, V2VArray
+from ecolc_msgs.msg import AccelCommand, EgoState, GroundTruth, SPaT, TrafficState, V2VArray
 from sumo_bridge import conversions
 from sumo_bridge.paths import new_run_dir
 from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario
@@ -60,6 +60,7 @@ class SumoBridge(Node):
         self.declare_parameter("realtime_factor", 1.0)
         self.declare_parameter("publish_ground_truth", True)
         self.declare_parameter("start_delay_s", 0.0)
+        self.declare_parameter("wait_for_estimate", False)
 
         self.cav_mode = self._choice("cav_mode", CAV_MODES)
         self.clock_mode = self._choice("clock_mode", CLOCK_MODES)
@@ -70,6 +71,9 @@ class SumoBridge(Node):
         # have discovered the topics and miss nothing.
         self.start_delay_s = float(self.get_parameter("start_delay_s").value)
         self._created = time.monotonic()
+        # lockstep with SUMO driving the CAV but the estimator running (accuracy runs):
+        # wait for the /traffic/estimate of each step instead of a command.
+        self.wait_for_estimate = bool(self.get_parameter("wait_for_estimate").value)
 
         scenario_path = self.get_parameter("scenario").value or str(default_scenario_path())
         overrides = _parse_overrides(self.get_parameter("overrides").value)
@@ -101,6 +105,9 @@ class SumoBridge(Node):
         self.diagnostics = DiagnosticsReporter(self)
         self.create_subscription(AccelCommand, "/ego/accel_cmd", self._on_command, DATA_QOS,
                                  callback_group=group)
+        if self.wait_for_estimate:
+            self.create_subscription(TrafficState, "/traffic/estimate", self._on_estimate, DATA_QOS,
+                                     callback_group=group)
         self._timer = self.create_timer(0.001, self._tick, callback_group=group)
         self.get_logger().info(
             f"scenario '{self.scenario.name}' (seed {self.scenario.seed}), cav_mode={self.cav_mode}, "
@@ -133,6 +140,12 @@ class SumoBridge(Node):
             elif stamp_ns < self._awaiting_ns:
                 self._stats["commands_late"] += 1
                 self.diagnostics.count("commands_for_older_steps")
+
+    def _on_estimate(self, msg: TrafficState) -> None:
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._awaiting_ns is not None and stamp_ns == self._awaiting_ns and not self.finished:
+            self._awaiting_ns = None
+            self._advance()
 
     # -- stepping ----------------------------------------------------------------------
     def _tick(self) -> None:
@@ -181,17 +194,22 @@ class SumoBridge(Node):
         self._stats["steps"] += 1
         t_s = self._t_s = result.time_s
         stamp = to_time_msg(t_s)
+        # Order: clock, SPaT and ego first, /v2v after them, so that a node that
+        # runs its cycle on /v2v (the estimator) already has this step's ego state.
         self.pub_clock.publish(Clock(clock=stamp))
-        self.pub_v2v.publish(conversions.v2v_array_msg(result.v2v, t_s))
         if result.spat is not None:
             self.pub_spat.publish(conversions.spat_msg(result.spat, t_s))
-        if self.publish_truth:
-            self.pub_truth.publish(conversions.ground_truth_msg(result.truth, t_s))
         if result.ego is not None:
-            self.pub_ego.publish(conversions.ego_state_msg(result.ego, self.scenario.controlled_cav.vehicle_id, t_s))
             if self.cav_mode == "external" and self.clock_mode == "lockstep":
                 self._awaiting_ns = _ns(t_s)
                 self._wait_started = time.monotonic()
+            self.pub_ego.publish(conversions.ego_state_msg(result.ego, self.scenario.controlled_cav.vehicle_id, t_s))
+        if self.wait_for_estimate and self.clock_mode == "lockstep" and self._awaiting_ns is None:
+            self._awaiting_ns = _ns(t_s)
+            self._wait_started = time.monotonic()
+        self.pub_v2v.publish(conversions.v2v_array_msg(result.v2v, t_s))
+        if self.publish_truth:
+            self.pub_truth.publish(conversions.ground_truth_msg(result.truth, t_s))
         if t_s - self._last_diag_t >= 1.0:
             self._publish_diagnostics(stamp)
         if session.done:

@@ -1,0 +1,102 @@
+"""One estimation cycle: validate V2V reports, predict and update the UKF (no rclpy).
+
+The node calls :meth:`EstimatorCore.cycle` every estimation period (0.5 s, DESIGN §3)
+with the reports received since the last cycle. The CAV's own state and sensor are
+one more report (it is a connected vehicle too). The signal's red periods enter the
+process model (eq. eqVe's red-light treatment via ``SignalTiming``).
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ecolc_estimator.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
+from ecolc_model import cell_model as cm
+from ecolc_model.params import CellModelParams
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """Cells of the estimated corridor: lanes x ceil(length / dx) cells from ``origin_m``."""
+    n_lanes: int = 2
+    corridor_length_m: float = 850.0
+    origin_m: float = 0.0
+
+    def n_cells(self, cell_length_m: float) -> int:
+        return int(math.ceil(self.corridor_length_m / cell_length_m - 1e-9))
+
+
+@dataclass
+class Estimate:
+    """Result of one cycle; arrays are (n_lanes, n_cells)."""
+    t_s: float
+    rho_veh_per_m: np.ndarray
+    v_mps: np.ndarray
+    rho_var: np.ndarray
+    v_var: np.ndarray
+    n_measurements: int
+    rejected: Counter
+    predict_only: bool
+    reset: bool                  # time went backwards: the filter restarted
+    nonfinite_reset: bool = False  # the filter produced NaN/inf and was restarted
+
+
+class EstimatorCore:
+    """Report validation + :class:`TrafficUKF`, with time bookkeeping."""
+
+    def __init__(self, grid: GridSpec = GridSpec(), cell_params: CellModelParams = CellModelParams(),
+                 ukf_params: UKFParams = UKFParams(), limits: Optional[ReportLimits] = None,
+                 period_s: float = 0.5):
+        self.grid = grid
+        self.cell_params = cell_params
+        self.ukf_params = ukf_params
+        self.period_s = float(period_s)
+        self.n_cells = grid.n_cells(cell_params.cell_length_m)
+        self.limits = limits or ReportLimits(corridor_length_m=grid.origin_m + grid.corridor_length_m,
+                                             n_lanes=grid.n_lanes)
+        self.filter = ReportFilter(self.limits)
+        self.ukf = self._new_ukf()
+        self.last_t_s: Optional[float] = None
+        self.n_resets = 0
+
+    def _new_ukf(self) -> TrafficUKF:
+        return TrafficUKF(self.grid.n_lanes, self.n_cells, self.cell_params, self.ukf_params,
+                          origin_m=self.grid.origin_m)
+
+    def signal_timing(self, stop_line_m: float, red_intervals) -> cm.SignalTiming:
+        cell = cm.stop_line_cell_index(stop_line_m, self.grid.origin_m, self.cell_params.cell_length_m)
+        return cm.SignalTiming(cell, tuple(red_intervals))
+
+    def cycle(self, t_s: float, reports: Sequence[ReceivedReport],
+              signal: Optional[cm.SignalTiming] = None) -> Estimate:
+        """Estimate at ``t_s`` from the reports received since the last cycle.
+
+        A time that goes backwards (a replayed bag restarted, a clock reset) starts
+        the filter afresh and is reported as ``reset``.
+        """
+        reset = False
+        if self.last_t_s is not None and t_s < self.last_t_s:
+            self.ukf = self._new_ukf()
+            self.filter = ReportFilter(self.limits)
+            self.last_t_s = None
+            self.n_resets += 1
+            reset = True
+        dt_s = self.period_s if self.last_t_s is None else t_s - self.last_t_s
+        accepted, rejected = self.filter.filter(reports, now_s=t_s)
+        if dt_s > 0.0:
+            self.ukf.predict(dt_s, signal=signal, t_s=t_s - dt_s)
+        n_meas = self.ukf.update(accepted)   # no measurements: the prior is kept
+        self.last_t_s = t_s
+        nonfinite = not (np.all(np.isfinite(self.ukf.filter.x)) and np.all(np.isfinite(self.ukf.filter.P)))
+        if nonfinite:
+            # Never publish or keep a corrupted state: start afresh from the prior.
+            self.ukf = self._new_ukf()
+            self.n_resets += 1
+        return Estimate(t_s, self.ukf.rho.copy(), self.ukf.v.copy(), self.ukf.rho_var.copy(),
+                        self.ukf.v_var.copy(), n_meas, rejected, predict_only=n_meas == 0,
+                        reset=reset, nonfinite_reset=nonfinite)

@@ -1,0 +1,197 @@
+"""``ecolc_estimator`` node: UKF traffic-state estimate of the cells ahead.
+
+Subscribes ``/v2v``, ``/ego/state`` and ``/spat``; every estimation period (0.5 s of
+ROS time) publishes ``/traffic/estimate`` (``ecolc_msgs/TrafficState``: density and
+speed per lane and cell with their variances).
+
+Timing: a cycle runs when a ``/v2v`` array arrives whose stamp is at least one
+period after the last cycle (deterministic in lockstep), using that array, the ego
+state of the same stamp and the latest SPaT. If no ``/v2v`` arrives for
+``1.5 × period_s`` of ROS time, a timer runs predict-only cycles and says so on
+``/diagnostics`` (level WARN) until reports come back.
+
+Bad input: every report goes through :class:`~ecolc_estimator.report_filter.ReportFilter`;
+dropped reports are counted per reason on ``/diagnostics`` and never reach the filter.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+
+from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
+from ecolc_common.qos import DATA_QOS
+from ecolc_common.spat_conv import spat_intervals
+from ecolc_common.timeconv import to_seconds, to_time_msg
+from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
+from ecolc_estimator.report_filter import ReceivedReport, ReportLimits
+from ecolc_estimator.ukf_core import UKFParams
+from ecolc_model.params import CellModelParams
+from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
+
+#: A /v2v stamp this much older than the last cycle means the clock restarted
+#: (a bag replayed again): the filter starts afresh. Smaller steps back are dropped.
+RESTART_JUMP_S = 2.0
+
+#: ROS parameter name -> (dataclass, field) for the tunable model settings.
+CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s", "c0_sq_m2_per_s2",
+               "epsilon_veh_per_m", "red_light_cells")
+UKF_PARAMS = ("q_density_per_s", "q_speed_per_s", "sigma_speed_mps", "sigma_spacing_rel",
+              "sigma_spacing_min_m", "max_spacing_m", "p0_density_std", "p0_speed_std", "alpha")
+LIMIT_PARAMS = ("speed_max_mps", "accel_abs_max_mps2", "max_age_s", "future_tolerance_s", "jump_margin_m")
+
+
+def declare_dataclass_params(node: Node, prefix: str, cls, names):
+    """Declare ``prefix.name`` parameters with the dataclass defaults; return the kwargs."""
+    defaults = cls.__dataclass_fields__
+    values = {}
+    for name in names:
+        default = defaults[name].default
+        values[name] = node.declare_parameter(f"{prefix}.{name}", default).value
+    return values
+
+
+def received_report(r, stamp_s: float | None = None) -> ReceivedReport:
+    """An ``ecolc_msgs/V2VReport`` (or ``EgoState``) as a plain record."""
+    t = to_seconds(r.stamp) if stamp_s is None else stamp_s
+    return ReceivedReport(r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
+                          float(r.accel_mps2), t, bool(r.has_leader), float(r.gap_m),
+                          float(r.leader_speed_mps))
+
+
+def traffic_state_msg(est, grid: GridSpec, cell_length_m: float) -> TrafficState:
+    msg = TrafficState()
+    msg.header.stamp = to_time_msg(est.t_s)
+    msg.header.frame_id = "corridor"
+    msg.cell_length_m = float(cell_length_m)
+    msg.origin_m = float(grid.origin_m)
+    msg.n_lanes, msg.n_cells = est.rho_veh_per_m.shape
+    msg.density_veh_per_m = est.rho_veh_per_m.ravel().tolist()
+    msg.speed_mps = est.v_mps.ravel().tolist()
+    msg.density_var = est.rho_var.ravel().tolist()
+    msg.speed_var = est.v_var.ravel().tolist()
+    msg.n_measurements = int(est.n_measurements)
+    msg.n_reports_rejected = int(sum(est.rejected.values()))
+    return msg
+
+
+class EstimatorNode(Node):
+    """Thin rclpy adapter around :class:`EstimatorCore`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("ecolc_estimator", **kwargs)
+        self.period_s = float(self.declare_parameter("period_s", 0.5).value)
+        grid = GridSpec(n_lanes=int(self.declare_parameter("n_lanes", 2).value),
+                        corridor_length_m=float(self.declare_parameter("corridor_length_m", 850.0).value),
+                        origin_m=float(self.declare_parameter("origin_m", 0.0).value))
+        cell = CellModelParams(**declare_dataclass_params(self, "cell", CellModelParams, CELL_PARAMS))
+        ukf = UKFParams(**declare_dataclass_params(self, "ukf", UKFParams, UKF_PARAMS))
+        limit_kw = {k: v for k, v in declare_dataclass_params(self, "limits", ReportLimits, LIMIT_PARAMS).items()}
+        limits = ReportLimits(corridor_length_m=grid.origin_m + grid.corridor_length_m,
+                              n_lanes=grid.n_lanes, **limit_kw)
+        self.core = EstimatorCore(grid, cell, ukf, limits, self.period_s)
+        self.grid = grid
+
+        self._ego: EgoState | None = None
+        self._spat = None
+        self._last_cycle_s: float | None = None
+        self._last_v2v_rx_s = -math.inf   # ROS time the last /v2v array arrived
+        self.n_cycles = 0
+        self.n_predict_only = 0
+
+        group = MutuallyExclusiveCallbackGroup()
+        self.pub = self.create_publisher(TrafficState, "/traffic/estimate", DATA_QOS)
+        self.diagnostics = DiagnosticsReporter(self)
+        self.create_subscription(V2VArray, "/v2v", self._on_v2v, DATA_QOS, callback_group=group)
+        self.create_subscription(EgoState, "/ego/state", self._on_ego, DATA_QOS, callback_group=group)
+        self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
+        self.create_timer(self.period_s, self._on_timer, callback_group=group)
+        self.get_logger().info(f"estimating {grid.n_lanes} lanes x {self.core.n_cells} cells of "
+                               f"{cell.cell_length_m} m every {self.period_s} s")
+
+    def _on_ego(self, msg: EgoState) -> None:
+        self._ego = msg
+
+    def _on_spat(self, msg: SPaT) -> None:
+        spat = spat_intervals(msg, to_seconds(msg.header.stamp))
+        if spat is None:
+            self.diagnostics.count("spat_rejected")
+            self.get_logger().warning("ignored a malformed /spat message", throttle_duration_sec=5.0)
+            return
+        self._spat = spat
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_v2v(self, msg: V2VArray) -> None:
+        t_s = to_seconds(msg.header.stamp)
+        self._last_v2v_rx_s = self._now_s()
+        last = self._last_cycle_s
+        if last is not None and -RESTART_JUMP_S < t_s - last < self.period_s - 1e-6:
+            if t_s < last:
+                self.diagnostics.count("v2v_arrays_out_of_order")
+            return   # older than, or within one period of, the last cycle: skipped
+        reports = [received_report(r) for r in msg.reports]
+        ego = self._ego
+        if ego is not None and to_seconds(ego.header.stamp) == t_s:
+            reports.append(received_report(ego, stamp_s=t_s))
+        self._run_cycle(t_s, reports)
+
+    def _on_timer(self) -> None:
+        now_s = self._now_s()
+        if now_s <= 0.0:
+            return   # sim time not yet received
+        last_input = max(self._last_v2v_rx_s, self._last_cycle_s if self._last_cycle_s is not None else -math.inf)
+        if now_s - last_input >= 1.5 * self.period_s:
+            self._run_cycle(now_s, [])   # no /v2v at all: keep predicting, say so
+
+    def _run_cycle(self, t_s: float, reports) -> None:
+        signal = None
+        if self._spat is not None:
+            signal = self.core.signal_timing(self._spat.stop_line_m, self._spat.red_intervals())
+        est = self.core.cycle(t_s, reports, signal)
+        self._last_cycle_s = t_s
+        self.n_cycles += 1
+        self.pub.publish(traffic_state_msg(est, self.grid, self.core.cell_params.cell_length_m))
+        for reason, n in est.rejected.items():
+            self.diagnostics.count(f"reports_dropped_{reason}", n)
+        if est.rejected:
+            self.get_logger().warning(
+                "dropped V2V reports: " + ", ".join(f"{k}={v}" for k, v in sorted(est.rejected.items())),
+                throttle_duration_sec=5.0)
+        if est.reset:
+            self.diagnostics.count("filter_resets_time_backwards")
+            self.get_logger().warning("time went backwards: estimator restarted")
+        if est.predict_only:
+            self.n_predict_only += 1
+            self.diagnostics.set_level(WARN, "no usable V2V reports: predicting only")
+        else:
+            self.diagnostics.set_level(OK, "estimating")
+        self.diagnostics.set("cycles", self.n_cycles)
+        self.diagnostics.set("measurements_last_cycle", est.n_measurements)
+        self.diagnostics.set("covariance_repairs", self.core.ukf.covariance_repairs)
+        if est.nonfinite_reset:
+            self.diagnostics.count("nonfinite_state_reset")
+            self.get_logger().error("UKF state became non-finite: filter restarted from the prior")
+        self.diagnostics.publish(to_time_msg(t_s))
+
+
+def main(args=None) -> int:
+    """Executable: ``ros2 run ecolc_estimator estimator --ros-args -p use_sim_time:=true``."""
+    rclpy.init(args=args)
+    node = EstimatorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
