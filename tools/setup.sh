@@ -35,6 +35,9 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 mkdir -p "$STAMPS"
+# One setup at a time (parallel `make test` and `make demo`, or several shells).
+exec 9>"$STAMPS/lock"
+flock 9
 req_hash=$(cat requirements.in requirements.lock | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$STAMPS/pip" 2>/dev/null)" != "$req_hash" ]; then
   say "installing pinned Python packages (first time: about a minute)"

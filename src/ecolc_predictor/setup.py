@@ -14,5 +14,5 @@ setup(
     zip_safe=True,
     description="Lane-change-aware traffic predictor node of ecolc.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["predictor = ecolc_predictor.node:main"]},
 )

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from ecolc_estimator.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_model.report_filter import ReceivedReport, ReportFilter, ReportLimits
 
 LIMITS = ReportLimits(corridor_length_m=850.0, n_lanes=2)
 

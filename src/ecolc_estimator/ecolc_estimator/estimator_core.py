@@ -14,7 +14,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ecolc_estimator.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_model.report_filter import ReceivedReport, ReportFilter, ReportLimits
 from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams

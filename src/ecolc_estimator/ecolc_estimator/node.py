@@ -27,7 +27,7 @@ from ecolc_common.qos import DATA_QOS
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
-from ecolc_estimator.report_filter import ReceivedReport, ReportLimits
+from ecolc_model.report_filter import ReceivedReport, ReportLimits
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_model.params import CellModelParams
 from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray

@@ -1,0 +1,649 @@
+"""Traffic-state UKF (core, no ROS): filterpy's UnscentedKalmanFilter over all cells.
+
+State ``x = [rho (lanes x cells, row-major), v (lanes x cells, row-major)]``
+(``n = 2 L C``; 228 for the default 2 x 57 corridor). Process model: the modified
+PW cell model (``ecolc_model.cell_model.step``, eqs. eqmodifyrho/eqmodifyv) with
+its red-light treatment; rho_LC defaults to zero in estimation (lane changes that
+already happened show up in the measurements). Measurement model, built anew for
+every update from the V2V reports, so its length changes every step:
+
+* eq. (eqvmeasure), speed of a CV at x_i:  ``y = (1-lam) v_j + lam v_{j+1}``, and
+  the speed of the leader it reports (at ``x_i + gap + L``) unless that leader is
+  itself a reporting CV;
+* eq. (eqrhomeasure), spacing (front to front, ``gap + L``) at the midpoint of the
+  two fronts: ``y = (1-beta)/rho_j + beta/rho_{j+1}``, densities floored at
+  ``1 / max_spacing_m`` and spacings above ``max_spacing_m`` not used (they say
+  little about one 15 m cell).
+
+``j, lam`` come from :func:`ecolc_model.grid.interp_weights` (values at cell
+centres; see that module for the paper's edge convention).
+
+filterpy is used as is for the UKF algebra (``MerweScaledSigmaPoints`` weights,
+``unscented_transform`` maths, the predict/update equations). The vectorised mode
+(default) only replaces filterpy's per-sigma-point Python loops with batched
+numpy: the process model runs once on all sigma points (of all lane blocks
+together), the measurement function likewise, the cross covariance is one matrix
+product, the sigma points are filled in two calls, the covariance sum is a BLAS
+syrk instead of filterpy's dense ``diag(Wc)`` product, and the Cholesky goes to
+LAPACK potrf directly. ``vectorised=False`` is filterpy's stock code and loops
+(the reference the benchmark compares against); the two agree to ~1e-13.
+
+Lane blocks (default): one filterpy filter per lane; exact for this model (see
+:class:`TrafficUKF`), 4x cheaper than one filter over 228 states.
+
+Bounds: after predict and after update, densities are clipped to [0, rho_jam] and
+speeds to [0, v0] and P is symmetrised. With the default non-negative weights P
+stays PSD by construction; should a Cholesky factorisation still fail (rounding,
+or user-chosen alpha < 1), P is repaired - first with a 1e-9 relative diagonal
+jitter, else by clipping its eigenvalues to ``min_eigenvalue`` - and the repaired
+P is kept (``covariance_repairs`` counts this).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+import scipy.linalg
+from scipy.linalg import blas as _blas
+from scipy.linalg import lapack as _lapack
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
+
+from ecolc_model import cell_model as cm
+from ecolc_model.grid import interp_weights
+from ecolc_model.params import CellModelParams
+from ecolc_model.reports import VehicleReport
+
+_potrf = _lapack.dpotrf
+
+
+@dataclass(frozen=True)
+class UKFParams:
+    """Noise and sigma-point settings of :class:`TrafficUKF` (all tunable from YAML).
+
+    Process noise Q (diagonal, per second of prediction, scaled by dt):
+      q_density_per_s: variance rate of each cell density [(veh/m)^2/s]; default
+        (0.004)^2: ~0.06 veh per cell per sqrt(s) of unmodelled in/out flow
+        (vehicles entering/leaving, lane changes not in rho_LC).
+      q_speed_per_s: variance rate of each cell speed [(m/s)^2/s]; default 0.8^2.
+    Measurement noise R (diagonal; it models how far one vehicle's value is from
+    the cell average, not the sensor, which is far more accurate):
+      sigma_speed_mps: one vehicle's speed vs the interpolated cell speed; 1.0 m/s.
+      sigma_spacing_rel, sigma_spacing_min_m: spacing std = max(min, rel * y)
+        (a single spacing vs the cell's mean spacing 1/rho); 0.25 and 1.5 m.
+      max_spacing_m: spacing measurements above this are skipped [m]; 60 m.
+    Initial covariance: p0_density_std [veh/m] 0.03, p0_speed_std [m/s] 4.0.
+    Sigma points (filterpy MerweScaledSigmaPoints): alpha, beta, kappa. Default
+      alpha = 1, beta = 2, kappa = 0: all weights are non-negative (Wm0 = 0,
+      Wc0 = 2), so the predicted covariance is PSD by construction and the mean
+      is a convex combination of propagated points. Small alphas (the usual 1e-3
+      ... 0.3) give a large negative centre weight (Wm0 = 1 - 1/alpha^2); with
+      the clipped (non-smooth) cell model that extrapolated the mean and blew up
+      the variances in our synthetic runs (density RMSE 0.17 veh/cell at alpha
+      0.1, 0.12 at 0.3, 0.077 at 0.5, 0.065 at 1; open loop 0.44). ``beta=None``
+      picks beta = alpha^2 - 1 - Wm0, i.e. Wc0 = 0, which restores a PSD
+      covariance for alpha < 1 (the mean extrapolation remains).
+    vehicle_length_m: turns a gap into a front-to-front spacing; 5 m.
+    leader_dedupe_m: a reported leader within this distance of a reporting CV in
+      the same lane is that CV, and its speed is not used twice; 3.5 m.
+    min_eigenvalue: floor used when P has to be repaired.
+    cell_value_offset: interpolation anchor (0.5 = cell centres, 0 = paper edges).
+    """
+
+    q_density_per_s: float = 0.004 ** 2
+    q_speed_per_s: float = 0.8 ** 2
+    sigma_speed_mps: float = 1.0
+    sigma_spacing_rel: float = 0.25
+    sigma_spacing_min_m: float = 1.5
+    max_spacing_m: float = 60.0
+    p0_density_std: float = 0.03
+    p0_speed_std: float = 4.0
+    alpha: float = 1.0
+    beta: Optional[float] = 2.0
+    kappa: float = 0.0
+    vehicle_length_m: float = 5.0
+    leader_dedupe_m: float = 3.5
+    min_eigenvalue: float = 1e-10
+    cell_value_offset: float = 0.5
+
+
+@dataclass
+class MeasurementSet:
+    """Measurement vector of one update (eqs. eqvmeasure, eqrhomeasure).
+
+    ``z[i]`` is a speed [m/s] (``is_spacing[i]`` False) or a front-to-front spacing
+    [m] (True) in lane ``lane[i]``, interpolated between cells ``cell[i]`` and
+    ``cell[i]+1`` with weight ``lam[i]`` on the second; ``r_var[i]`` is its noise
+    variance. ``idx_a``/``idx_b`` are the matching entries of a state vector laid
+    out as ``[rho(lanes x cells), v(lanes x cells)]`` over ``lanes`` (all lanes by
+    default; :meth:`for_lanes` re-indexes for a lane block).
+    """
+
+    z: np.ndarray
+    r_var: np.ndarray
+    lane: np.ndarray
+    cell: np.ndarray
+    lam: np.ndarray
+    is_spacing: np.ndarray
+    rho_floor: float
+    idx_a: np.ndarray
+    idx_b: np.ndarray
+
+    @staticmethod
+    def create(z, r_var, lane, cell, lam, is_spacing, rho_floor: float,
+               lanes: Sequence[int], n_cells: int) -> "MeasurementSet":
+        m = MeasurementSet(np.asarray(z, float), np.asarray(r_var, float),
+                           np.asarray(lane, np.int64), np.asarray(cell, np.int64),
+                           np.asarray(lam, float), np.asarray(is_spacing, bool), rho_floor,
+                           np.zeros(0, np.int64), np.zeros(0, np.int64))
+        return m.for_lanes(lanes, n_cells)
+
+    def for_lanes(self, lanes: Sequence[int], n_cells: int) -> "MeasurementSet":
+        """The measurements of ``lanes``, indexed into that block's state vector."""
+        lanes = list(lanes)
+        pos_of = np.full(max(lanes) + 1 if lanes else 1, -1, np.int64)
+        pos_of[lanes] = np.arange(len(lanes))
+        sel = np.nonzero((self.lane <= max(lanes)) & (pos_of[np.minimum(self.lane, max(lanes))] >= 0))[0] \
+            if lanes else np.zeros(0, np.int64)
+        local = pos_of[self.lane[sel]]
+        n_half = len(lanes) * n_cells
+        base = local * n_cells + self.cell[sel]
+        base = np.where(self.is_spacing[sel], base, base + n_half)
+        return MeasurementSet(self.z[sel], self.r_var[sel], self.lane[sel], self.cell[sel],
+                              self.lam[sel], self.is_spacing[sel], self.rho_floor, base, base + 1)
+
+    def __len__(self) -> int:
+        return int(self.z.shape[0])
+
+    @property
+    def R(self) -> np.ndarray:
+        return np.diag(self.r_var)
+
+    def h(self, states: np.ndarray) -> np.ndarray:
+        """Predicted measurements for states ``(S, n)`` (or ``(n,)``) -> ``(S, m)`` / ``(m,)``."""
+        x = np.atleast_2d(states)
+        a = x[:, self.idx_a]
+        b = x[:, self.idx_b]
+        lam = self.lam
+        out = (1.0 - lam) * a + lam * b
+        if self.is_spacing.any():
+            sp = self.is_spacing
+            ra = np.maximum(a[:, sp], self.rho_floor)
+            rb = np.maximum(b[:, sp], self.rho_floor)
+            out[:, sp] = (1.0 - lam[sp]) / ra + lam[sp] / rb
+        return out if np.ndim(states) == 2 else out[0]
+
+
+class _RobustSqrt:
+    """Upper Cholesky factor for filterpy's sigma points, repairing non-PD input."""
+
+    def __init__(self, min_eigenvalue: float) -> None:
+        self.min_eigenvalue = min_eigenvalue
+        self.repaired: Optional[np.ndarray] = None   # last repaired matrix, if any
+        self.n_repairs = 0
+
+    def __call__(self, a: np.ndarray) -> np.ndarray:
+        self.repaired = None
+        u = _cholesky_upper(a)
+        if u is not None:
+            return u
+        self.n_repairs += 1
+        scale = max(1e-300, float(np.max(np.abs(np.diag(a)))))
+        # cheap first: rounding-level indefiniteness goes away with a tiny jitter
+        jittered = 0.5 * (a + a.T) + np.eye(a.shape[0]) * (1e-9 * scale)
+        u = _cholesky_upper(jittered)
+        if u is not None:
+            self.repaired = jittered
+            return u
+        fixed = repair_covariance(a, self.min_eigenvalue * scale)
+        self.repaired = fixed
+        return scipy.linalg.cholesky(fixed, lower=False, check_finite=False)
+
+
+def _cholesky_upper(a: np.ndarray) -> Optional[np.ndarray]:
+    """Upper Cholesky factor U (U^T U = a), as scipy.linalg.cholesky(lower=False)
+    returns it to filterpy, via LAPACK potrf directly (less overhead); None if
+    ``a`` is not positive definite or not finite."""
+    if not np.isfinite(a).all():
+        return None
+    c, info = _potrf(a, lower=0, clean=1, overwrite_a=0)
+    return c if info == 0 else None
+
+
+def repair_covariance(p: np.ndarray, min_eigenvalue: float) -> np.ndarray:
+    """Nearest symmetric matrix with eigenvalues >= min_eigenvalue (NaN -> 0)."""
+    p = np.nan_to_num(0.5 * (p + p.T))
+    w, vecs = np.linalg.eigh(p)
+    w = np.maximum(w, min_eigenvalue)
+    out = (vecs * w) @ vecs.T
+    return 0.5 * (out + out.T)
+
+
+class _StackedSigmaPoints(MerweScaledSigmaPoints):
+    """filterpy's Merwe scaled sigma points, filled in two numpy calls (same values:
+    row 0 = x, rows 1..n = x + U[k], rows n+1..2n = x - U[k])."""
+
+    def sigma_points(self, x, P):
+        x = np.asarray(x, dtype=float)
+        n = self.n
+        lambda_ = self.alpha ** 2 * (n + self.kappa) - n
+        U = self.sqrt((lambda_ + n) * P)
+        out = np.empty((2 * n + 1, n))
+        out[0] = x
+        np.add(x, U, out=out[1:n + 1])
+        np.subtract(x, U, out=out[n + 1:])
+        return out
+
+
+def _fast_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, residual_fn=None):
+    """filterpy's unscented_transform (default mean/residual), computed without the
+    dense ``diag(Wc)`` product: ``x = Wm sigmas``, ``P = sum_k Wc_k y_k y_k^T + noise``.
+
+    For large state sets, with Merwe weights (``Wc[1:]`` all equal) the sum is one
+    symmetric rank-k update (BLAS syrk, half the flops of a general product)
+    plus the centre term."""
+    x = Wm @ sigmas
+    y = sigmas - x[None, :]
+    n = sigmas.shape[1]
+    if n >= 32 and Wc[1] == Wc[-1] and np.all(Wc[1:] == Wc[1]):
+        c = _blas.dsyrk(float(Wc[1]), y[1:], trans=1, lower=0)
+        P = np.triu(c)
+        P += np.triu(c, 1).T
+        if Wc[0] != 0.0:
+            P += Wc[0] * np.outer(y[0], y[0])
+    else:
+        P = (y.T * Wc) @ y
+    if noise_cov is not None:
+        P += noise_cov
+    return x, P
+
+
+class _TrafficFilter(UnscentedKalmanFilter):
+    """filterpy UKF with batched sigma-point propagation and physical bounds."""
+
+    def __init__(self, *, fx_batch, vectorised: bool, bound, sqrt_fn: _RobustSqrt, **kw):
+        super().__init__(**kw)
+        self._fx_batch = fx_batch
+        self._vectorised = vectorised
+        self._bound = bound
+        self._sqrt_fn = sqrt_fn
+
+    # --- sigma points, with write-back of a repaired covariance
+    def _sigma_points(self, x, P):
+        sig = self.points_fn.sigma_points(x, P)
+        if self._sqrt_fn.repaired is not None:
+            scale = self.points_fn.alpha ** 2 * (self._dim_x + self.points_fn.kappa)
+            self.P = self._sqrt_fn.repaired / scale
+            self._sqrt_fn.repaired = None
+        return sig
+
+    def compute_process_sigmas(self, dt, fx=None, **fx_args):
+        sigmas = self._sigma_points(self.x, self.P)
+        if self._vectorised:
+            self.sigmas_f = self._fx_batch(sigmas, dt, **fx_args)
+        else:
+            fx = self.fx if fx is None else fx
+            for i, s in enumerate(sigmas):          # filterpy's reference loop
+                self.sigmas_f[i] = fx(s, dt, **fx_args)
+
+    def cross_variance(self, x, z, sigmas_f, sigmas_h):
+        if not self._vectorised:
+            return super().cross_variance(x, z, sigmas_f, sigmas_h)
+        return ((sigmas_f - x[None, :]).T * self.Wc) @ (sigmas_h - z[None, :])
+
+    def predict(self, dt=None, UT=None, fx=None, **fx_args):
+        """filterpy's predict, with the prior clipped to bounds before the sigma
+        points are redrawn from it."""
+        dt = self._dt if dt is None else dt
+        self.compute_process_sigmas(dt, fx, **fx_args)
+        self.finish_predict(UT)
+
+    def finish_predict(self, UT=None):
+        """Second half of predict once ``sigmas_f`` holds the propagated sigma points
+        (lets :class:`TrafficUKF` propagate several filters' points in one call)."""
+        UT = (_fast_unscented_transform if self._vectorised else unscented_transform) if UT is None else UT
+        self.x, self.P = UT(self.sigmas_f, self.Wm, self.Wc, self.Q, self.x_mean, self.residual_x)
+        self._bound(self)
+        self.sigmas_f = self._sigma_points(self.x, self.P)
+        self.x_prior = np.copy(self.x)
+        self.P_prior = np.copy(self.P)
+
+    def update(self, z, R=None, UT=None, hx=None, **hx_args):
+        """filterpy's update; in vectorised mode ``hx`` is applied to all sigma points
+        at once. Posterior clipped to bounds."""
+        if z is None or not self._vectorised:
+            super().update(z, R=R, UT=UT, hx=hx, **hx_args)
+        else:
+            hx = self.hx if hx is None else hx
+            R = self.R if R is None else R
+            self.sigmas_h = np.atleast_2d(hx(self.sigmas_f, **hx_args))
+            zp, self.S = _fast_unscented_transform(self.sigmas_h, self.Wm, self.Wc, R)
+            self.SI = self.inv(self.S)
+            Pxz = self.cross_variance(self.x, zp, self.sigmas_f, self.sigmas_h)
+            self.K = Pxz @ self.SI
+            self.y = self.residual_z(z, zp)
+            self.x = self.state_add(self.x, self.K @ self.y)
+            self.P = self.P - self.K @ self.S @ self.K.T
+            self.z = np.array(z, copy=True)
+            self._log_likelihood = None
+            self._likelihood = None
+            self._mahalanobis = None
+        self._bound(self)
+        self.x_post = self.x.copy()
+        self.P_post = self.P.copy()
+
+
+def _lane_slice(value, lanes: Sequence[int]):
+    """Per-lane boundary value (scalar or (n_lanes,)) restricted to ``lanes``."""
+    if value is None or np.ndim(value) == 0:
+        return value
+    return np.asarray(value, float)[list(lanes)]
+
+
+class TrafficUKF:
+    """UKF over all cells of all lanes with the modified PW model as process model.
+
+    Parameters
+    ----------
+    n_lanes, n_cells: grid size (2 x 57 for the default scenario).
+    cell_params: cell-model parameters (process model and bounds).
+    ukf_params: noise and sigma-point settings (:class:`UKFParams`).
+    origin_m: position [m] of the upstream edge of cell 0.
+    vectorised: batched sigma-point propagation (default) or filterpy's loops.
+    lane_blocks: one filterpy UKF per lane (default) instead of one over all
+        lanes. This is exact for this model, not an approximation: the process
+        model couples lanes only through rho_LC, which is a known input (not a
+        state), every measurement concerns one lane, and Q, R and the initial P
+        are diagonal, so the true cross-lane covariance is zero at all times. A
+        joint filter keeps it zero only approximately (the nonlinear mean shift of
+        one lane's sigma points leaks into spurious cross terms) and costs ~4x
+        more (n = 228 states, 457 sigma points, vs 2 x (114 states, 229 sigma
+        points)). ``lane_blocks=False`` is the single joint filter.
+    rho_init, v_init: initial mean (default: 0.02 veh/m at v0, i.e. light free flow).
+    """
+
+    def __init__(self, n_lanes: int, n_cells: int, cell_params: CellModelParams = CellModelParams(),
+                 ukf_params: UKFParams = UKFParams(), *, origin_m: float = 0.0,
+                 vectorised: bool = True, lane_blocks: bool = True,
+                 rho_init=None, v_init=None) -> None:
+        if n_lanes < 1 or n_cells < 2:
+            raise ValueError("need at least one lane and two cells")
+        self.n_lanes = int(n_lanes)
+        self.n_cells = int(n_cells)
+        self.cell_params = cell_params
+        self.params = ukf_params
+        self.origin_m = float(origin_m)
+        self.vectorised = bool(vectorised)
+        self.lane_blocks = bool(lane_blocks)
+        self.n_state = 2 * self.n_lanes * self.n_cells
+        self.blocks: Tuple[Tuple[int, ...], ...] = (
+            tuple((lane,) for lane in range(self.n_lanes)) if lane_blocks
+            else (tuple(range(self.n_lanes)),))
+        self._sqrt = _RobustSqrt(ukf_params.min_eigenvalue)
+        self._filters = [self._make_filter(lanes) for lanes in self.blocks]
+        # global state index of each block entry ([rho(lanes), v(lanes)] layout)
+        self._gidx = []
+        n_half = self.n_lanes * self.n_cells
+        cells = np.arange(self.n_cells)
+        for lanes in self.blocks:
+            r = np.concatenate([lane * self.n_cells + cells for lane in lanes])
+            self._gidx.append(np.concatenate((r, r + n_half)))
+        self.last_measurements: Optional[MeasurementSet] = None
+        self.reset(rho_init, v_init)
+
+    def _make_filter(self, lanes: Tuple[int, ...]) -> "_TrafficFilter":
+        p = self.params
+        n = 2 * len(lanes) * self.n_cells
+        points_cls = _StackedSigmaPoints if self.vectorised else MerweScaledSigmaPoints
+        points = points_cls(n, alpha=p.alpha, beta=self._beta(n), kappa=p.kappa,
+                            sqrt_method=self._sqrt)
+        n_half = n // 2
+        lo = np.zeros(n)
+        hi = np.concatenate((np.full(n_half, self.cell_params.rho_jam_veh_per_m),
+                             np.full(n_half, self.cell_params.v0_mps)))
+        shape = (len(lanes), self.n_cells)
+
+        def bound(f):
+            x = np.clip(f.x, lo, hi)
+            if not np.isfinite(x.sum()):
+                x = np.clip(np.nan_to_num(x, nan=0.0), lo, hi)
+            f.x = x
+            P = f.P
+            f.P = 0.5 * (P + P.T)
+
+        def fx_batch(sigmas, dt, **kw):
+            s = sigmas.shape[0]
+            rho = sigmas[:, :n_half].reshape((s,) + shape)
+            v = sigmas[:, n_half:].reshape((s,) + shape)
+            rho, v = cm.step(rho, v, dt, self.cell_params, **kw)
+            return np.concatenate((rho.reshape(s, n_half), v.reshape(s, n_half)), axis=1)
+
+        def fx_single(x, dt, **kw):
+            return fx_batch(x[None, :], dt, **kw)[0]
+
+        return _TrafficFilter(fx_batch=fx_batch, vectorised=self.vectorised, bound=bound,
+                              sqrt_fn=self._sqrt, dim_x=n, dim_z=1, dt=0.5, hx=None,
+                              fx=fx_single, points=points)
+
+    def _beta(self, n: int) -> float:
+        """beta of the scaled transform; None -> the value giving Wc0 = 0."""
+        p = self.params
+        if p.beta is not None:
+            return float(p.beta)
+        lam = p.alpha ** 2 * (n + p.kappa) - n
+        return p.alpha ** 2 - 1.0 - lam / (n + lam)
+
+    # ------------------------------------------------------------------ state access
+    @property
+    def filters(self) -> Tuple[UnscentedKalmanFilter, ...]:
+        """The underlying filterpy filters, one per lane block (see ``blocks``)."""
+        return tuple(self._filters)
+
+    @property
+    def x(self) -> np.ndarray:
+        """Mean, ``[rho (lanes x cells), v (lanes x cells)]``, length 2 L C."""
+        out = np.empty(self.n_state)
+        for f, g in zip(self._filters, self._gidx):
+            out[g] = f.x
+        return out
+
+    @property
+    def P(self) -> np.ndarray:
+        """Covariance in the layout of :attr:`x` (zero between lane blocks)."""
+        out = np.zeros((self.n_state, self.n_state))
+        for f, g in zip(self._filters, self._gidx):
+            out[np.ix_(g, g)] = f.P
+        return out
+
+    def _diag(self) -> np.ndarray:
+        out = np.empty(self.n_state)
+        for f, g in zip(self._filters, self._gidx):
+            out[g] = np.diag(f.P)
+        return out
+
+    def _split(self, vec: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        n_half = self.n_state // 2
+        shape = (self.n_lanes, self.n_cells)
+        return vec[:n_half].reshape(shape), vec[n_half:].reshape(shape)
+
+    @property
+    def rho(self) -> np.ndarray:
+        """Density estimate [veh/m], (n_lanes, n_cells)."""
+        return self._split(self.x)[0]
+
+    @property
+    def v(self) -> np.ndarray:
+        """Speed estimate [m/s], (n_lanes, n_cells)."""
+        return self._split(self.x)[1]
+
+    @property
+    def rho_var(self) -> np.ndarray:
+        """Density variance [(veh/m)^2], (n_lanes, n_cells)."""
+        return self._split(self._diag())[0]
+
+    @property
+    def v_var(self) -> np.ndarray:
+        """Speed variance [(m/s)^2], (n_lanes, n_cells)."""
+        return self._split(self._diag())[1]
+
+    @property
+    def covariance_repairs(self) -> int:
+        """How many times a P had to be repaired (not positive definite)."""
+        return self._sqrt.n_repairs
+
+    def reset(self, rho_init=None, v_init=None, P=None) -> None:
+        """Set the mean (arrays (n_lanes, n_cells) or scalars) and the covariance
+        (full matrix in the layout of :attr:`x`; blocks are taken from it)."""
+        shape = (self.n_lanes, self.n_cells)
+        rho0 = np.broadcast_to(np.asarray(0.02 if rho_init is None else rho_init, float), shape)
+        v0 = np.broadcast_to(np.asarray(self.cell_params.v0_mps if v_init is None else v_init, float), shape)
+        x = np.concatenate((rho0.ravel(), v0.ravel())).astype(float)
+        n_half = self.n_state // 2
+        if P is None:
+            p = self.params
+            P = np.diag(np.concatenate((np.full(n_half, p.p0_density_std ** 2),
+                                        np.full(n_half, p.p0_speed_std ** 2))))
+        P = np.asarray(P, dtype=float)
+        for f, g in zip(self._filters, self._gidx):
+            f.x = x[g].copy()
+            f.P = P[np.ix_(g, g)].copy()
+            f._bound(f)
+            f.x_prior, f.P_prior = f.x.copy(), f.P.copy()
+            f.x_post, f.P_post = f.x.copy(), f.P.copy()
+
+    def process_noise(self, dt_s: float, n_lanes_block: Optional[int] = None) -> np.ndarray:
+        """Q for a step of dt_s: diag(q_density, q_speed) * dt (for a block of lanes)."""
+        n_half = (self.n_lanes if n_lanes_block is None else n_lanes_block) * self.n_cells
+        p = self.params
+        return np.diag(np.concatenate((np.full(n_half, p.q_density_per_s * dt_s),
+                                       np.full(n_half, p.q_speed_per_s * dt_s))))
+
+    # ------------------------------------------------------------------ filter steps
+    def predict(self, dt_s: float, *, signal: Optional[cm.SignalTiming] = None, t_s: float = 0.0,
+                rho_lc=None, v_lc=None, inflow_rho=None, inflow_v=None, outflow_rho=None) -> None:
+        """Propagate mean and covariance by dt_s with the modified PW model.
+
+        ``signal``/``t_s``: red periods and the current time on the signal's clock;
+        ``rho_lc``/``v_lc``: lane-change density and speed, (n_lanes, n_cells)
+        (default none); boundary values (scalar or per lane) as in
+        :func:`ecolc_model.cell_model.step`.
+        """
+        kw = dict(signal=signal, t_s=t_s, rho_lc=rho_lc, v_lc=v_lc, inflow_rho=inflow_rho,
+                  inflow_v=inflow_v, outflow_rho=outflow_rho)
+        for f, lanes in zip(self._filters, self.blocks):
+            f.Q = self.process_noise(dt_s, len(lanes))
+        if self.vectorised:
+            self._predict_batched(dt_s, kw)
+            return
+        for f, lanes in zip(self._filters, self.blocks):
+            f.predict(dt=dt_s, signal=signal, t_s=t_s,
+                      rho_lc=None if rho_lc is None else np.asarray(rho_lc, float)[list(lanes)],
+                      v_lc=None if v_lc is None else np.asarray(v_lc, float)[list(lanes)],
+                      inflow_rho=_lane_slice(inflow_rho, lanes), inflow_v=_lane_slice(inflow_v, lanes),
+                      outflow_rho=_lane_slice(outflow_rho, lanes))
+
+    def _predict_batched(self, dt_s: float, kw) -> None:
+        """All blocks' sigma points through the cell model in ONE call: the blocks
+        have the same size, so sigma point k of every block is packed into one
+        (n_lanes, n_cells) state (block lanes side by side) - lanes do not interact
+        in the process model, so this is the same as propagating them apart."""
+        C = self.n_cells
+        rho_parts, v_parts = [], []
+        for f, lanes in zip(self._filters, self.blocks):
+            sig = f._sigma_points(f.x, f.P)
+            nb = len(lanes) * C
+            rho_parts.append(sig[:, :nb].reshape(sig.shape[0], len(lanes), C))
+            v_parts.append(sig[:, nb:].reshape(sig.shape[0], len(lanes), C))
+        order = [lane for lanes in self.blocks for lane in lanes]
+        rho = np.concatenate(rho_parts, axis=1) if len(rho_parts) > 1 else rho_parts[0]
+        v = np.concatenate(v_parts, axis=1) if len(v_parts) > 1 else v_parts[0]
+        if order != list(range(self.n_lanes)):
+            raise RuntimeError("lane blocks must cover the lanes in order")
+        rho, v = cm.step(rho, v, dt_s, self.cell_params, **kw)
+        lane0 = 0
+        for f, lanes in zip(self._filters, self.blocks):
+            nl = len(lanes)
+            s = rho.shape[0]
+            f.sigmas_f = np.concatenate((rho[:, lane0:lane0 + nl].reshape(s, nl * C),
+                                         v[:, lane0:lane0 + nl].reshape(s, nl * C)), axis=1)
+            lane0 += nl
+            f.finish_predict()
+
+    def build_measurements(self, reports: Sequence[VehicleReport]) -> MeasurementSet:
+        """Measurement vector, noise and interpolation of eqs. (eqvmeasure), (eqrhomeasure)
+        for this step's reports, indexed into :attr:`x`. Reports outside the grid or
+        with non-finite values contribute nothing (the node validates them first;
+        this is a last guard)."""
+        p = self.params
+        dx = self.cell_params.cell_length_m
+        lo, hi = self.origin_m, self.origin_m + self.n_cells * dx
+        v_max = self.cell_params.v0_mps
+        if len(reports):
+            lane = np.fromiter((r.lane for r in reports), np.int64, len(reports))
+            pos = np.fromiter((r.position_m for r in reports), float, len(reports))
+            spd = np.fromiter((r.speed_mps for r in reports), float, len(reports))
+            has = np.fromiter((r.leader_usable for r in reports), bool, len(reports))
+            gap = np.fromiter((r.gap_m for r in reports), float, len(reports))
+            lspd = np.fromiter((r.leader_speed_mps for r in reports), float, len(reports))
+        else:
+            lane = np.zeros(0, np.int64)
+            pos = spd = gap = lspd = np.zeros(0)
+            has = np.zeros(0, bool)
+        ok = (lane >= 0) & (lane < self.n_lanes) & np.isfinite(pos) & np.isfinite(spd) \
+            & (pos >= lo) & (pos < hi)
+        lane, pos, spd, has, gap, lspd = lane[ok], pos[ok], spd[ok], has[ok] & ok[ok], gap[ok], lspd[ok]
+        # eq. (eqvmeasure): the CVs' own speeds
+        m_lane, m_pos = [lane], [pos]
+        m_z, m_var = [np.clip(spd, 0.0, v_max)], [np.full(lane.shape, p.sigma_speed_mps ** 2)]
+        m_sp = [np.zeros(lane.shape, bool)]
+        spacing = np.where(has, gap + p.vehicle_length_m, np.inf)
+        lead_pos = pos + spacing
+        # ... and the leaders' speeds, unless the leader is a reporting CV
+        if lane.size:
+            same = (lane[:, None] == lane[None, :]) & (np.abs(pos[None, :] - lead_pos[:, None])
+                                                      <= p.leader_dedupe_m)
+            dup = same.any(axis=1)
+        else:
+            dup = np.zeros(0, bool)
+        use_l = has & (lead_pos < hi) & ~dup
+        m_lane.append(lane[use_l]); m_pos.append(lead_pos[use_l])
+        m_z.append(np.minimum(lspd[use_l], v_max))
+        m_var.append(np.full(int(use_l.sum()), p.sigma_speed_mps ** 2))
+        m_sp.append(np.zeros(int(use_l.sum()), bool))
+        # eq. (eqrhomeasure): spacing at the midpoint of the two fronts
+        use_s = has & (spacing <= p.max_spacing_m) & (pos + 0.5 * spacing < hi)
+        y_sp = spacing[use_s]
+        m_lane.append(lane[use_s]); m_pos.append(pos[use_s] + 0.5 * y_sp)
+        m_z.append(y_sp)
+        m_var.append(np.maximum(p.sigma_spacing_min_m, p.sigma_spacing_rel * y_sp) ** 2)
+        m_sp.append(np.ones(y_sp.shape, bool))
+        lanes = np.concatenate(m_lane)
+        j, lam = interp_weights(np.concatenate(m_pos), self.origin_m, dx, self.n_cells,
+                                p.cell_value_offset)
+        return MeasurementSet.create(np.concatenate(m_z), np.concatenate(m_var), lanes, j, lam,
+                                     np.concatenate(m_sp), 1.0 / p.max_spacing_m,
+                                     range(self.n_lanes), self.n_cells)
+
+    def update(self, reports: Sequence[VehicleReport]) -> int:
+        """Correct the state with this step's V2V reports; returns the number of
+        scalar measurements used (0: nothing to correct, the prior is kept)."""
+        meas = self.build_measurements(reports)
+        self.last_measurements = meas
+        for f, lanes in zip(self._filters, self.blocks):
+            mb = meas if len(self.blocks) == 1 else meas.for_lanes(lanes, self.n_cells)
+            if len(mb) == 0:
+                f.update(None)
+                continue
+            hx = mb.h if self.vectorised else (lambda x, mb=mb: mb.h(x[None, :])[0])
+            f.update(mb.z, R=mb.R, hx=hx)
+        return len(meas)
+
+    def step(self, dt_s: float, reports: Sequence[VehicleReport], **predict_kw) -> int:
+        """predict(dt_s, **predict_kw) followed by update(reports)."""
+        self.predict(dt_s, **predict_kw)
+        return self.update(reports)
+
+
+__all__ = ("UKFParams", "MeasurementSet", "TrafficUKF", "repair_covariance")

@@ -1,0 +1,190 @@
+"""``ecolc_predictor`` node: 10 s traffic prediction with lane changes for the controller.
+
+Subscribes ``/traffic/estimate``, ``/ego/state``, ``/spat`` and ``/v2v``; every
+prediction period (1 s of ROS time, DESIGN §3) publishes ``/traffic/prediction``
+(``ecolc_msgs/TrafficPrediction``): predicted cell states, predicted lane changes,
+and the preceding-vehicle trajectory with sigma, in which a predicted cut-in
+between the CAV and its leader replaces the leader from its predicted time on.
+
+A cycle runs when an estimate arrives whose stamp is at least one period after the
+last prediction (deterministic in lockstep). The prediction's stamp is the
+estimate's. Parameter ``lane_change_model`` false gives the paper's baseline
+(standard PW, no lane changes). Malformed estimates (wrong array sizes, NaN) are
+dropped and counted on ``/diagnostics``; V2V reports are validated as in the
+estimator.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+
+from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
+from ecolc_common.qos import DATA_QOS
+from ecolc_common.spat_conv import spat_intervals
+from ecolc_common.timeconv import to_seconds, to_time_msg
+from ecolc_model import cell_model as cm
+from ecolc_model.params import CellModelParams, LaneChangeParams
+from ecolc_model.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_msgs.msg import (EgoState, LaneChangeEvent, PrecedingTrajectory, SPaT, TrafficPrediction,
+                            TrafficState, V2VArray)
+from ecolc_predictor.prediction import EgoInfo, PredictorSettings, TrafficPredictorCore
+
+CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s", "c0_sq_m2_per_s2",
+               "epsilon_veh_per_m", "red_light_cells")
+LC_PARAMS = ("threshold", "reaction_time_s", "decel_mps2", "vehicle_length_m", "min_gap_m", "horizon_s",
+             "leader_range_m")
+
+
+def _declare(node: Node, prefix: str, cls, names) -> dict:
+    fields = cls.__dataclass_fields__
+    return {n: node.declare_parameter(f"{prefix}.{n}", fields[n].default).value for n in names}
+
+
+def _received(r, stamp_s=None) -> ReceivedReport:
+    t = to_seconds(r.stamp) if stamp_s is None else stamp_s
+    return ReceivedReport(r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
+                          float(r.accel_mps2), t, bool(r.has_leader), float(r.gap_m), float(r.leader_speed_mps))
+
+
+def prediction_msg(pred, est_msg: TrafficState, lc_enabled: bool) -> TrafficPrediction:
+    msg = TrafficPrediction()
+    msg.header = est_msg.header
+    msg.dt_s = float(pred.times_s[1] - pred.times_s[0]) if len(pred.times_s) > 1 else 1.0
+    msg.n_steps = len(pred.times_s)
+    msg.n_lanes, msg.n_cells = est_msg.n_lanes, est_msg.n_cells
+    msg.cell_length_m, msg.origin_m = est_msg.cell_length_m, est_msg.origin_m
+    msg.density_veh_per_m = pred.rho.ravel().tolist()
+    msg.speed_mps = pred.v.ravel().tolist()
+    msg.lane_changes = [
+        LaneChangeEvent(time_s=float(e.time_s), position_m=float(e.position_m), from_lane=int(e.from_lane),
+                        to_lane=int(e.to_lane), speed_mps=float(e.speed_mps), vehicle_id=str(e.vehicle_id),
+                        in_front_of_ego=bool(f))
+        for e, f in zip(pred.events, pred.in_front_of_ego)]
+    p = pred.preceding
+    if p is not None:
+        msg.preceding = PrecedingTrajectory(
+            time_s=p.time_s.tolist(), position_m=p.position_m.tolist(), speed_mps=p.speed_mps.tolist(),
+            sigma_m=p.sigma_m.tolist(), source=bytes(p.source.astype(np.uint8).tolist()))
+    msg.lane_change_model_enabled = bool(lc_enabled)
+    return msg
+
+
+class PredictorNode(Node):
+    """Thin rclpy adapter around :class:`TrafficPredictorCore`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("ecolc_predictor", **kwargs)
+        self.period_s = float(self.declare_parameter("period_s", 1.0).value)
+        self.lc_enabled = bool(self.declare_parameter("lane_change_model", True).value)
+        settings = PredictorSettings(horizon_s=float(self.declare_parameter("horizon_s", 10.0).value),
+                                     dt_s=float(self.declare_parameter("dt_s", 1.0).value),
+                                     lane_change_model=self.lc_enabled)
+        self.cell = CellModelParams(**_declare(self, "cell", CellModelParams, CELL_PARAMS))
+        self.lc = LaneChangeParams(**_declare(self, "lane_change", LaneChangeParams, LC_PARAMS))
+        self.settings = settings
+        self.core: TrafficPredictorCore | None = None   # built on the first estimate (grid origin)
+        self._origin = None
+        self._filter: ReportFilter | None = None
+        self._ego: EgoState | None = None
+        self._v2v: V2VArray | None = None
+        self._spat = None
+        self._last_t_s: float | None = None
+        self.n_cycles = 0
+
+        group = MutuallyExclusiveCallbackGroup()
+        self.pub = self.create_publisher(TrafficPrediction, "/traffic/prediction", DATA_QOS)
+        self.diagnostics = DiagnosticsReporter(self)
+        self.create_subscription(TrafficState, "/traffic/estimate", self._on_estimate, DATA_QOS, callback_group=group)
+        self.create_subscription(EgoState, "/ego/state", lambda m: setattr(self, "_ego", m), DATA_QOS,
+                                 callback_group=group)
+        self.create_subscription(V2VArray, "/v2v", lambda m: setattr(self, "_v2v", m), DATA_QOS,
+                                 callback_group=group)
+        self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
+        self.get_logger().info(f"predicting {settings.horizon_s} s every {self.period_s} s, "
+                               f"lane-change model {'on' if self.lc_enabled else 'off (standard PW)'}")
+
+    def _on_spat(self, msg: SPaT) -> None:
+        spat = spat_intervals(msg, to_seconds(msg.header.stamp))
+        if spat is None:
+            self.diagnostics.count("spat_rejected")
+            return
+        self._spat = spat
+
+    def _grid_ok(self, msg: TrafficState) -> bool:
+        n = msg.n_lanes * msg.n_cells
+        sizes = {len(msg.density_veh_per_m), len(msg.speed_mps), len(msg.speed_var)}
+        return (msg.n_lanes >= 2 and msg.n_cells >= 2 and sizes == {n}
+                and all(map(math.isfinite, msg.density_veh_per_m)) and all(map(math.isfinite, msg.speed_mps))
+                and abs(msg.cell_length_m - self.cell.cell_length_m) < 1e-9)
+
+    def _on_estimate(self, msg: TrafficState) -> None:
+        t_s = to_seconds(msg.header.stamp)
+        if self._last_t_s is not None and 0.0 <= t_s - self._last_t_s < self.period_s - 1e-6:
+            return
+        if not self._grid_ok(msg):
+            self.diagnostics.count("estimates_rejected_malformed")
+            self.get_logger().warning("dropped a malformed /traffic/estimate", throttle_duration_sec=5.0)
+            self.diagnostics.set_level(WARN, "malformed estimate dropped")
+            self.diagnostics.publish(msg.header.stamp)
+            return
+        if self.core is None or self._origin != msg.origin_m or (self._last_t_s is not None and t_s < self._last_t_s):
+            self._origin = msg.origin_m
+            self.core = TrafficPredictorCore(self.cell, self.lc, self.settings, origin_m=msg.origin_m)
+            self._filter = ReportFilter(ReportLimits(corridor_length_m=msg.origin_m + msg.n_cells * msg.cell_length_m,
+                                                     n_lanes=msg.n_lanes))
+        shape = (msg.n_lanes, msg.n_cells)
+        rho = np.asarray(msg.density_veh_per_m).reshape(shape)
+        v = np.asarray(msg.speed_mps).reshape(shape)
+        v_var = np.asarray(msg.speed_var).reshape(shape)
+        received = []
+        if self._v2v is not None and to_seconds(self._v2v.header.stamp) <= t_s:
+            received = [_received(r) for r in self._v2v.reports]
+        ego_msg = self._ego
+        ego = None
+        if ego_msg is not None and 0.0 <= t_s - to_seconds(ego_msg.header.stamp) <= self.period_s:
+            ego = EgoInfo(ego_msg.vehicle_id, int(ego_msg.lane), float(ego_msg.position_m),
+                          float(ego_msg.speed_mps), bool(ego_msg.has_leader), float(ego_msg.gap_m),
+                          float(ego_msg.leader_speed_mps))
+            received.append(_received(ego_msg, to_seconds(ego_msg.header.stamp)))
+        reports, rejected = self._filter.filter(received, now_s=t_s)
+        for reason, n in rejected.items():
+            self.diagnostics.count(f"reports_dropped_{reason}", n)
+        signal = None
+        if self._spat is not None:
+            cell = cm.stop_line_cell_index(self._spat.stop_line_m, msg.origin_m, msg.cell_length_m)
+            signal = cm.SignalTiming(cell, self._spat.red_intervals())
+        pred = self.core.predict(t_s, rho, v, v_var, reports=reports, ego=ego, signal=signal)
+        self._last_t_s = t_s
+        self.n_cycles += 1
+        self.pub.publish(prediction_msg(pred, msg, self.lc_enabled))
+        self.diagnostics.set("cycles", self.n_cycles)
+        self.diagnostics.set("lane_changes_predicted_last_cycle", len(pred.events))
+        self.diagnostics.set("cut_ins_predicted_last_cycle", sum(pred.in_front_of_ego))
+        if ego is None:
+            self.diagnostics.set_level(WARN, "no recent /ego/state: no preceding-vehicle trajectory")
+        else:
+            self.diagnostics.set_level(OK, "predicting")
+        self.diagnostics.publish(to_time_msg(t_s))
+
+
+def main(args=None) -> int:
+    """Executable: ``ros2 run ecolc_predictor predictor --ros-args -p use_sim_time:=true``."""
+    rclpy.init(args=args)
+    node = PredictorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

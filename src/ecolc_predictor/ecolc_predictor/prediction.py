@@ -1,0 +1,188 @@
+"""Traffic prediction for the controller (no rclpy): cell states, lane changes, and
+the trajectory of the vehicle the CAV will follow.
+
+One call of :meth:`TrafficPredictorCore.predict` (every 1 s, DESIGN §3):
+
+1. cell states over the horizon (10 s, 1 s steps) with the modified PW model and
+   the lane-change model (:class:`ecolc_model.lane_change.LaneChangePredictor`,
+   eqs. eqmodifyrho, eqmodifyv, eqbenefit, eqsafespeed, rhoLCestimation); with the
+   lane-change model off, the standard PW model (rho_LC = 0), the paper's baseline;
+2. the predicted lane changes, each flagged when it lands in the CAV's lane between
+   the CAV and its leader ("in front of ego");
+3. the preceding-vehicle trajectory: the leader measured by the CAV's sensor, moved
+   with the predicted cell speeds of its lane; from the time of the first predicted
+   cut-in on, the cut-in vehicle replaces it (this is how the LC prediction reaches
+   the controller). Position sigma grows with the estimate's speed variance:
+   ``sigma(t_k)^2 = sigma0^2 + sum_i dt^2 var_v(x_i)``, ``var_v`` the UKF speed
+   variance of the cell the vehicle is in (at the estimate's time; the rollout does
+   not propagate covariance); a cut-in starts with the cell-position uncertainty
+   ``dx / sqrt(12)`` on top.
+
+The CAV itself never changes lanes in the model (``frozen_ids``), and its future
+position, needed to tell "in front of ego", is taken at constant speed.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ecolc_model import cell_model as cm
+from ecolc_model.grid import interp_field
+from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor
+from ecolc_model.params import CellModelParams, LaneChangeParams
+from ecolc_model.reports import VehicleReport
+
+SOURCE_NONE, SOURCE_MEASURED_LEADER, SOURCE_PREDICTED_CUT_IN = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class EgoInfo:
+    """The CAV at the estimate's time (front bumper position, its sensor's leader)."""
+    vehicle_id: str
+    lane: int
+    position_m: float
+    speed_mps: float
+    has_leader: bool
+    gap_m: float
+    leader_speed_mps: float
+
+
+@dataclass(frozen=True)
+class PredictorSettings:
+    """Horizon and trajectory settings (paper: 10 s horizon at 1 s, LC 4-6 s ahead)."""
+    horizon_s: float = 10.0
+    dt_s: float = 1.0
+    lane_change_model: bool = True
+    vehicle_length_m: float = 5.0
+    leader_sigma0_m: float = 0.5          # ego sensor's gap accuracy
+    integration_substep_s: float = 0.25   # to move the preceding vehicle along cell speeds
+
+
+@dataclass
+class PrecedingPrediction:
+    """Trajectory samples at ``t0, t0+dt, ..., t0+K dt`` (K+1 samples)."""
+    time_s: np.ndarray
+    position_m: np.ndarray    # rear bumper (where the CAV's gap ends) [m]
+    speed_mps: np.ndarray
+    sigma_m: np.ndarray
+    source: np.ndarray        # SOURCE_* per sample
+
+
+@dataclass
+class Prediction:
+    t0_s: float
+    times_s: np.ndarray             # (K,)
+    rho: np.ndarray                 # (K, lanes, cells)
+    v: np.ndarray
+    events: list = field(default_factory=list)          # LaneChangeEvent
+    in_front_of_ego: list = field(default_factory=list)  # bool per event
+    preceding: Optional[PrecedingPrediction] = None
+
+
+class TrafficPredictorCore:
+    """Stateful predictor (the LC model keeps each vehicle's benefit memory between calls)."""
+
+    def __init__(self, cell_params: CellModelParams = CellModelParams(),
+                 lc_params: LaneChangeParams = LaneChangeParams(),
+                 settings: PredictorSettings = PredictorSettings(), origin_m: float = 0.0):
+        self.cell_params = cell_params
+        self.lc_params = lc_params
+        self.settings = settings
+        self.origin_m = origin_m
+        self._lc = LaneChangePredictor(cell_params, lc_params, origin_m)
+
+    def reset(self) -> None:
+        self._lc.reset()
+
+    def predict(self, t0_s: float, rho: np.ndarray, v: np.ndarray, v_var: np.ndarray, *,
+                reports: Sequence[VehicleReport] = (), ego: Optional[EgoInfo] = None,
+                signal: Optional[cm.SignalTiming] = None) -> Prediction:
+        s = self.settings
+        frozen = (ego.vehicle_id,) if ego is not None and ego.vehicle_id else ()
+        if s.lane_change_model:
+            out = self._lc.predict(rho, v, t0_s, reports=reports, signal=signal, frozen_ids=frozen,
+                                   horizon_s=s.horizon_s, dt_s=s.dt_s)
+            times, rho_k, v_k, events = out.times_s, out.rho, out.v, list(out.events)
+        else:
+            out = cm.rollout(rho, v, self.cell_params, horizon_s=s.horizon_s, dt_s=s.dt_s,
+                             t0_s=t0_s, signal=signal)
+            times, rho_k, v_k, events = out.times_s, out.rho, out.v, []
+        pred = Prediction(t0_s, times, rho_k, v_k, events)
+        if ego is not None:
+            v0 = np.clip(v, 0.0, self.cell_params.v0_mps)
+            pred.preceding, pred.in_front_of_ego = self._preceding(t0_s, v0, v_k, v_var, ego, events)
+        else:
+            pred.in_front_of_ego = [False] * len(events)
+        return pred
+
+    # -- preceding vehicle ------------------------------------------------------------
+    def _speed_at(self, v_field: np.ndarray, lane: int, x_m: float) -> float:
+        return float(interp_field(v_field, np.array([lane]), np.array([x_m]), self.origin_m,
+                                  self.cell_params.cell_length_m)[0])
+
+    def _move(self, lane: int, x_m: float, fields: list, t_from: float, t_to: float, t0_s: float,
+              var_field: np.ndarray) -> tuple[float, float, float]:
+        """Move a vehicle from ``t_from`` to ``t_to`` with the speed field of each step.
+
+        Returns (position [m], speed at ``t_to`` [m/s], sum of h * sigma_v [m])."""
+        s = self.settings
+        t, x, spread_m = t_from, x_m, 0.0
+        while t < t_to - 1e-9:
+            h = min(s.integration_substep_s, t_to - t)
+            k = min(int((t - t0_s) / s.dt_s + 1e-9), len(fields) - 1)
+            x += self._speed_at(fields[k], lane, x) * h
+            spread_m += h * math.sqrt(max(self._speed_at(var_field, lane, x), 0.0))
+            t += h
+        k = min(int((t_to - t0_s) / s.dt_s + 1e-9), len(fields) - 1)
+        return x, self._speed_at(fields[k], lane, x), spread_m
+
+    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoInfo, events):
+        s = self.settings
+        n = len(v_k)
+        times = t0_s + s.dt_s * np.arange(n + 1)
+        # speed field in force during step k (k = 0: the estimate itself)
+        fields = [v_now] + [v_k[k] for k in range(n - 1)]
+        pos = np.full(n + 1, np.nan)
+        spd = np.full(n + 1, np.nan)
+        sig = np.full(n + 1, np.nan)
+        src = np.full(n + 1, SOURCE_NONE, dtype=np.uint8)
+        leader_ok = (ego.has_leader and math.isfinite(ego.gap_m) and math.isfinite(ego.leader_speed_mps))
+        if leader_ok:
+            x = ego.position_m + ego.gap_m          # leader's rear bumper
+            pos[0], spd[0], sig[0], src[0] = x, ego.leader_speed_mps, s.leader_sigma0_m, SOURCE_MEASURED_LEADER
+            sigma0_sq, spread = s.leader_sigma0_m ** 2, 0.0
+            for k in range(1, n + 1):
+                x, speed, d_spread = self._move(ego.lane, x, fields, times[k - 1], times[k], t0_s, v_var)
+                spread += d_spread
+                pos[k], spd[k], src[k] = x, speed, SOURCE_MEASURED_LEADER
+                sig[k] = math.sqrt(sigma0_sq + spread ** 2)
+        in_front = []
+        cut_in: Optional[tuple[int, LaneChangeEvent]] = None
+        for ev in events:
+            flag = False
+            if ev.to_lane == ego.lane and ev.vehicle_id != ego.vehicle_id:
+                ego_x = ego.position_m + ego.speed_mps * (ev.time_s - t0_s)
+                k_ev = int(round((ev.time_s - t0_s) / s.dt_s))
+                leader_x = pos[min(k_ev, n)] if leader_ok else math.inf
+                rear = ev.position_m - s.vehicle_length_m
+                flag = ego_x < rear and ev.position_m < leader_x + s.vehicle_length_m
+            in_front.append(flag)
+            if flag and (cut_in is None or ev.time_s < cut_in[1].time_s):
+                cut_in = (int(round((ev.time_s - t0_s) / s.dt_s)), ev)
+        if cut_in is not None:
+            k_ev, ev = cut_in
+            k_ev = min(max(k_ev, 0), n)
+            x = ev.position_m - s.vehicle_length_m
+            sigma0_sq, spread = s.leader_sigma0_m ** 2 + self.cell_params.cell_length_m ** 2 / 12.0, 0.0
+            pos[k_ev], spd[k_ev], sig[k_ev], src[k_ev] = x, ev.speed_mps, math.sqrt(sigma0_sq), SOURCE_PREDICTED_CUT_IN
+            for k in range(k_ev + 1, n + 1):
+                x, speed, d_spread = self._move(ev.to_lane, x, fields, times[k - 1], times[k], t0_s, v_var)
+                spread += d_spread
+                pos[k], spd[k], src[k] = x, speed, SOURCE_PREDICTED_CUT_IN
+                sig[k] = math.sqrt(sigma0_sq + spread ** 2)
+        if not leader_ok and cut_in is None:
+            return None, in_front
+        return PrecedingPrediction(times, pos, spd, sig, src), in_front

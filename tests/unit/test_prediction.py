@@ -1,0 +1,84 @@
+"""Predictor core: baseline equals standard PW, leader trajectory, cut-in replacement."""
+import math
+
+import numpy as np
+import pytest
+
+from ecolc_model import cell_model as cm
+from ecolc_model.params import CellModelParams, LaneChangeParams
+from ecolc_model.reports import VehicleReport
+from ecolc_predictor.prediction import (SOURCE_MEASURED_LEADER, SOURCE_PREDICTED_CUT_IN, EgoInfo,
+                                        PredictorSettings, TrafficPredictorCore)
+
+CELL = CellModelParams()
+N_CELLS = 57
+
+
+def uniform(rho_veh_per_m, v_mps, n_lanes=2):
+    return (np.full((n_lanes, N_CELLS), rho_veh_per_m), np.full((n_lanes, N_CELLS), v_mps))
+
+
+def test_baseline_is_exactly_the_standard_pw_rollout():
+    rho, v = uniform(0.03, 12.0)
+    rho[0, 20:30] = 0.08
+    core = TrafficPredictorCore(settings=PredictorSettings(lane_change_model=False))
+    pred = core.predict(5.0, rho, v, np.full_like(v, 1.0))
+    ref = cm.rollout(rho, v, CELL, horizon_s=10.0, dt_s=1.0, t0_s=5.0)
+    np.testing.assert_array_equal(pred.rho, ref.rho)
+    np.testing.assert_array_equal(pred.v, ref.v)
+    assert pred.events == [] and pred.preceding is None
+    np.testing.assert_allclose(pred.times_s, 5.0 + np.arange(1, 11))
+
+
+def test_measured_leader_moves_with_cell_speeds_and_sigma_grows():
+    rho, v = uniform(0.01, 10.0)          # free flow below critical density: stays at 10 m/s?
+    v[:] = 10.0
+    ego = EgoInfo("cav", 1, 200.0, 10.0, True, 30.0, 10.0)
+    core = TrafficPredictorCore(settings=PredictorSettings(lane_change_model=False))
+    var = np.full_like(v, 0.25)           # sigma_v = 0.5 m/s
+    pred = core.predict(0.0, rho, v, var, ego=ego)
+    p = pred.preceding
+    assert p.position_m[0] == pytest.approx(230.0)
+    assert np.all(p.source == SOURCE_MEASURED_LEADER)
+    # speeds relax towards v0 = 15 m/s, so the leader goes at least 10 m/s, at most 15
+    steps = np.diff(p.position_m)
+    assert np.all(steps >= 10.0 - 1e-6) and np.all(steps <= 15.0 + 1e-6)
+    assert np.all(np.diff(p.sigma_m) > 0)
+    # fully correlated growth: sigma(10 s) ~ sqrt(0.5^2 + (10 * 0.5)^2)
+    assert p.sigma_m[-1] == pytest.approx(math.sqrt(0.25 + 25.0), rel=1e-6)
+
+
+def test_predicted_cut_in_replaces_the_leader_from_its_time_on():
+    """Lane 0 crawls behind a slow vehicle, lane 1 is free: a lane-0 vehicle beside the
+    CAV's gap changes into lane 1, between the CAV and its far leader."""
+    rho, v = uniform(0.0, 15.0)
+    rho[0, 10:16] = 0.07
+    v[0, 10:16] = 3.0
+    v[0, 16:] = 15.0
+    lc = LaneChangeParams(threshold=0.5)
+    core = TrafficPredictorCore(lc_params=lc)
+    reports = [VehicleReport("slow", 0, 240.0, 3.0), VehicleReport("cv0", 0, 228.0, 3.0, True, 7.0, 3.0)]
+    ego = EgoInfo("cav", 1, 150.0, 12.0, True, 140.0, 15.0)
+    pred = core.predict(0.0, rho, v, np.full_like(v, 0.5), ego=ego, reports=reports)
+    assert pred.events, "a lane change towards the free lane is predicted"
+    flagged = [e for e, f in zip(pred.events, pred.in_front_of_ego) if f]
+    assert flagged and all(e.to_lane == 1 and e.from_lane == 0 for e in flagged)
+    p = pred.preceding
+    first = min(e.time_s for e in flagged)
+    k = int(round(first))
+    assert np.all(p.source[:k] == SOURCE_MEASURED_LEADER)
+    assert np.all(p.source[k:] == SOURCE_PREDICTED_CUT_IN)
+    # the cut-in is closer than the measured leader would have been
+    assert p.position_m[k] < 150.0 + 140.0 + 15.0 * k
+    assert p.sigma_m[k] > CELL.cell_length_m / math.sqrt(12.0)
+
+
+def test_a_lane_change_far_behind_the_ego_is_not_in_front():
+    rho, v = uniform(0.0, 15.0)
+    rho[0, 2:6] = 0.07
+    v[0, 2:6] = 3.0
+    core = TrafficPredictorCore(lc_params=LaneChangeParams(threshold=0.5))
+    ego = EgoInfo("cav", 1, 400.0, 12.0, True, 40.0, 12.0)
+    pred = core.predict(0.0, rho, v, np.full_like(v, 0.5), ego=ego)
+    assert not any(pred.in_front_of_ego)
+    assert np.all(pred.preceding.source == SOURCE_MEASURED_LEADER)
