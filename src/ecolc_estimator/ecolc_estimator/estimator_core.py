@@ -92,7 +92,7 @@ class EstimatorCore:
             self.ukf.predict(dt_s, signal=signal, t_s=t_s - dt_s)
         n_meas = self.ukf.update(accepted)   # no measurements: the prior is kept
         self.last_t_s = t_s
-        nonfinite = not (np.all(np.isfinite(self.ukf.filter.x)) and np.all(np.isfinite(self.ukf.filter.P)))
+        nonfinite = not all(np.all(np.isfinite(a)) for a in (self.ukf.rho, self.ukf.v, self.ukf.rho_var, self.ukf.v_var))
         if nonfinite:
             # Never publish or keep a corrupted state: start afresh from the prior.
             self.ukf = self._new_ukf()

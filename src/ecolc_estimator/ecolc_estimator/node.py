@@ -4,10 +4,10 @@ Subscribes ``/v2v``, ``/ego/state`` and ``/spat``; every estimation period (0.5 
 ROS time) publishes ``/traffic/estimate`` (``ecolc_msgs/TrafficState``: density and
 speed per lane and cell with their variances).
 
-Timing: a cycle runs when a ``/v2v`` array arrives whose stamp is at least one
-period after the last cycle (deterministic in lockstep), using that array, the ego
+Timing: a cycle runs when a ``/v2v`` array arrives stamped in a later period
+(``n × period_s`` grid of ROS time) than the last cycle (deterministic in lockstep), using that array, the ego
 state of the same stamp and the latest SPaT. If no ``/v2v`` arrives for
-``1.5 × period_s`` of ROS time, a timer runs predict-only cycles and says so on
+``3 × period_s`` of ROS time, a timer runs predict-only cycles and says so on
 ``/diagnostics`` (level WARN) until reports come back.
 
 Bad input: every report goes through :class:`~ecolc_estimator.report_filter.ReportFilter`;
@@ -24,6 +24,7 @@ from rclpy.node import Node
 
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import DATA_QOS
+from ecolc_common.schedule import is_due
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
@@ -130,10 +131,13 @@ class EstimatorNode(Node):
         t_s = to_seconds(msg.header.stamp)
         self._last_v2v_rx_s = self._now_s()
         last = self._last_cycle_s
-        if last is not None and -RESTART_JUMP_S < t_s - last < self.period_s - 1e-6:
-            if t_s < last:
-                self.diagnostics.count("v2v_arrays_out_of_order")
-            return   # older than, or within one period of, the last cycle: skipped
+        if last is not None and t_s < last - RESTART_JUMP_S:
+            pass     # clock restarted: the core starts the filter afresh
+        elif last is not None and t_s < last:
+            self.diagnostics.count("v2v_arrays_out_of_order")
+            return
+        elif not is_due(t_s, last, self.period_s):
+            return   # within the current period: skipped
         reports = [received_report(r) for r in msg.reports]
         ego = self._ego
         if ego is not None and to_seconds(ego.header.stamp) == t_s:
@@ -145,7 +149,7 @@ class EstimatorNode(Node):
         if now_s <= 0.0:
             return   # sim time not yet received
         last_input = max(self._last_v2v_rx_s, self._last_cycle_s if self._last_cycle_s is not None else -math.inf)
-        if now_s - last_input >= 1.5 * self.period_s:
+        if now_s - last_input >= 3.0 * self.period_s:
             self._run_cycle(now_s, [])   # no /v2v at all: keep predicting, say so
 
     def _run_cycle(self, t_s: float, reports) -> None:

@@ -6,8 +6,8 @@ prediction period (1 s of ROS time, DESIGN §3) publishes ``/traffic/prediction`
 and the preceding-vehicle trajectory with sigma, in which a predicted cut-in
 between the CAV and its leader replaces the leader from its predicted time on.
 
-A cycle runs when an estimate arrives whose stamp is at least one period after the
-last prediction (deterministic in lockstep). The prediction's stamp is the
+A cycle runs on the estimate stamped ``n × period_s`` (the first estimate too), so in
+lockstep the controller knows which prediction to wait for. The prediction's stamp is the
 estimate's. Parameter ``lane_change_model`` false gives the paper's baseline
 (standard PW, no lane changes). Malformed estimates (wrong array sizes, NaN) are
 dropped and counted on ``/diagnostics``; V2V reports are validated as in the
@@ -25,6 +25,7 @@ from rclpy.node import Node
 
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import DATA_QOS
+from ecolc_common.schedule import is_due, on_grid
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_model import cell_model as cm
@@ -124,8 +125,8 @@ class PredictorNode(Node):
 
     def _on_estimate(self, msg: TrafficState) -> None:
         t_s = to_seconds(msg.header.stamp)
-        if self._last_t_s is not None and 0.0 <= t_s - self._last_t_s < self.period_s - 1e-6:
-            return
+        if not (on_grid(t_s, self.period_s) or self._last_t_s is None) or not is_due(t_s, self._last_t_s, self.period_s):
+            return   # predictions run at t = n * period_s (what the controller waits for)
         if not self._grid_ok(msg):
             self.diagnostics.count("estimates_rejected_malformed")
             self.get_logger().warning("dropped a malformed /traffic/estimate", throttle_duration_sec=5.0)
