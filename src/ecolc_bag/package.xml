@@ -8,7 +8,10 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- mcap and mcap-ros2-support come from pip (requirements.lock); no rosdep keys. -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -14,5 +14,12 @@ setup(
     zip_safe=True,
     description="MCAP (rosbag2-compatible) recorder and replay executables of ecolc.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "record = ecolc_bag.recorder_node:main",
+            "replay = ecolc_bag.replay_node:main",
+            "inspect = ecolc_bag.inspect:main",
+            "recover = ecolc_bag.recover:main",
+        ],
+    },
 )
