@@ -14,5 +14,5 @@ setup(
     zip_safe=True,
     description="Energy-optimal MPC controller node of ecolc.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["controller = ecolc_controller.node:main"]},
 )

@@ -51,7 +51,7 @@ def _params(values: dict) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def run_scenario(scenario: str | Path, controller: str, run_dir: Path, *,
+def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
                  record: bool = True, overrides: dict | None = None,
                  node_params: dict | None = None, domain_id: int | None = None,
                  timeout_s: float = 3600.0) -> GraphRun:
@@ -81,8 +81,11 @@ def run_scenario(scenario: str | Path, controller: str, run_dir: Path, *,
             node_class = getattr(importlib.import_module(module_name), class_name)
             params = {"use_sim_time": True, **extra, **node_params.get(class_name, {})}
             graph.add(node_class, parameter_overrides=_params(params))
-        bridge_params = {"scenario": str(scenario), "run_dir": str(run_dir), "cav_mode": cav_mode,
-                         "clock_mode": "lockstep", **node_params.get("SumoBridge", {})}
+        bridge_params = {"scenario": str(scenario) if scenario else "", "run_dir": str(run_dir), "cav_mode": cav_mode,
+                         "clock_mode": "lockstep",
+                         # with the vehicle nodes running, every step also waits for the estimate
+                         "wait_for_estimate": controller in _VEHICLE_NODES,
+                         **node_params.get("SumoBridge", {})}
         if override_items:
             bridge_params["overrides"] = override_items
         if recorder is not None:

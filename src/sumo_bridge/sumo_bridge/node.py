@@ -86,7 +86,8 @@ class SumoBridge(Node):
         self.exit_code = 0
         self.summary: dict | None = None
         self._session: SumoSession | None = None
-        self._awaiting_ns: int | None = None     # stamp of the step whose command we wait for
+        self._awaiting_ns: int | None = None     # stamp of the step whose answers we wait for
+        self._awaiting: set[str] = set()         # what is still missing: "command", "estimate"
         self._wait_started = 0.0
         self._last_accel_mps2: float | None = None
         self._stats = {"commands_received": 0, "commands_rejected": 0, "commands_late": 0,
@@ -133,19 +134,27 @@ class SumoBridge(Node):
         self._stats["commands_received"] += 1
         self._last_accel_mps2 = float(msg.accel_mps2)
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self._awaiting_ns is not None:
-            if stamp_ns == self._awaiting_ns:
-                self._awaiting_ns = None
-                self._advance()
-            elif stamp_ns < self._awaiting_ns:
-                self._stats["commands_late"] += 1
-                self.diagnostics.count("commands_for_older_steps")
+        if self._awaiting_ns is not None and stamp_ns < self._awaiting_ns:
+            self._stats["commands_late"] += 1
+            self.diagnostics.count("commands_for_older_steps")
+        self._answered("command", stamp_ns)
 
     def _on_estimate(self, msg: TrafficState) -> None:
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self._awaiting_ns is not None and stamp_ns == self._awaiting_ns and not self.finished:
+        self._answered("estimate", msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+
+    def _answered(self, kind: str, stamp_ns: int) -> None:
+        """Lockstep: one of the answers for the awaited step arrived; advance when all did."""
+        if self.finished or self._awaiting_ns is None or stamp_ns != self._awaiting_ns:
+            return
+        self._awaiting.discard(kind)
+        if not self._awaiting:
             self._awaiting_ns = None
             self._advance()
+
+    def _await(self, kind: str, t_s: float) -> None:
+        self._awaiting_ns = _ns(t_s)
+        self._awaiting.add(kind)
+        self._wait_started = time.monotonic()
 
     # -- stepping ----------------------------------------------------------------------
     def _tick(self) -> None:
@@ -160,10 +169,12 @@ class SumoBridge(Node):
                 return
             self._stats["lockstep_timeouts"] += 1
             self.diagnostics.count("lockstep_timeouts")
+            missing = " and ".join(sorted(self._awaiting))
             self.get_logger().warning(
-                f"no /ego/accel_cmd for t={self._t_s:.1f} s within {self.lockstep_timeout_s} s: "
-                "holding the last command", throttle_duration_sec=5.0)
+                f"no {missing} for t={self._t_s:.1f} s within {self.lockstep_timeout_s} s: "
+                "advancing (the last command holds)", throttle_duration_sec=5.0)
             self._awaiting_ns = None
+            self._awaiting.clear()
         if self.clock_mode == "realtime":
             now = time.monotonic()
             if now < self._next_wall:
@@ -199,14 +210,13 @@ class SumoBridge(Node):
         self.pub_clock.publish(Clock(clock=stamp))
         if result.spat is not None:
             self.pub_spat.publish(conversions.spat_msg(result.spat, t_s))
+        if self.clock_mode == "lockstep":
+            if result.ego is not None and self.cav_mode == "external":
+                self._await("command", t_s)
+            if self.wait_for_estimate:
+                self._await("estimate", t_s)
         if result.ego is not None:
-            if self.cav_mode == "external" and self.clock_mode == "lockstep":
-                self._awaiting_ns = _ns(t_s)
-                self._wait_started = time.monotonic()
             self.pub_ego.publish(conversions.ego_state_msg(result.ego, self.scenario.controlled_cav.vehicle_id, t_s))
-        if self.wait_for_estimate and self.clock_mode == "lockstep" and self._awaiting_ns is None:
-            self._awaiting_ns = _ns(t_s)
-            self._wait_started = time.monotonic()
         self.pub_v2v.publish(conversions.v2v_array_msg(result.v2v, t_s))
         if self.publish_truth:
             self.pub_truth.publish(conversions.ground_truth_msg(result.truth, t_s))

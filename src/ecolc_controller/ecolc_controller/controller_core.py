@@ -1,0 +1,57 @@
+"""One control step of the CAV (no rclpy): re-plan with the MPC when due, let the
+supervisor pick optimal / hold / fallback.
+
+The node turns its messages into the plain records used here: the CAV's measurement
+(:class:`~ecolc_controller.plan_check.EgoMeasurement`), the predicted preceding
+vehicle (:class:`~ecolc_controller.mpc_types.PrecedingTrajectory`, rear-bumper
+positions as published by the predictor) and the signal plan
+(:class:`~ecolc_controller.mpc_types.SpatInfo`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ecolc_controller.mpc import EcoMpc
+from ecolc_controller.mpc_params import MpcParams
+from ecolc_controller.mpc_types import MpcInput, MpcResult, PrecedingTrajectory, SpatInfo
+from ecolc_controller.supervisor import (ControlDecision, ControlSupervisor, EgoMeasurement, InputAges,
+                                         SupervisorParams)
+
+
+@dataclass
+class ControlStep:
+    decision: ControlDecision
+    result: Optional[MpcResult]     # None when no re-plan happened this step
+
+
+class ControllerCore:
+    """MPC (eq. eqobjective2 s.t. eqcons) + supervisor, one instance per CAV."""
+
+    def __init__(self, mpc_params: MpcParams = MpcParams(),
+                 supervisor_params: SupervisorParams = SupervisorParams()):
+        self.mpc = EcoMpc(mpc_params)
+        self.supervisor = ControlSupervisor(supervisor_params)
+        self.last_applied_mps2 = 0.0
+        self.solve_times_s: list[float] = []
+
+    def step(self, now_s: float, ego: EgoMeasurement, ages: InputAges, *, replan: bool,
+             leader: Optional[PrecedingTrajectory] = None, spat: Optional[SpatInfo] = None) -> ControlStep:
+        """Acceleration for the step starting at ``now_s``.
+
+        With ``replan`` the MPC is solved first (warm-started from the shifted last
+        plan); the supervisor checks the plan against the measured leader and the
+        signal, and falls back to the safe law when it fails or inputs are stale.
+        """
+        result = None
+        if replan and ego.is_finite():
+            inp = MpcInput(time_s=now_s, ego_position_m=ego.position_m, ego_speed_mps=ego.speed_mps,
+                           last_accel_mps2=self.last_applied_mps2, leader=leader, spat=spat)
+            result = self.mpc.solve(inp)
+            self.solve_times_s.append(result.solve_time_s)
+        decision = self.supervisor.decide(now_s, ego, ages, result, spat)
+        if np.isfinite(decision.accel_mps2):
+            self.last_applied_mps2 = float(decision.accel_mps2)
+        return ControlStep(decision, result)

@@ -1,0 +1,157 @@
+"""Parameters of the energy-optimal MPC (paper, "Optimal control"; table ``tableparams``).
+
+Every default is the paper's value where the paper gives one; the rest is our choice
+and says why.  Build variants with ``dataclasses.replace`` or :meth:`MpcParams.from_dict`
+(the ROS adapter passes its YAML parameters there).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from .road_load import RoadLoadParams
+
+__all__ = ["MpcParams"]
+
+_RL = RoadLoadParams()
+
+
+@dataclass(frozen=True)
+class MpcParams:
+    """Horizon, bounds, weights and vehicle of the MPC (eqobjective2, eqcons)."""
+
+    # --- horizon (DESIGN §3: 20 steps of 0.5 s = the 10 s prediction horizon)
+    horizon_steps: int = 20
+    dt_s: float = 0.5
+
+    # --- physical bounds (eqspdbound, eqaccbound; table tableparams)
+    accel_min_mps2: float = -4.5  # a_min = -b
+    accel_max_mps2: float = 2.6  # a_max
+    speed_min_mps: float = 0.0  # v_min
+    speed_max_mps: float = 15.0  # v_max = v0, the free-flow speed / limit
+
+    # --- car following (eqdmax, eqdmin)
+    time_headway_min_s: float = 1.5  # h_min
+    gap_min_m: float = 2.5  # d_min (bumper to bumper)
+    d_max_per_v0_s: float = 5.0  # d_max = 5 * v0 (= 75 m)
+    confidence_beta: float = 1.0  # beta
+    # Our addition: a hard floor ``gap >= gap_floor_m`` to the predicted leader's mean
+    # trajectory.  The slack s2 of eqdmin may relax the headway and uncertainty part of
+    # the minimum spacing, never the bumper-to-bumper minimum gap itself.
+    gap_floor_m: float = 2.5
+
+    # --- objective weights (eqobjective2; table tableparams; text after it)
+    w_accel: float = 3000.0  # w1 on a^2
+    w_jerk: float = 150.0  # w2 on (Delta a)^2
+    # "Weights for slack variables are limited to 5 % of weights on decision
+    # variables": the decision variable is a, so w3 = w4 = 0.05 * w1 = 150.
+    slack_weight_fraction: float = 0.05
+    # Our addition against the finite-horizon artefact of the signed power sum:
+    # sum_k k_m m a_k v_k ~ k_m m (v_N^2 - v_0^2) / (2 dt) rewards ending the horizon
+    # slow, so a pure eqobjective2 sheds kinetic energy every cycle and crawls.  With
+    # this flag the kinetic energy still missing at the horizon end w.r.t. v0,
+    # k_m m (v0^2 - v_N^2) / (2 dt), is added (same units as the sum of powers), which
+    # makes acceleration energy-neutral over a cycle: only resistive losses, comfort
+    # and the constraints shape the plan.  False = the paper's objective verbatim.
+    terminal_kinetic_energy: bool = True
+
+    # --- vehicle (road load, eqobjective2); same constants as road_load defaults
+    mass_kg: float = _RL.mass_kg  # m_t
+    rotating_mass_factor: float = _RL.rotating_mass_factor  # k_m
+    rolling_resistance: float = _RL.rolling_resistance  # C_RR
+    drag_coefficient: float = _RL.drag_coefficient  # C_D (our choice)
+    frontal_area_m2: float = _RL.frontal_area_m2  # A_f (our choice)
+    air_density_kgpm3: float = _RL.air_density_kgpm3  # rho_air
+    gravity_mps2: float = _RL.gravity_mps2  # g
+    road_grade: float = _RL.road_grade  # Z
+
+    # --- signal (eqspdspat, eqdsig, eqcons)
+    spat_range_m: float = 350.0  # V2I range (paper, Numerical results)
+    # The front bumper stays this far before the stop line while it may not cross,
+    # and must be this far past it to count as "through" (d_signal -/+ margin).
+    stop_line_margin_m: float = 0.5
+    # Time margin before the end of green: the latest feasible (critical) arrival is
+    # green_end - margin.  Yellow counts as "may not cross" (DESIGN §3).
+    green_end_margin_s: float = 0.5
+    # Last-cell ramp-up (text after eqspdspat): inside the last cell before the line
+    # while green, v_optimal rises uniformly to v0 at v0 / ramp_up_time_s (1.5 m/s^2).
+    last_cell_length_m: float = 15.0
+    ramp_up_time_s: float = 10.0
+    # Our addition, the arrival target.  eqobjective2 sums power over a fixed 10 s
+    # horizon, so covering less distance is always cheaper; with only the lower bound
+    # v_optimal from the *latest* feasible arrival the plan crawls at v_optimal and
+    # reaches the line at the end of the green (no margin, long travel time).  With this
+    # flag the objective also gets w3 * max(0, x_target - d(t_target))^2: be past the
+    # line at the start of the targeted green (or when free-flow driving from the
+    # current state would get there, if later) + arrival_buffer_s, or at the minimum
+    # spacing behind the predicted leader at that time.  It plays the mobility role
+    # that eqdmax plays outside the SPaT range.  False = the paper's constraints only.
+    arrival_target: bool = True
+    arrival_buffer_s: float = 1.0
+
+    # --- solver (SLSQP)
+    max_iterations: int = 100
+    ftol: float = 1e-6  # on the scaled objective
+    cost_scale: float = 1e4  # the objective is divided by this for conditioning
+    slack_unit: float = 5.0  # solver variable = slack / slack_unit (conditioning only)
+    timeout_s: float = 0.5  # wall-time limit of one solve (the cycle is 1 s)
+    constraint_tol: float = 1e-4  # max violation accepted as "feasible" [m, m/s]
+
+    def __post_init__(self) -> None:
+        if self.horizon_steps < 2:
+            raise ValueError("horizon_steps must be >= 2")
+        if self.dt_s <= 0.0:
+            raise ValueError("dt_s must be > 0")
+        if not self.accel_min_mps2 < 0.0 < self.accel_max_mps2:
+            raise ValueError("need accel_min < 0 < accel_max")
+        if not 0.0 <= self.speed_min_mps < self.speed_max_mps:
+            raise ValueError("need 0 <= speed_min < speed_max")
+
+    # --- derived values
+    @property
+    def horizon_s(self) -> float:
+        return self.horizon_steps * self.dt_s
+
+    @property
+    def d_max_m(self) -> float:
+        """d_max = 5 v0 (table tableparams)."""
+        return self.d_max_per_v0_s * self.speed_max_mps
+
+    @property
+    def w_slack_max_gap(self) -> float:
+        """w3, weight of s1 (mobility slack)."""
+        return self.slack_weight_fraction * self.w_accel
+
+    @property
+    def w_slack_min_gap(self) -> float:
+        """w4, weight of s2 (minimum-spacing slack)."""
+        return self.slack_weight_fraction * self.w_accel
+
+    @property
+    def ramp_up_rate_mps2(self) -> float:
+        return self.speed_max_mps / self.ramp_up_time_s
+
+    @property
+    def road_load(self) -> RoadLoadParams:
+        """The vehicle as :class:`RoadLoadParams` (for :mod:`road_load`)."""
+        return RoadLoadParams(
+            mass_kg=self.mass_kg, rotating_mass_factor=self.rotating_mass_factor,
+            rolling_resistance=self.rolling_resistance,
+            drag_coefficient=self.drag_coefficient, frontal_area_m2=self.frontal_area_m2,
+            air_density_kgpm3=self.air_density_kgpm3, gravity_mps2=self.gravity_mps2,
+            road_grade=self.road_grade)
+
+    # --- (de)serialisation for the ROS adapter / YAML
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> "MpcParams":
+        """Defaults overridden by ``values``; unknown keys raise ``KeyError``."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise KeyError(f"unknown MPC parameter(s): {', '.join(unknown)}")
+        return cls(**dict(values))
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)

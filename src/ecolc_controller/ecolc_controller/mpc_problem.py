@@ -1,0 +1,391 @@
+"""The MPC's nonlinear program: dynamics, objective, constraints, analytic derivatives.
+
+Decision vector ``z = [a(0..N-1), s1(1..N)?, s2(1..N)?] `` (slack blocks only when a
+constraint uses them; the slacks are stored divided by ``MpcParams.slack_unit`` so that
+their curvature in the scaled objective is close to that of the accelerations, which
+SLSQP's identity-initialised BFGS likes).
+
+* Dynamics (eqdynamcisspd, eqxstate), explicit Euler without the 1/2 a dt^2 term::
+
+      v_k = v_0 + dt * sum_{j<k} a_j,      x_k = x_0 + dt * sum_{j<k} v_j
+
+  so speeds and positions are *linear* in the accelerations: ``v = v0 + Sv a``,
+  ``x = x0 + k dt v0 + Sx a`` with constant lower-triangular ``Sv``, ``Sx``.  Between
+  steps the speed is constant, so ``d(t0 + tau) = x_k + v_k (tau - k dt)`` exactly;
+  beyond the horizon the plan is extrapolated at v_N.
+* Objective (eqobjective2), signed road-load power plus penalties::
+
+      J = sum_{k=0}^{N-1} [ c3 v_k^3 + cr v_k + cm a_k v_k + w1 a_k^2 + w2 (a_k - a_{k-1})^2 ]
+          + w3 sum s1^2 + w4 sum s2^2  [+ cm (v0^2 - v_N^2) / (2 dt)]
+          [+ w3 max(0, x_target - d(t_target))^2]
+
+  with a_{-1} the last applied acceleration; the bracketed terms are our additions and
+  optional (``MpcParams.terminal_kinetic_energy`` and ``MpcParams.arrival_target``, see
+  there; the second is C1, its gradient is continuous).  It is divided by
+  ``cost_scale`` for the solver.
+* Constraints (eqcons), every one linear in z, written ``c(z) >= 0``; regime "free"
+  (signal out of range / behind): eqspdbound, eqaccbound (bounds), eqdmax, eqdmin; regime
+  "spat": eqspdbound, eqaccbound, eqdmin, eqspdspat, eqdsig.  Plus the hard gap floor
+  (``MpcParams.gap_floor_m``).  Without a real leader, eqdmax uses a virtual free-flow
+  leader ``d_max`` ahead moving at v0 (mobility on a free road); with one, the nearer of
+  the two.  In the "spat" regime the mobility slack s1 relaxes eqspdspat instead of the
+  dropped eqdmax.
+
+``constraints(z)`` evaluates the rows from the simulated states; ``jacobian()`` is the
+constant analytic matrix.  The two are built from the same row data in different ways,
+which is what the finite-difference tests compare.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from .mpc_params import MpcParams
+from .mpc_types import MpcInput
+from .signal_plan import SignalPlan, plan_signal
+
+__all__ = ["LinearDynamics", "ConstraintRows", "MpcProblem", "build_problem"]
+
+
+class LinearDynamics:
+    """Euler kinematics (eqdynamcisspd, eqxstate) as constant matrices."""
+
+    def __init__(self, horizon_steps: int, dt_s: float):
+        n = horizon_steps
+        self.n, self.dt = n, dt_s
+        k = np.arange(n + 1)[:, None]
+        j = np.arange(n)[None, :]
+        self.Sv = dt_s * (j < k).astype(float)  # (N+1, N): dv_k / da_j
+        self.Sx = dt_s * dt_s * np.maximum(k - 1 - j, 0).astype(float)  # dx_k / da_j
+
+    def states(self, a: np.ndarray, x0: float, v0: float) -> Tuple[np.ndarray, np.ndarray]:
+        """(x, v), each k = 0..N, by cumulative sums (no matrices)."""
+        v = np.empty(self.n + 1)
+        v[0] = v0
+        np.cumsum(a, out=v[1:])
+        v[1:] *= self.dt
+        v[1:] += v0
+        x = np.empty(self.n + 1)
+        x[0] = 0.0
+        np.cumsum(v[:-1], out=x[1:])
+        x *= self.dt
+        x += x0
+        return x, v
+
+
+@dataclass
+class ConstraintRows:
+    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cs z[scol] + c0 >= 0``."""
+
+    names: List[Tuple[str, int, int]] = field(default_factory=list)  # (block, start, stop)
+    kx: List[np.ndarray] = field(default_factory=list)
+    tx: List[np.ndarray] = field(default_factory=list)
+    cx: List[np.ndarray] = field(default_factory=list)
+    kv: List[np.ndarray] = field(default_factory=list)
+    cv: List[np.ndarray] = field(default_factory=list)
+    scol: List[np.ndarray] = field(default_factory=list)
+    cs: List[np.ndarray] = field(default_factory=list)
+    c0: List[np.ndarray] = field(default_factory=list)
+    count: int = 0
+
+    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0,
+            scol=-1, cs=0.0, c0=0.0) -> None:
+        if m == 0:
+            return
+
+        def full(val, dtype):
+            return np.broadcast_to(np.asarray(val, dtype=dtype), (m,)).copy()
+
+        self.names.append((name, self.count, self.count + m))
+        self.kx.append(full(kx, int))
+        self.tx.append(full(tx, float))
+        self.cx.append(full(cx, float))
+        self.kv.append(full(kv, int))
+        self.cv.append(full(cv, float))
+        self.scol.append(full(scol, int))
+        self.cs.append(full(cs, float))
+        self.c0.append(full(c0, float))
+        self.count += m
+
+    def stacked(self) -> Dict[str, np.ndarray]:
+        keys = ("kx", "tx", "cx", "kv", "cv", "scol", "cs", "c0")
+        if self.count == 0:
+            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "scol") else float)
+                    for k in keys}
+        return {k: np.concatenate(getattr(self, k)) for k in keys}
+
+
+class MpcProblem:
+    """One instance of the program; see the module docstring."""
+
+    def __init__(self, inp: MpcInput, p: MpcParams, dyn: LinearDynamics,
+                 regime: str, signal: Optional[SignalPlan], rows: ConstraintRows,
+                 use_s1: bool, use_s2: bool):
+        self.inp, self.p, self.dyn = inp, p, dyn
+        self.regime, self.signal = regime, signal
+        self.rows = rows
+        n = p.horizon_steps
+        self.n = n
+        self.use_s1, self.use_s2 = use_s1, use_s2
+        self.off_s1 = n if use_s1 else -1
+        self.off_s2 = n + (n if use_s1 else 0) if use_s2 else -1
+        self.n_z = n * (1 + int(use_s1) + int(use_s2))
+        rl = p.road_load
+        self.c3 = rl.aero_coeff_w_per_m3s3
+        self.cr = rl.rolling_grade_coeff_n
+        self.cm = rl.inertia_kg
+        self.scale = 1.0 / p.cost_scale
+        self.x0 = float(inp.ego_position_m)
+        self.v0 = float(inp.ego_speed_mps)
+        self.a_prev = float(inp.last_accel_mps2)
+        self._r = rows.stacked()
+        self._jac = self._build_jacobian()
+        self._arrival = self._build_arrival()
+
+    def _build_arrival(self):
+        """(k, tau - k dt, target position, d/da row) of the arrival target, or None."""
+        sig = self.signal
+        if sig is None or sig.arrival_time_s is None or not np.isfinite(sig.arrival_position_m):
+            return None
+        tau = sig.arrival_time_s - self.inp.time_s
+        k = int(min(max(np.floor(tau / self.p.dt_s), 0), self.n))
+        if k == 0:
+            return None
+        frac = tau - k * self.p.dt_s
+        return k, frac, float(sig.arrival_position_m), self.dyn.Sx[k] + frac * self.dyn.Sv[k]
+
+    def arrival_deficit(self, x: np.ndarray, v: np.ndarray) -> float:
+        """max(0, x_target - d(t_target)) [m] (0 without an arrival target)."""
+        if self._arrival is None:
+            return 0.0
+        k, frac, target, _ = self._arrival
+        return max(0.0, target - (x[k] + frac * v[k]))
+
+    # ------------------------------------------------------------------ layout
+    def split(self, z: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(a, s1, s2) in physical units (z holds the slacks / slack_unit)."""
+        n = self.n
+        a = z[:n]
+        u = self.p.slack_unit
+        s1 = u * z[self.off_s1:self.off_s1 + n] if self.use_s1 else np.zeros(n)
+        s2 = u * z[self.off_s2:self.off_s2 + n] if self.use_s2 else np.zeros(n)
+        return a, s1, s2
+
+    def bounds(self) -> List[Tuple[float, Optional[float]]]:
+        p = self.p
+        b = [(p.accel_min_mps2, p.accel_max_mps2)] * self.n
+        b += [(0.0, None)] * (self.n_z - self.n)
+        return b
+
+    def bound_arrays(self) -> Tuple[np.ndarray, np.ndarray]:
+        lo = np.zeros(self.n_z)
+        hi = np.full(self.n_z, np.inf)
+        lo[:self.n] = self.p.accel_min_mps2
+        hi[:self.n] = self.p.accel_max_mps2
+        return lo, hi
+
+    # ------------------------------------------------------------------ objective
+    def objective_unscaled(self, z: np.ndarray) -> float:
+        """J of eqobjective2 (+ optional terminal term), in the paper's units."""
+        p = self.p
+        a, s1, s2 = self.split(z)
+        x, v = self.dyn.states(a, self.x0, self.v0)
+        vk = v[:-1]
+        da = np.diff(a, prepend=self.a_prev)
+        j = p.w_slack_max_gap * self.arrival_deficit(x, v) ** 2 + (np.sum(self.c3 * vk ** 3 + self.cr * vk + self.cm * a * vk)
+             + p.w_accel * a.dot(a) + p.w_jerk * da.dot(da)
+             + p.w_slack_max_gap * s1.dot(s1) + p.w_slack_min_gap * s2.dot(s2))
+        if p.terminal_kinetic_energy:
+            j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
+        return float(j)
+
+    def objective(self, z: np.ndarray) -> float:
+        return self.objective_unscaled(z) * self.scale
+
+    def gradient(self, z: np.ndarray) -> np.ndarray:
+        """Analytic dJ/dz (scaled): reverse cumulative sums through v = v0 + Sv a."""
+        p = self.p
+        n, dt = self.n, p.dt_s
+        a, s1, s2 = self.split(z)
+        x, v = self.dyn.states(a, self.x0, self.v0)
+        vk = v[:-1]
+        dj_dv = 3.0 * self.c3 * vk ** 2 + self.cr + self.cm * a  # dJ/dv_k, k = 0..N-1
+        tail = np.cumsum(dj_dv[::-1])[::-1] - dj_dv  # sum_{k > j} dJ/dv_k
+        g_a = dt * tail + self.cm * vk + 2.0 * p.w_accel * a
+        da = np.diff(a, prepend=self.a_prev)
+        g_a += 2.0 * p.w_jerk * da
+        g_a[:-1] -= 2.0 * p.w_jerk * da[1:]
+        if p.terminal_kinetic_energy:
+            g_a -= self.cm * v[-1]  # d/da_j of -cm v_N^2 / (2 dt), dv_N/da_j = dt
+        deficit = self.arrival_deficit(x, v)
+        if deficit > 0.0:
+            g_a -= 2.0 * p.w_slack_max_gap * deficit * self._arrival[3]
+        g = np.empty(self.n_z)
+        g[:n] = g_a
+        u = p.slack_unit  # d s / d z_slack
+        if self.use_s1:
+            g[self.off_s1:self.off_s1 + n] = 2.0 * p.w_slack_max_gap * s1 * u
+        if self.use_s2:
+            g[self.off_s2:self.off_s2 + n] = 2.0 * p.w_slack_min_gap * s2 * u
+        return g * self.scale
+
+    # ------------------------------------------------------------------ constraints
+    @property
+    def n_constraints(self) -> int:
+        return self.rows.count
+
+    def constraints(self, z: np.ndarray) -> np.ndarray:
+        """All rows c(z) >= 0, evaluated from the simulated states."""
+        r = self._r
+        if self.rows.count == 0:
+            return np.zeros(0)
+        x, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+        zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
+        return (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
+                + r["cs"] * zs[r["scol"]] + r["c0"])
+
+    def _build_jacobian(self) -> np.ndarray:
+        r = self._r
+        m = self.rows.count
+        jac = np.zeros((m, self.n_z))
+        if m == 0:
+            return jac
+        dyn = self.dyn
+        jac[:, :self.n] = (r["cx"][:, None] * (dyn.Sx[r["kx"]] + r["tx"][:, None] * dyn.Sv[r["kx"]])
+                           + r["cv"][:, None] * dyn.Sv[r["kv"]])
+        has = r["scol"] >= 0
+        jac[np.nonzero(has)[0], r["scol"][has]] = r["cs"][has]
+        return jac
+
+    def jacobian(self, z: Optional[np.ndarray] = None) -> np.ndarray:
+        """Constant analytic Jacobian of :meth:`constraints` (all rows are linear)."""
+        return self._jac
+
+    def block(self, name: str) -> slice:
+        for nm, start, stop in self.rows.names:
+            if nm == name:
+                return slice(start, stop)
+        raise KeyError(name)
+
+    @property
+    def block_names(self) -> List[str]:
+        return [nm for nm, _, _ in self.rows.names]
+
+    def max_violation(self, z: np.ndarray) -> float:
+        """Largest violation of any row or bound (0 when feasible)."""
+        lo, hi = self.bound_arrays()
+        viol = [np.max(np.maximum(lo - z, 0.0)), np.max(np.maximum(z - hi, 0.0))]
+        if self.rows.count:
+            viol.append(np.max(np.maximum(-self.constraints(z), 0.0)))
+        return float(max(viol))
+
+    # ------------------------------------------------------------------ start point
+    def initial_point(self, accels: Optional[np.ndarray]) -> np.ndarray:
+        """z0 from an acceleration guess: clipped to bounds and to 0 <= v <= v_max,
+        slacks set to the smallest values that satisfy their rows."""
+        p, n = self.p, self.n
+        a = np.zeros(n) if accels is None else np.array(accels, dtype=float)
+        a = np.clip(np.nan_to_num(a), p.accel_min_mps2, p.accel_max_mps2)
+        v = self.v0
+        for k in range(n):  # keep the guess inside the speed bounds
+            a[k] = min(max(a[k], (p.speed_min_mps - v) / p.dt_s), (p.speed_max_mps - v) / p.dt_s)
+            a[k] = min(max(a[k], p.accel_min_mps2), p.accel_max_mps2)
+            v += a[k] * p.dt_s
+        z = np.zeros(self.n_z)
+        z[:n] = a
+        if self.rows.count and (self.use_s1 or self.use_s2):
+            c = self.constraints(z)
+            r = self._r
+            need = np.maximum(-c, 0.0)
+            soft = (r["scol"] >= 0) & (r["cs"] > 0)
+            for row in np.nonzero(soft)[0]:
+                col = r["scol"][row]
+                z[col] = max(z[col], need[row] / r["cs"][row])
+        return z
+
+
+def _leader_on_grid(inp: MpcInput, p: MpcParams, t_k: np.ndarray):
+    """Predicted leader (rear position, sigma, present) at the step times."""
+    if inp.leader is None:
+        nan = np.full(t_k.shape, np.nan)
+        return nan, nan, np.zeros(t_k.shape, dtype=bool)
+    x, _, s, present = inp.leader.sample(t_k)
+    present = present & np.isfinite(x) & np.isfinite(s)
+    return x, np.where(present, np.maximum(s, 0.0), 0.0), present
+
+
+def _ramp_distance(v0_mps: float, p: MpcParams, k: np.ndarray) -> np.ndarray:
+    """Distance covered by k = 1..N in the Euler model at speed min(v0, v + r t)."""
+    t = p.dt_s * np.arange(k.max())
+    v = np.minimum(p.speed_max_mps, max(v0_mps, 0.0) + p.ramp_up_rate_mps2 * t)
+    v = np.maximum(v, min(v0_mps, p.speed_max_mps))  # never slower than the ego now
+    return p.dt_s * np.cumsum(v)[k - 1]
+
+
+def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = None
+                  ) -> MpcProblem:
+    """Assemble the constraint rows of eqcons for one input."""
+    n, dt = p.horizon_steps, p.dt_s
+    dyn = dyn or LinearDynamics(n, dt)
+    k = np.arange(1, n + 1)
+    t_k = inp.time_s + dt * k
+    x0 = inp.ego_position_m
+
+    regime, signal = "free", None
+    if inp.spat is not None:
+        ahead = inp.spat.stop_line_m - x0
+        if 0.0 < ahead <= p.spat_range_m:
+            regime = "spat"
+            signal = plan_signal(inp.time_s, x0, inp.ego_speed_mps, inp.spat, inp.leader,
+                                 p, inp.ramp_up)
+
+    xp, sig, present = _leader_on_grid(inp, p, t_k)
+    beta = p.confidence_beta
+    use_s2 = bool(np.any(present))
+    v_lower = signal.v_lower_mps if signal is not None else np.zeros(n)
+    use_s1 = regime == "free" or bool(np.any(v_lower > 0.0))
+    off_s1 = n
+    off_s2 = n + (n if use_s1 else 0)
+
+    rows = ConstraintRows()
+    # eqspdbound (speed bounds at k = 1..N; a bounds are box bounds: eqaccbound)
+    rows.add("speed_max", n, kv=k, cv=-1.0, c0=p.speed_max_mps)
+    rows.add("speed_min", n, kv=k, cv=1.0, c0=-p.speed_min_mps)
+    # eqdmin: x_k <= x_p - beta sigma - (d_min + h_min v_k) + s2_k
+    kp = k[present]
+    rows.add("gap_min", kp.size, kx=kp, cx=-1.0, kv=kp, cv=-p.time_headway_min_s,
+             scol=off_s2 + kp - 1, cs=p.slack_unit,
+             c0=xp[present] - beta * sig[present] - p.gap_min_m)
+    # hard floor (our addition): x_k <= x_p - gap_floor (x_1 does not depend on a)
+    kf = kp[kp >= 2]
+    rows.add("gap_floor", kf.size, kx=kf, cx=-1.0, c0=xp[kf - 1] - p.gap_floor_m)
+    if regime == "free":
+        # eqdmax against the nearer of the real and a virtual free-flow leader: it
+        # starts d_max ahead and speeds up from the ego speed to v0 at the ramp-up
+        # rate (the paper's uniform increase to free-flow speed), then cruises at v0.
+        virt = x0 + p.d_max_m + _ramp_distance(inp.ego_speed_mps, p, k)
+        xp_eff = np.where(present & (xp < virt), xp, virt)
+        sig_eff = np.where(present & (xp < virt), sig, 0.0)
+        rows.add("gap_max", n, kx=k, cx=1.0, scol=off_s1 + k - 1, cs=p.slack_unit,
+                 c0=-xp_eff - beta * sig_eff + p.d_max_m)
+    else:
+        # eqspdspat: v_k >= v_optimal (soft through s1, capped to be reachable)
+        kl = k[v_lower > 0.0]
+        rows.add("v_optimal", kl.size, kv=kl, cv=1.0, scol=off_s1 + kl - 1, cs=p.slack_unit,
+                 c0=-v_lower[kl - 1])
+        line = inp.spat.stop_line_m
+        # eqdsig: d(t_green) <= d_signal <= d(t_red); d(t) = x_k + v_k (tau - k dt)
+        for name, t_ev, sign, c0 in (
+                ("signal_green", signal.t_green_s, -1.0, signal.stop_position_m),
+                ("signal_red", signal.t_red_s, 1.0, -(line + p.stop_line_margin_m))):
+            if t_ev is None:
+                continue
+            tau = t_ev - inp.time_s
+            ki = int(min(max(np.floor(tau / dt), 0), n))
+            if ki == 0:
+                continue  # d(t) = x0 + v0 tau does not depend on the plan
+            rows.add(name, 1, kx=ki, tx=tau - ki * dt, cx=sign, c0=c0)
+    return MpcProblem(inp, p, dyn, regime, signal, rows, use_s1, use_s2)

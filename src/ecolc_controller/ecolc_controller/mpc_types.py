@@ -1,0 +1,184 @@
+"""Plain input/output records of the MPC core (no rclpy import).
+
+Conventions (DESIGN §2): SI units, absolute ROS times in seconds, positions in metres
+along the corridor.  The ego position is its front bumper.  A preceding-vehicle
+position is where the bumper-to-bumper gap ends, i.e. the leader's *rear* bumper:
+``gap = position_m - length_m - ego_position_m``; leave ``length_m = 0`` when the
+positions already are rear bumpers, set it to the leader length when they are front
+bumpers (SUMO's convention).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Tuple
+
+import numpy as np
+
+__all__ = [
+    "GREEN", "YELLOW", "RED", "PhaseInterval", "SpatInfo", "PrecedingTrajectory",
+    "MpcInput", "MpcResult",
+]
+
+GREEN, YELLOW, RED = "green", "yellow", "red"
+_STATES = (GREEN, YELLOW, RED)
+
+
+@dataclass(frozen=True)
+class PhaseInterval:
+    """One known interval of the signal plan: state over [start_s, end_s)."""
+
+    state: str
+    start_s: float
+    end_s: float
+
+    def __post_init__(self) -> None:
+        if self.state not in _STATES:
+            raise ValueError(f"phase state must be one of {_STATES}, got {self.state!r}")
+
+
+@dataclass(frozen=True)
+class SpatInfo:
+    """SPaT of the corridor's signal: stop line and the known phase intervals."""
+
+    stop_line_m: float
+    phases: Tuple[PhaseInterval, ...] = ()
+
+    def state_at(self, t_s: float) -> Optional[str]:
+        """Phase state at time ``t_s``; None when no known interval covers it."""
+        for ph in self.phases:
+            if ph.start_s <= t_s < ph.end_s:
+                return ph.state
+        return None
+
+    def is_valid(self) -> bool:
+        """Finite stop line and finite, ordered intervals."""
+        if not math.isfinite(self.stop_line_m):
+            return False
+        return all(math.isfinite(p.start_s) and math.isfinite(p.end_s)
+                   and p.end_s >= p.start_s for p in self.phases)
+
+
+@dataclass(frozen=True)
+class PrecedingTrajectory:
+    """Predicted trajectory of the vehicle to follow (measured leader or cut-in).
+
+    Arrays of equal length, ``t_s`` increasing.  ``present`` (optional, bool per
+    sample) marks samples where there is a preceding vehicle at all; outside the
+    sampled times the trajectory is extrapolated at its end speed (sigma held).
+    """
+
+    t_s: np.ndarray
+    position_m: np.ndarray
+    speed_mps: np.ndarray
+    sigma_m: np.ndarray
+    present: Optional[np.ndarray] = None
+    length_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("t_s", "position_m", "speed_mps", "sigma_m"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float).ravel())
+        n = self.t_s.size
+        if n == 0:
+            raise ValueError("empty preceding trajectory")
+        for name in ("position_m", "speed_mps", "sigma_m"):
+            if getattr(self, name).size != n:
+                raise ValueError(f"{name} has {getattr(self, name).size} samples, t_s has {n}")
+        if self.present is not None:
+            pres = np.asarray(self.present, dtype=bool).ravel()
+            if pres.size != n:
+                raise ValueError("present has the wrong length")
+            object.__setattr__(self, "present", pres)
+
+    def is_finite(self) -> bool:
+        mask = self.present if self.present is not None else slice(None)
+        return bool(np.all(np.isfinite(self.t_s))
+                    and np.all(np.isfinite(self.position_m[mask]))
+                    and np.all(np.isfinite(self.speed_mps[mask]))
+                    and np.all(np.isfinite(self.sigma_m[mask]))
+                    and math.isfinite(self.length_m))
+
+    def sample(self, t_s: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(rear position, speed, sigma, present) at times ``t_s``.
+
+        Linear interpolation inside the samples; before the first sample the first
+        state is moved back at its speed, after the last one forward at the last
+        speed; sigma is held at the nearest end.  A step where the nearest-earlier
+        sample is not ``present`` has no leader.
+        """
+        t = np.asarray(t_s, dtype=float)
+        ts, pos, spd, sig = self.t_s, self.position_m - self.length_m, self.speed_mps, self.sigma_m
+        if self.present is not None and not np.all(self.present):
+            keep = self.present
+            idx = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, ts.size - 1)
+            present = keep[idx]
+            if not np.any(keep):
+                nan = np.full(t.shape, np.nan)
+                return nan, nan, nan, present
+            ts, pos, spd, sig = ts[keep], pos[keep], spd[keep], sig[keep]
+        else:
+            present = np.ones(t.shape, dtype=bool)
+        x = np.interp(t, ts, pos)
+        v = np.interp(t, ts, spd)
+        s = np.interp(t, ts, sig)
+        after = t > ts[-1]
+        x = np.where(after, pos[-1] + spd[-1] * (t - ts[-1]), x)
+        before = t < ts[0]
+        x = np.where(before, pos[0] + spd[0] * (t - ts[0]), x)
+        return x, v, s, present
+
+
+@dataclass(frozen=True)
+class MpcInput:
+    """Everything one MPC solve needs (the node fills it from its topics)."""
+
+    time_s: float
+    ego_position_m: float  # front bumper
+    ego_speed_mps: float
+    last_accel_mps2: float = 0.0  # last applied acceleration (for Delta a(0))
+    leader: Optional[PrecedingTrajectory] = None  # None = no preceding vehicle
+    spat: Optional[SpatInfo] = None  # None = no SPaT (or unknown signal)
+    # Last-cell ramp-up (text after eqspdspat): None = decide from the geometry
+    # (green now and within last_cell_length_m of the stop line); True/False forces it.
+    ramp_up: Optional[bool] = None
+
+    def is_finite(self) -> bool:
+        ok = all(math.isfinite(v) for v in (self.time_s, self.ego_position_m,
+                                             self.ego_speed_mps, self.last_accel_mps2))
+        if self.leader is not None:
+            ok = ok and self.leader.is_finite()
+        if self.spat is not None:
+            ok = ok and self.spat.is_valid()
+        return ok
+
+
+@dataclass
+class MpcResult:
+    """Outcome of one solve.  Arrays: accels (N), times/speeds/positions (N+1, k=0..N)."""
+
+    accels_mps2: np.ndarray
+    times_s: np.ndarray
+    speeds_mps: np.ndarray
+    positions_m: np.ndarray
+    slack_max_gap: np.ndarray  # s1 (N): mobility slack (eqdmax or eqspdspat)
+    slack_min_gap_m: np.ndarray  # s2 (N): minimum-spacing slack (eqdmin)
+    success: bool
+    status: int  # SLSQP exit mode; -10 timeout, -20 not solved (see message)
+    message: str
+    solve_time_s: float
+    iterations: int
+    max_violation: float  # largest violation of any constraint or bound
+    objective: float = float("nan")  # unscaled J (eqobjective2 [+ terminal term])
+    regime: str = "free"  # "free" (outside SPaT range) or "spat"
+    v_optimal_mps: Optional[float] = None
+    t_green_s: Optional[float] = None
+    t_red_s: Optional[float] = None
+    gradients: str = "analytic"
+    n_function_evals: int = 0
+    info: dict = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        return bool(np.isfinite(self.max_violation)) and self.max_violation <= self.info.get(
+            "constraint_tol", 1e-4)

@@ -1,0 +1,183 @@
+"""``ecolc_controller`` node: energy-optimal MPC acceleration for the CAV.
+
+Subscribes ``/ego/state``, ``/traffic/prediction`` and ``/spat``; publishes
+``/ego/accel_cmd`` (``ecolc_msgs/AccelCommand``) once per ego state (every 0.5 s
+step): the acceleration to apply, the plan, the mode and the solve time.
+
+Re-planning runs on the 1 s grid of ROS time (``replan_period_s``). At such a step
+the controller waits for the ``/traffic/prediction`` stamped with that step (what
+the predictor publishes for it) for at most ``prediction_wait_s`` of wall time, then
+plans with what it has (the supervisor's staleness rules decide whether that is
+still good enough). Between re-plans the accepted plan is held. When the solver
+fails, a plan fails the safety check, or inputs are missing or stale, the
+documented safe law of :mod:`ecolc_controller.safe_law` is applied (mode FALLBACK,
+reason in the command and on ``/diagnostics``); control returns to OPTIMAL as soon
+as a plan passes again.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import Counter
+
+import numpy as np
+import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
+from ecolc_common.qos import DATA_QOS
+from ecolc_common.schedule import is_due, on_grid
+from ecolc_common.spat_conv import spat_intervals
+from ecolc_common.timeconv import to_seconds
+from ecolc_controller.controller_core import ControllerCore
+from ecolc_controller.mpc_params import MpcParams
+from ecolc_controller.mpc_types import PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, EgoMeasurement, InputAges, SupervisorParams
+from ecolc_msgs.msg import AccelCommand, EgoState, PrecedingTrajectory as PrecedingMsg, SPaT, TrafficPrediction
+
+MODE_CODE = {OPTIMAL: AccelCommand.MODE_OPTIMAL, FALLBACK: AccelCommand.MODE_FALLBACK,
+             HOLD: AccelCommand.MODE_HOLD}
+MPC_PARAMS = ("w_accel", "w_jerk", "time_headway_min_s", "gap_min_m", "confidence_beta",
+              "speed_max_mps", "accel_min_mps2", "accel_max_mps2", "spat_range_m", "timeout_s")
+
+
+def leader_from_msg(p: PrecedingMsg) -> PrecedingTrajectory | None:
+    """The predicted preceding vehicle (samples with a vehicle), or None."""
+    n = len(p.time_s)
+    if n == 0 or not (len(p.position_m) == len(p.speed_mps) == len(p.sigma_m) == len(p.source) == n):
+        return None
+    present = np.frombuffer(bytes(p.source), dtype=np.uint8) != PrecedingMsg.SOURCE_NONE
+    if not present.any():
+        return None
+    return PrecedingTrajectory(np.asarray(p.time_s), np.asarray(p.position_m), np.asarray(p.speed_mps),
+                               np.asarray(p.sigma_m), present=present, length_m=0.0)
+
+
+def ego_from_msg(m: EgoState) -> EgoMeasurement:
+    return EgoMeasurement(time_s=to_seconds(m.header.stamp), position_m=float(m.position_m),
+                          speed_mps=float(m.speed_mps), accel_mps2=float(m.accel_mps2),
+                          has_leader=bool(m.has_leader), gap_m=float(m.gap_m),
+                          leader_speed_mps=float(m.leader_speed_mps))
+
+
+class ControllerNode(Node):
+    """Thin rclpy adapter around :class:`ControllerCore`."""
+
+    def __init__(self, **kwargs):
+        super().__init__("ecolc_controller", **kwargs)
+        self.replan_period_s = float(self.declare_parameter("replan_period_s", 1.0).value)
+        self.prediction_wait_s = float(self.declare_parameter("prediction_wait_s", 0.5).value)
+        fields = MpcParams.__dataclass_fields__
+        mpc_kw = {n: self.declare_parameter(f"mpc.{n}", fields[n].default).value for n in MPC_PARAMS}
+        self.core = ControllerCore(MpcParams(**mpc_kw), SupervisorParams())
+        self._prediction: TrafficPrediction | None = None
+        self._spat: SpatInfo | None = None
+        self._spat_stamp_s: float | None = None
+        self._pending: EgoState | None = None       # ego state waiting for its prediction
+        self._pending_since = 0.0
+        self._last_replan_s: float | None = None
+        self.modes: Counter[str] = Counter()
+        self.n_commands = 0
+
+        group = MutuallyExclusiveCallbackGroup()
+        self.pub = self.create_publisher(AccelCommand, "/ego/accel_cmd", DATA_QOS)
+        self.diagnostics = DiagnosticsReporter(self)
+        self.create_subscription(EgoState, "/ego/state", self._on_ego, DATA_QOS, callback_group=group)
+        self.create_subscription(TrafficPrediction, "/traffic/prediction", self._on_prediction, DATA_QOS,
+                                 callback_group=group)
+        self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
+        # Wall-clock timer: under use_sim_time the ROS clock stands still while we wait.
+        self.create_timer(0.01, self._on_wait_timer, callback_group=group,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"MPC {self.core.mpc.params.horizon_steps} x {self.core.mpc.params.dt_s} s, "
+                               f"re-plan every {self.replan_period_s} s")
+
+    # -- inputs ----------------------------------------------------------------------
+    def _on_spat(self, msg: SPaT) -> None:
+        spat = spat_intervals(msg, to_seconds(msg.header.stamp))
+        if spat is None:
+            self.diagnostics.count("spat_rejected")
+            self.get_logger().warning("ignored a malformed /spat message", throttle_duration_sec=5.0)
+            return
+        self._spat = SpatInfo(spat.stop_line_m, tuple(PhaseInterval(s, a, b) for s, a, b in spat.intervals))
+        self._spat_stamp_s = spat.stamp_s
+
+    def _on_prediction(self, msg: TrafficPrediction) -> None:
+        self._prediction = msg
+        pending = self._pending
+        if pending is not None and msg.header.stamp == pending.header.stamp:
+            self._pending = None
+            self._answer(pending, replan=True)
+
+    def _on_ego(self, msg: EgoState) -> None:
+        t_s = to_seconds(msg.header.stamp)
+        if self._pending is not None:      # its prediction never came: plan with what we have
+            self._answer(self._pending, replan=True)
+            self._pending = None
+        due = is_due(t_s, self._last_replan_s, self.replan_period_s) and (
+            on_grid(t_s, self.replan_period_s) or self._last_replan_s is None)
+        if not due:
+            self._answer(msg, replan=False)
+        elif self._prediction is not None and self._prediction.header.stamp == msg.header.stamp:
+            self._answer(msg, replan=True)
+        else:
+            self._pending, self._pending_since = msg, time.monotonic()
+
+    def _on_wait_timer(self) -> None:
+        if self._pending is not None and time.monotonic() - self._pending_since > self.prediction_wait_s:
+            pending, self._pending = self._pending, None
+            self.diagnostics.count("prediction_wait_timeouts")
+            self._answer(pending, replan=True)
+
+    # -- control step ------------------------------------------------------------------
+    def _answer(self, ego_msg: EgoState, replan: bool) -> None:
+        now_s = to_seconds(ego_msg.header.stamp)
+        ego = ego_from_msg(ego_msg)
+        pred = self._prediction
+        ages = InputAges(prediction_s=None if pred is None else now_s - to_seconds(pred.header.stamp),
+                         ego_s=0.0,
+                         spat_s=None if self._spat_stamp_s is None else now_s - self._spat_stamp_s)
+        leader = leader_from_msg(pred.preceding) if pred is not None else None
+        if replan:
+            self._last_replan_s = now_s
+        step = self.core.step(now_s, ego, ages, replan=replan, leader=leader, spat=self._spat)
+        d = step.decision
+        accel = float(d.accel_mps2) if math.isfinite(d.accel_mps2) else -self.core.supervisor.params.safe_law.comfort_decel_mps2
+        cmd = AccelCommand(accel_mps2=accel, plan_dt_s=float(self.core.mpc.params.dt_s),
+                           planned_accel_mps2=[float(a) for a in np.nan_to_num(d.planned_accels_mps2)],
+                           mode=MODE_CODE[d.mode], reason=d.reason,
+                           solve_time_s=float(step.result.solve_time_s) if step.result is not None else 0.0)
+        cmd.header = ego_msg.header
+        self.pub.publish(cmd)
+        self.n_commands += 1
+        self.modes[d.mode] += 1
+        if d.mode == FALLBACK:
+            self.diagnostics.set_level(WARN, f"fallback: {d.reason}")
+        elif d.mode == OPTIMAL:
+            self.diagnostics.set_level(OK, "optimal control")
+        for mode, n in self.modes.items():
+            self.diagnostics.set(f"steps_{mode}", n)
+        if step.result is not None:
+            self.diagnostics.set("last_solve_time_ms", f"{1000 * step.result.solve_time_s:.1f}")
+        self.diagnostics.publish(ego_msg.header.stamp)
+
+
+def main(args=None) -> int:
+    """Executable: ``ros2 run ecolc_controller controller --ros-args -p use_sim_time:=true``."""
+    rclpy.init(args=args)
+    node = ControllerNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,23 @@
+"""Evaluation runner of ecolc (DESIGN §5, issue 5).
+
+One run = scenario + seed + MPR + volume + controller + parameter overrides, executed
+through the real node graph (:func:`ecolc_system.run_graph.run_scenario`) in a process
+of its own on a DDS domain of its own, and reduced to a ``metrics.json``. A sweep runs
+many of them on a local process pool or a Dask cluster and caches finished runs by the
+hash of their configuration.
+
+Modules, one job each:
+
+* :mod:`ecolc_eval.run_config` — :class:`RunConfig` and its cache key;
+* :mod:`ecolc_eval.code_version` — hash of the source code a run depends on;
+* :mod:`ecolc_eval.domain_lease` — a DDS domain id no other run on this machine holds;
+* :mod:`ecolc_eval.metrics` — the DESIGN §5 metrics picked out of a bridge summary;
+* :mod:`ecolc_eval.single_run` — one run in this process (``python -m``);
+* :mod:`ecolc_eval.execute` — one run in a child process into the cache (the task);
+* :mod:`ecolc_eval.outcome` — :class:`RunOutcome`, what a sweep reports per run;
+* :mod:`ecolc_eval.cache` — which runs are finished;
+* :mod:`ecolc_eval.progress` — a progress bar with an ETA;
+* :mod:`ecolc_eval.grid` — a sweep YAML file to a list of run configurations;
+* :mod:`ecolc_eval.table` — mean ± std per grid point;
+* :mod:`ecolc_eval.sweep` — :func:`run_sweep` and its command line.
+"""

@@ -1,0 +1,85 @@
+"""The DESIGN §5 per-run metrics, picked out of a bridge summary, and the metrics.json document.
+
+The bridge's ``summary.json`` holds most of them today (energy, travel time, stops, gaps,
+collisions, SUMO interventions, lane changes in front of the CAV); the lane-change
+prediction scores, cell-state RMSE and compute time per cycle will join it under the
+prefixes of :data:`METRIC_PREFIXES`. Whatever of them a summary has is copied; the whole
+summary is kept in the document as well, so nothing is lost for later analysis.
+"""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from pathlib import Path
+from typing import Any
+
+#: DESIGN §5 metrics by their summary names (units in the names).
+METRIC_KEYS = (
+    "energy_road_load_J",            # CAV energy, road-load model
+    "energy_battery_consumed_J",     # CAV energy, SUMO battery device (consumed)
+    "energy_battery_J",              # ... net of recuperation
+    "travel_time_s",                 # over the evaluated segment
+    "segment_completed",
+    "stops",
+    "min_gap_m",
+    "min_ttc_s",
+    "collisions",
+    "cav_collisions",
+    "overrides",                     # SUMO interventions on the commanded acceleration
+    "commanded_steps",
+    "max_override_mps",
+    "lane_changes_in_front",         # ground truth
+    "cut_ins",
+)
+
+#: Metrics still to come (lane-change prediction, state estimation, compute time).
+METRIC_PREFIXES = ("lc_prediction_", "rmse_", "compute_time_")
+
+METRICS_FILE = "metrics.json"
+LOG_FILE = "run.log"
+CONFIG_FILE = "config.json"
+
+
+def extract_metrics(summary: dict) -> dict:
+    """The DESIGN §5 metrics present in a bridge summary."""
+    out = {k: summary[k] for k in METRIC_KEYS if k in summary}
+    out.update({k: v for k, v in summary.items() if k.startswith(METRIC_PREFIXES)})
+    return out
+
+
+def metrics_document(*, status: str, config: dict, label: str, config_hash: str,
+                     exit_code: int | None, wall_time_s: float, error: str | None = None,
+                     summary: dict | None = None, **extra: Any) -> dict:
+    """The content of a run's metrics.json (``status`` is ``"ok"`` or ``"failed"``)."""
+    summary = summary or {}
+    return {
+        "status": status,
+        "error": error,
+        "label": label,
+        "config_hash": config_hash,
+        "config": config,
+        "exit_code": exit_code,
+        "wall_time_s": round(float(wall_time_s), 3),
+        "metrics": extract_metrics(summary),
+        **extra,
+        "host": socket.gethostname(),
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "summary": summary,
+    }
+
+
+def write_json_atomic(path: Path, document: dict) -> None:
+    """Write JSON so that a reader sees the old file or the whole new one, never a part."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(document, indent=2, default=float) + "\n")
+    os.replace(tmp, path)
+
+
+def read_document(out_dir: Path) -> dict | None:
+    """A run folder's metrics.json, or None if it is missing or unreadable."""
+    try:
+        return json.loads((Path(out_dir) / METRICS_FILE).read_text())
+    except (OSError, ValueError):
+        return None

@@ -1,0 +1,150 @@
+"""Run one :class:`~ecolc_eval.run_config.RunConfig` in this process and write its metrics.
+
+    python -m ecolc_eval.single_run CONFIG_JSON OUT_DIR [--domain-hint N] [--timeout-s S]
+
+``CONFIG_JSON`` is a JSON file (or inline JSON text) of ``RunConfig.to_dict()``. The run
+goes through the real node graph (:func:`ecolc_system.run_graph.run_scenario`) in
+lockstep, on a DDS domain leased for this process (:mod:`ecolc_eval.domain_lease`;
+``--domain-id`` forces one). It writes into ``OUT_DIR``:
+
+* ``metrics.json`` — status (``ok``/``failed``), error, the DESIGN §5 metrics present in
+  the bridge summary, the configuration and its hash, wall time, exit code, the summary;
+* ``run.log`` — this process's stdout and stderr (C-level output of SUMO and rcl too);
+* the bridge's ``summary.json`` and generated SUMO files, and ``bag/`` if recording.
+
+Exit code: 0 ok, 1 exception (e.g. invalid scenario override, missing controller
+nodes), 2 the bridge reported an error, 3 the run timed out. One process runs one run:
+libsumo is a per-process singleton.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from ecolc_eval.metrics import LOG_FILE, METRICS_FILE, metrics_document, write_json_atomic
+from ecolc_eval.run_config import RunConfig
+
+EXIT_OK, EXIT_EXCEPTION, EXIT_BRIDGE_ERROR, EXIT_TIMEOUT = 0, 1, 2, 3
+
+
+def describe_exception(exc: BaseException, config: RunConfig) -> str:
+    """A one-line cause of a failed run that says what to fix."""
+    name = getattr(exc, "name", None) or ""
+    if isinstance(exc, ModuleNotFoundError) and name.split(".")[0].startswith("ecolc_"):
+        return (f"controller '{config.controller}' cannot run: its node module '{name}' is "
+                f"missing (package not built or not written yet): {exc}")
+    if type(exc).__name__ == "ScenarioError":
+        return f"invalid scenario or override: {exc}"
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _run_error(summary: dict, exit_code: int, timeout_s: float) -> tuple[str | None, int]:
+    """(error text or None, exit code) of a run that returned."""
+    if summary.get("interrupted"):
+        return (f"timed out: interrupted after {timeout_s:g} s wall time at simulation time "
+                f"{summary.get('sim_time_s', '?')} s"), EXIT_TIMEOUT
+    if exit_code != 0 or summary.get("error"):
+        return f"bridge failed (exit code {exit_code}): {summary.get('error')}", \
+            exit_code or EXIT_BRIDGE_ERROR
+    if not summary:
+        return "the bridge wrote no summary", EXIT_BRIDGE_ERROR
+    return None, EXIT_OK
+
+
+def _run_key(config: RunConfig) -> str | None:
+    try:
+        return config.run_key()
+    except OSError:   # the scenario file is gone: the run failed anyway
+        return None
+
+
+def run(config: RunConfig, out_dir: Path, *, config_hash: str | None = None,
+        domain_id: int | None = None, domain_hint: int = 0, timeout_s: float = 3600.0) -> int:
+    """Run ``config`` into ``out_dir``, write ``metrics.json``; return the exit code."""
+    wall_start = time.monotonic()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    config_hash = config_hash or config.config_hash()
+    summary: dict = {}
+    lease = None
+    try:
+        if domain_id is None:
+            from ecolc_eval.domain_lease import lease_domain
+
+            lease = lease_domain(domain_hint)
+            domain_id = lease.domain_id
+        print(f"single_run: {config.label()} (hash {config_hash[:12]}) on DDS domain "
+              f"{domain_id} -> {out_dir}", flush=True)
+        from ecolc_system.run_graph import run_scenario
+
+        result = run_scenario(config.scenario_path, config.controller, out_dir,
+                              record=config.record, overrides=config.to_overrides(),
+                              node_params=config.node_params, domain_id=domain_id,
+                              timeout_s=timeout_s)
+        summary = result.summary or {}
+        error, exit_code = _run_error(summary, result.exit_code, timeout_s)
+    except Exception as exc:  # noqa: BLE001 - every failure becomes a failed-run record
+        traceback.print_exc()
+        error, exit_code = describe_exception(exc, config), EXIT_EXCEPTION
+    finally:
+        if lease is not None:
+            lease.release()
+    document = metrics_document(
+        status="failed" if error else "ok", config=config.to_dict(), label=config.label(),
+        config_hash=config_hash, exit_code=exit_code, error=error, summary=summary,
+        wall_time_s=time.monotonic() - wall_start, run_key=_run_key(config),
+        domain_id=domain_id)
+    write_json_atomic(out_dir / METRICS_FILE, document)
+    print(f"single_run: {document['status']}" + (f": {error}" if error else "") +
+          f" ({document['wall_time_s']:.1f} s)", flush=True)
+    return exit_code
+
+
+def _capture_output(log_path: Path) -> None:
+    """Send this process's stdout and stderr (file descriptors 1 and 2) to ``log_path``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    sys.stdout.reconfigure(line_buffering=True)
+    sys.stderr.reconfigure(line_buffering=True)
+
+
+def _load_config(text_or_path: str) -> RunConfig:
+    text = text_or_path if text_or_path.lstrip().startswith("{") else Path(text_or_path).read_text()
+    return RunConfig.from_dict(json.loads(text))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("config", help="RunConfig as a JSON file or inline JSON text")
+    parser.add_argument("out_dir", type=Path)
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="use this DDS domain id instead of leasing a free one")
+    parser.add_argument("--domain-hint", type=int, default=0,
+                        help="where to start looking for a free domain id (the run index)")
+    parser.add_argument("--timeout-s", type=float, default=3600.0, help="wall-time limit")
+    parser.add_argument("--config-hash", default=None,
+                        help="cache key computed by the caller (default: computed here)")
+    parser.add_argument("--no-log-file", action="store_true",
+                        help=f"print to the terminal instead of OUT_DIR/{LOG_FILE}")
+    args = parser.parse_args(argv)
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    if not args.no_log_file:
+        if sys.stderr.isatty():
+            print(f"single_run: output goes to {args.out_dir / LOG_FILE}", file=sys.stderr)
+        _capture_output(args.out_dir / LOG_FILE)
+    config = _load_config(args.config)
+    return run(config, args.out_dir, config_hash=args.config_hash, domain_id=args.domain_id,
+               domain_hint=args.domain_hint, timeout_s=args.timeout_s)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

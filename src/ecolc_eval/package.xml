@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ecolc_eval</name>
+  <version>0.1.0</version>
+  <description>Evaluation runner: one run per process on its own DDS domain, cached sweeps on a local process pool or a Dask cluster.</description>
+  <maintainer email="ecolc@example.org">ecolc developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ecolc_system</exec_depend>
+  <exec_depend>sumo_bridge</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

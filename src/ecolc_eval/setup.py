@@ -1,0 +1,19 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "ecolc_eval"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description="Evaluation runner: one run per process on its own DDS domain, cached sweeps "
+                "on a local process pool or a Dask cluster.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)

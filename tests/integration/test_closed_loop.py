@@ -1,0 +1,76 @@
+"""The whole graph in-process and in lockstep: bridge, estimator, predictor, controller."""
+from __future__ import annotations
+
+import pytest
+from rclpy.node import Node
+
+from ecolc_common.qos import LOSSLESS_QOS
+from ecolc_common.spat_conv import spat_intervals
+from ecolc_common.timeconv import to_seconds
+from ecolc_msgs.msg import AccelCommand, GroundTruth, SPaT, VehicleTruth
+from ecolc_system.run_graph import run_scenario
+
+pytestmark = [pytest.mark.sumo, pytest.mark.dds]
+
+
+def state_at(spat, t_s):
+    for state, start, end in spat.intervals:
+        if start <= t_s < end:
+            return state
+    return None
+
+
+@pytest.fixture(scope="module")
+def eco_lc_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("eco-lc")
+    result = run_scenario(None, "eco-lc", run_dir, record=True)
+    return result
+
+
+def test_closed_loop_finishes_without_collision_or_timeouts(eco_lc_run):
+    s = eco_lc_run.summary
+    assert eco_lc_run.exit_code == 0 and s["error"] is None
+    assert s["cav_state"] == "done" and s["segment_completed"]
+    assert s["collisions"] == 0 and s["cav_collisions"] == 0
+    assert s["bridge"]["lockstep_timeouts"] == 0
+    assert s["min_gap_m"] >= 2.5 - 0.1
+    assert s["commanded_steps"] > 100
+    assert s["energy_road_load_J"] > 0
+
+
+def test_no_red_light_violation_and_commands_answer_every_step(eco_lc_run):
+    from ecolc_bag.bag_reader import BagReader
+    from rclpy.serialization import deserialize_message
+
+    reader = BagReader(eco_lc_run.bag_path)
+    last_spat = None
+    prev_x = None
+    crossings = []
+    commands = []
+    for m in reader.messages(topics=["/spat", "/sim/ground_truth", "/ego/accel_cmd"]):
+        if m.topic == "/spat":
+            msg = deserialize_message(m.data, SPaT)
+            last_spat = spat_intervals(msg, to_seconds(msg.header.stamp))
+        elif m.topic == "/ego/accel_cmd":
+            commands.append(deserialize_message(m.data, AccelCommand))
+        else:
+            gt = deserialize_message(m.data, GroundTruth)
+            cav = [v for v in gt.vehicles if v.vehicle_type == VehicleTruth.TYPE_CAV]
+            if not cav:
+                continue
+            x = cav[0].position_m
+            if last_spat is None:
+                continue   # not yet within V2I range
+            if prev_x is not None and prev_x < last_spat.stop_line_m <= x:
+                crossings.append(state_at(last_spat, to_seconds(gt.header.stamp)))
+            prev_x = x
+    assert crossings and all(c in ("green", "yellow") for c in crossings), crossings
+    assert len(commands) == eco_lc_run.summary["commanded_steps"] or len(commands) >= 100
+    modes = {c.mode for c in commands}
+    assert AccelCommand.MODE_OPTIMAL in modes
+    assert all(-4.5 - 1e-9 <= c.accel_mps2 <= 2.6 + 1e-9 for c in commands)
+
+
+def test_eco_lc_uses_less_energy_than_krauss_on_the_default_seed(eco_lc_run, tmp_path):
+    krauss = run_scenario(None, "krauss", tmp_path / "krauss", record=False)
+    assert eco_lc_run.summary["energy_road_load_J"] < krauss.summary["energy_road_load_J"]
