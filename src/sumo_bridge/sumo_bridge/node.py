@@ -249,8 +249,7 @@ class SumoBridge(Node):
         """Write summary.json, close SUMO; idempotent."""
         if self.finished:
             return
-        self.finished = True
-        self._timer.cancel()
+        self.finished = True   # _tick and the callbacks return at once from now on
         summary: dict = {}
         if self._session is not None:
             try:
