@@ -16,7 +16,8 @@ SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 ENV DEBIAN_FRONTEND=noninteractive \
     PIP_BREAK_SYSTEM_PACKAGES=1 \
     PIP_NO_CACHE_DIR=1 \
-    RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+    RMW_IMPLEMENTATION=rmw_fastrtps_cpp \
+    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
 RUN apt-get update && apt-get install -y --no-install-recommends \
       python3-pip python3-numpy python3-scipy python3-yaml python3-psutil python3-matplotlib \

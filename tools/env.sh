@@ -15,3 +15,6 @@ unset _ecolc_nounset
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 unset _ecolc_root
+# One BLAS thread per process: the nodes' matrices are small, and on 2 cores a
+# multi-threaded BLAS makes the MPC's p99 solve time 164 ms instead of 9 ms.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}" OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"

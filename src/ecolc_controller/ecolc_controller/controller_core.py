@@ -54,4 +54,7 @@ class ControllerCore:
         decision = self.supervisor.decide(now_s, ego, ages, result, spat)
         if np.isfinite(decision.accel_mps2):
             self.last_applied_mps2 = float(decision.accel_mps2)
+        if result is not None and decision.mode != "optimal":
+            # warm-start the next solve from what is actually applied, not the rejected plan
+            self.mpc.remember(now_s, decision.planned_accels_mps2)
         return ControlStep(decision, result)

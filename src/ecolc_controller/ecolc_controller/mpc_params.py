@@ -73,7 +73,8 @@ class MpcParams:
     # and must be this far past it to count as "through" (d_signal -/+ margin).
     stop_line_margin_m: float = 0.5
     # Time margin before the end of green: the latest feasible (critical) arrival is
-    # green_end - margin.  Yellow counts as "may not cross" (DESIGN §3).
+    # green_end - margin (green_end itself when only that is still reachable).  Yellow
+    # counts as "may not cross" (DESIGN §3).
     green_end_margin_s: float = 0.5
     # Last-cell ramp-up (text after eqspdspat): inside the last cell before the line
     # while green, v_optimal rises uniformly to v0 at v0 / ramp_up_time_s (1.5 m/s^2).

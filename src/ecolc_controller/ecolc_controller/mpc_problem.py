@@ -1,6 +1,6 @@
 """The MPC's nonlinear program: dynamics, objective, constraints, analytic derivatives.
 
-Decision vector ``z = [a(0..N-1), s1(1..N)?, s2(1..N)?] `` (slack blocks only when a
+Decision vector ``z = [a(0..N-1), s1(1..N)?, s2(1..N)?]`` (slack blocks only when a
 constraint uses them; the slacks are stored divided by ``MpcParams.slack_unit`` so that
 their curvature in the scaled objective is close to that of the accelerations, which
 SLSQP's identity-initialised BFGS likes).
@@ -27,9 +27,10 @@ SLSQP's identity-initialised BFGS likes).
   (signal out of range / behind): eqspdbound, eqaccbound (bounds), eqdmax, eqdmin; regime
   "spat": eqspdbound, eqaccbound, eqdmin, eqspdspat, eqdsig.  Plus the hard gap floor
   (``MpcParams.gap_floor_m``).  Without a real leader, eqdmax uses a virtual free-flow
-  leader ``d_max`` ahead moving at v0 (mobility on a free road); with one, the nearer of
-  the two.  In the "spat" regime the mobility slack s1 relaxes eqspdspat instead of the
-  dropped eqdmax.
+  leader ``d_max`` ahead that speeds up from the ego speed to v0 at the ramp-up rate
+  (mobility on a free road); with one, the nearer of the two.  In the "spat" regime the
+  mobility slack s1 relaxes eqspdspat instead of the dropped eqdmax, and eqdsig is
+  evaluated at t_green / t_red on the plan (extrapolated at v_N beyond the horizon).
 
 ``constraints(z)`` evaluates the rows from the simulated states; ``jacobian()`` is the
 constant analytic matrix.  The two are built from the same row data in different ways,
@@ -195,9 +196,10 @@ class MpcProblem:
         x, v = self.dyn.states(a, self.x0, self.v0)
         vk = v[:-1]
         da = np.diff(a, prepend=self.a_prev)
-        j = p.w_slack_max_gap * self.arrival_deficit(x, v) ** 2 + (np.sum(self.c3 * vk ** 3 + self.cr * vk + self.cm * a * vk)
+        j = (np.sum(self.c3 * vk ** 3 + self.cr * vk + self.cm * a * vk)  # road-load power
              + p.w_accel * a.dot(a) + p.w_jerk * da.dot(da)
-             + p.w_slack_max_gap * s1.dot(s1) + p.w_slack_min_gap * s2.dot(s2))
+             + p.w_slack_max_gap * s1.dot(s1) + p.w_slack_min_gap * s2.dot(s2)
+             + p.w_slack_max_gap * self.arrival_deficit(x, v) ** 2)
         if p.terminal_kinetic_energy:
             j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
         return float(j)

@@ -97,8 +97,8 @@ def can_stop_before(speed_mps: float, distance_m: float,
 def _idm(v: float, gap: float, v_lead: float, p: SafeLawParams, s0: float) -> float:
     if gap <= 0.0:
         return p.accel_min_mps2
-    s_star = s0 + max(0.0, v * p.time_headway_s
-                      + v * (v - v_lead) / (2.0 * math.sqrt(p.accel_max_mps2 * p.comfort_decel_mps2)))
+    ab = math.sqrt(p.accel_max_mps2 * p.comfort_decel_mps2)
+    s_star = s0 + max(0.0, v * p.time_headway_s + v * (v - v_lead) / (2.0 * ab))
     return -p.accel_max_mps2 * (s_star / gap) ** 2
 
 

@@ -148,10 +148,14 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
     cap = np.minimum(p.speed_max_mps, max(v0_mps, 0.0) + p.ramp_up_rate_mps2 * t_k)
 
     for start, end in green_windows(spat, t0_s):
-        t_late = end - p.green_end_margin_s
-        if t_late <= t0_s:
-            continue
-        if _position_at(t_late - t0_s, x_hi, v_hi, dt) < d_pass:
+        # latest arrival: green end - margin, or the green end itself when only that
+        # is reachable (better than a dilemma at the end of the green)
+        t_late = None
+        for cand in (end - p.green_end_margin_s, end):
+            if cand > t0_s and _position_at(cand - t0_s, x_hi, v_hi, dt) >= d_pass:
+                t_late = cand
+                break
+        if t_late is None:
             continue  # cannot reach the line before this green ends
         if not _leader_clears(leader, t_late, d_pass, p):
             continue  # the predicted leader still blocks the line then
