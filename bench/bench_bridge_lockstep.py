@@ -25,7 +25,7 @@ from ecolc_common.qos import DATA_QOS
 from ecolc_msgs.msg import AccelCommand, EgoState
 from ecolc_system.graph import InProcessGraph
 from sumo_bridge.node import SumoBridge
-from sumo_bridge.paths import default_scenario_path
+from sumo_bridge.scenario import default_scenario_path
 from sumo_bridge.scenario import load_scenario
 from sumo_bridge.sim import SumoSession
 
@@ -77,7 +77,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sim-time", type=float, default=120.0, help="simulated seconds per run")
     args = parser.parse_args()
-    overrides = {"simulation.end_time_s": args.sim_time}
+    overrides = {"simulation.end_s": args.sim_time}
     with tempfile.TemporaryDirectory() as tmp:
         reference = run_session_only(overrides, Path(tmp) / "ref")
         bridge = run_bridge(overrides, Path(tmp) / "bridge")
