@@ -23,9 +23,9 @@ filterpy is used as is for the UKF algebra (``MerweScaledSigmaPoints`` weights,
 (default) only replaces filterpy's per-sigma-point Python loops with batched
 numpy: the process model runs once on all sigma points (of all lane blocks
 together), the measurement function likewise, the cross covariance is one matrix
-product, the sigma points are filled in two calls, the covariance sum is a BLAS
-syrk instead of filterpy's dense ``diag(Wc)`` product, and the Cholesky goes to
-LAPACK potrf directly. ``vectorised=False`` is filterpy's stock code and loops
+product, the sigma points are filled in two calls, the covariance sum is one
+weighted product instead of filterpy's dense ``diag(Wc)`` product, and the
+Cholesky goes to LAPACK potrf directly. ``vectorised=False`` is filterpy's stock code and loops
 (the reference the benchmark compares against); the two agree to ~1e-13.
 
 Lane blocks (default): one filterpy filter per lane; exact for this model (see
@@ -41,13 +41,11 @@ P is kept (``covariance_repairs`` counts this).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
 import scipy.linalg
-from scipy.linalg import blas as _blas
 from scipy.linalg import lapack as _lapack
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
 
@@ -79,12 +77,16 @@ class UKFParams:
       alpha = 1, beta = 2, kappa = 0: all weights are non-negative (Wm0 = 0,
       Wc0 = 2), so the predicted covariance is PSD by construction and the mean
       is a convex combination of propagated points. Small alphas (the usual 1e-3
-      ... 0.3) give a large negative centre weight (Wm0 = 1 - 1/alpha^2); with
-      the clipped (non-smooth) cell model that extrapolated the mean and blew up
-      the variances in our synthetic runs (density RMSE 0.17 veh/cell at alpha
-      0.1, 0.12 at 0.3, 0.077 at 0.5, 0.065 at 1; open loop 0.44). ``beta=None``
-      picks beta = alpha^2 - 1 - Wm0, i.e. Wc0 = 0, which restores a PSD
-      covariance for alpha < 1 (the mean extrapolation remains).
+      ... 0.3) give a large negative centre weight (Wm0 = 1 - 1/alpha^2 for
+      kappa = 0); with the clipped (non-smooth) cell model that extrapolates the
+      mean, and with beta = 2 it made P indefinite (negative density variances)
+      within a few open-loop predictions. Synthetic red-light run (model truth,
+      3-20 CVs per 0.5 s, last 40 s): density RMSE 0.12 veh/cell at alpha 0.3,
+      0.077 at 0.5, 0.065 at 1 (per-lane filters; joint filter at alpha 0.1:
+      0.13-0.17); open loop 0.44. kappa > 0 (wider points, positive centre
+      weight) helped speed a little (0.61 -> 0.52 m/s at kappa = 114).
+      ``beta=None`` picks beta = alpha^2 - 1 - Wm0, i.e. Wc0 = 0, which keeps P
+      PSD for alpha < 1 (the mean extrapolation remains).
     vehicle_length_m: turns a gap into a front-to-front spacing; 5 m.
     leader_dedupe_m: a reported leader within this distance of a reporting CV in
       the same lane is that CV, and its speed is not used twice; 3.5 m.
@@ -238,23 +240,12 @@ class _StackedSigmaPoints(MerweScaledSigmaPoints):
 
 
 def _fast_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, residual_fn=None):
-    """filterpy's unscented_transform (default mean/residual), computed without the
-    dense ``diag(Wc)`` product: ``x = Wm sigmas``, ``P = sum_k Wc_k y_k y_k^T + noise``.
-
-    For large state sets, with Merwe weights (``Wc[1:]`` all equal) the sum is one
-    symmetric rank-k update (BLAS syrk, half the flops of a general product)
-    plus the centre term."""
+    """filterpy's unscented_transform (default mean/residual) without its dense
+    ``diag(Wc)`` product (a 457 x 457 matrix for the joint filter):
+    ``x = Wm sigmas``, ``P = sum_k Wc_k y_k y_k^T + noise`` as one weighted product."""
     x = Wm @ sigmas
     y = sigmas - x[None, :]
-    n = sigmas.shape[1]
-    if n >= 32 and Wc[1] == Wc[-1] and np.all(Wc[1:] == Wc[1]):
-        c = _blas.dsyrk(float(Wc[1]), y[1:], trans=1, lower=0)
-        P = np.triu(c)
-        P += np.triu(c, 1).T
-        if Wc[0] != 0.0:
-            P += Wc[0] * np.outer(y[0], y[0])
-    else:
-        P = (y.T * Wc) @ y
+    P = (y.T * Wc) @ y
     if noise_cov is not None:
         P += noise_cov
     return x, P
@@ -291,7 +282,7 @@ class _TrafficFilter(UnscentedKalmanFilter):
     def cross_variance(self, x, z, sigmas_f, sigmas_h):
         if not self._vectorised:
             return super().cross_variance(x, z, sigmas_f, sigmas_h)
-        return ((sigmas_f - x[None, :]).T * self.Wc) @ (sigmas_h - z[None, :])
+        return (sigmas_f - x[None, :]).T @ ((sigmas_h - z[None, :]) * self.Wc[:, None])
 
     def predict(self, dt=None, UT=None, fx=None, **fx_args):
         """filterpy's predict, with the prior clipped to bounds before the sigma

@@ -1,0 +1,368 @@
+"""Modified Payne-Whitham (PW) cell model, vectorised over lanes x cells.
+
+Equations (paper, section "Modified PW model"):
+
+* density, eq. (eqmodifyrho)::
+
+    rho_j' = rho_j - dt/dx (rho_j V_j - rho_{j-1} V_{j-1}) + dt/dx rho_LC,j V_LC,j
+
+* speed, eq. (eqmodifyv)::
+
+    V_j' = V_j - dt/dx V_j (V_j - V_{j-1}) + dt (V_e(rho_j) - V_j) / tau
+           - dt/dx c0^2 (rho_{j+1} - rho_j) / (rho_j + eps)
+           + dt/dx rho_LC,j V_LC,j (V_LC,j - V_j) / (rho_j + eps)
+
+* equilibrium speed, eq. (eqVe): V_e = v0 for rho <= rho_c, c (rho_jam/rho - 1)
+  above, rho_c = rho_jam / (v0/c + 1).
+
+With rho_LC = 0 the LC terms vanish identically and the update is the standard PW
+model (the paper's baseline): :func:`step` with ``rho_lc=None`` *is* that baseline.
+
+Arrays have shape ``(..., n_lanes, n_cells)``; any leading batch dimensions (e.g.
+the UKF's sigma points) are propagated in one call. Cell ``j`` covers
+``[origin + j dx, origin + (j+1) dx)``; traffic flows towards increasing ``j``.
+
+Red light (paper, after eq. (eqVe), and DESIGN.md §3): while the signal is red
+(yellow counts as red) the speed of the stop-line cell is zero, so nothing leaves
+it, and the equilibrium speed of the last ``red_light_cells`` cells before the stop
+line is capped by a linear ramp ``v0 * k / red_light_cells`` where ``k`` is the
+number of cells between the cell and the stop-line cell (k = 0 at the stop-line
+cell). The ramp is our reading of the "enhanced equilibrium speed" of the cited
+work, which the paper does not spell out. While red, the cell just beyond the stop
+line takes its own speed as upstream speed in the convective term (the stopped
+stop-line cell would otherwise brake vehicles that already passed the signal).
+
+Boundaries: the upstream ghost cell (index -1) has density/speed ``inflow_rho`` /
+``inflow_v`` (default: copy of cell 0, zero gradient); the downstream ghost cell
+(index n_cells) has density ``outflow_rho`` (default: copy of the last cell) and
+the last cell discharges freely (its flux rho V leaves the corridor).
+
+Stability: every step of length dt is split into ``n`` equal sub-steps with
+``(v0 + c0) h / dx <= cfl_max``, ``h <= max_substep_s`` and ``h <= tau``
+(:func:`substeps_for`). Speeds are clipped to [0, v0], so the CFL number
+``V h / dx`` never exceeds ``cfl_max``. Densities are clipped to [0, rho_jam]
+after every sub-step (the only place where vehicles can be lost or created;
+conservation is exact while no clip is active).
+
+Receiving limit (``params.flux_limiter``, default on): the explicit PW flux
+``rho_{j-1} V_{j-1}`` can push a cell beyond ``rho_jam`` (the upstream cell's
+V_e does not know the cell ahead is full), and clipping would then delete
+vehicles - about 0.4 veh/s per queued lane in our red-light runs. The flux into
+cell j is therefore limited to ``(rho_jam - rho_j) dx / h``; the same value is
+the sending cell's outflow, so vehicles are conserved. The limit is inactive
+(the update is eq. (eqmodifyrho) verbatim) unless a cell would overflow; it is
+a numerical guard, not a change of the model, and it is applied identically to
+the baseline (rho_LC = 0) and the modified model.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .params import CellModelParams
+
+@dataclass(frozen=True)
+class SignalTiming:
+    """Red periods of the signal at the end of the stop-line cell.
+
+    ``red_intervals_s`` are half-open ``[start, end)`` times on the same clock as
+    the ``t_s`` / ``t0_s`` arguments of :func:`step` and :func:`rollout`; include the
+    yellow time in the red intervals (DESIGN.md §3: yellow counts as red).
+    """
+
+    stop_line_cell: int
+    red_intervals_s: Tuple[Tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        ivs = tuple(sorted((float(a), float(b)) for a, b in self.red_intervals_s))
+        object.__setattr__(self, "red_intervals_s", ivs)
+        disjoint = all(ivs[i][1] <= ivs[i + 1][0] for i in range(len(ivs) - 1))
+        object.__setattr__(self, "_starts", [a for a, _ in ivs] if disjoint else None)
+
+    def is_red(self, t_s: float) -> bool:
+        """True if the signal is red (or yellow) at time ``t_s``."""
+        starts = self._starts
+        if starts is None:
+            return any(start <= t_s < end for start, end in self.red_intervals_s)
+        i = bisect.bisect_right(starts, t_s) - 1
+        return i >= 0 and t_s < self.red_intervals_s[i][1]
+
+    @staticmethod
+    def always_red(stop_line_cell: int) -> "SignalTiming":
+        """A signal that stays red for ever (handy for tests and worst cases)."""
+        return SignalTiming(stop_line_cell, ((-math.inf, math.inf),))
+
+
+class Rollout(NamedTuple):
+    """Predicted states at ``times_s`` (one entry per output step, initial state excluded)."""
+
+    times_s: np.ndarray   # (K,) [s]
+    rho: np.ndarray       # (K, ..., n_lanes, n_cells) [veh/m]
+    v: np.ndarray         # (K, ..., n_lanes, n_cells) [m/s]
+
+
+def stop_line_cell_index(stop_line_m: float, origin_m: float, cell_length_m: float) -> int:
+    """Index of the cell in which the first queued vehicle waits (cell whose span
+    ends at or beyond the stop line): ``ceil((s - origin)/dx) - 1``."""
+    return int(math.ceil((stop_line_m - origin_m) / cell_length_m - 1e-9)) - 1
+
+
+def substeps_for(dt_s: float, params: CellModelParams) -> int:
+    """Number of equal sub-steps for a step of ``dt_s`` that keep the scheme stable:
+    ``(v0 + c0) h / dx <= cfl_max``, ``h <= max_substep_s``, ``h <= tau``."""
+    if not dt_s > 0.0:
+        raise ValueError("dt_s must be > 0")
+    wave_mps = params.v0_mps + params.c0_mps
+    n_cfl = dt_s * wave_mps / (params.cell_length_m * params.cfl_max)
+    n = max(1.0, n_cfl, dt_s / params.max_substep_s, dt_s / params.tau_s)
+    return int(math.ceil(n - 1e-9))
+
+
+@lru_cache(maxsize=64)
+def _red_cap_cached(n_cells: int, stop_line_cell: int, red_cells: int, v0: float) -> np.ndarray:
+    cap = np.full(n_cells, v0)
+    for k in range(red_cells):
+        j = stop_line_cell - k
+        if 0 <= j < n_cells:
+            cap[j] = v0 * k / red_cells
+    cap.setflags(write=False)
+    return cap
+
+
+def red_speed_cap_mps(n_cells: int, stop_line_cell: int, params: CellModelParams) -> np.ndarray:
+    """Cap on V_e [m/s] of each cell while red: ``v0 k / N`` for the ``N =
+    red_light_cells`` cells ending at the stop-line cell (k cells upstream of it),
+    ``v0`` elsewhere. Shape ``(n_cells,)``, read-only."""
+    return _red_cap_cached(int(n_cells), int(stop_line_cell), int(params.red_light_cells),
+                           float(params.v0_mps))
+
+
+def equilibrium_speed_mps(rho: np.ndarray, params: CellModelParams,
+                          speed_cap_mps: Optional[np.ndarray] = None) -> np.ndarray:
+    """Equilibrium speed V_e(rho) [m/s], eq. (eqVe), optionally capped per cell (red light).
+
+    ``v0`` for ``rho <= rho_c``; ``c (rho_jam / rho - 1)`` for ``rho_c <= rho <= rho_jam``;
+    0 at and beyond jam density.
+    """
+    rho = np.asarray(rho, dtype=float)
+    rho_c = params.rho_c_veh_per_m
+    congested = params.c_mps * (params.rho_jam_veh_per_m / np.maximum(rho, rho_c) - 1.0)
+    ve = np.where(rho <= rho_c, params.v0_mps, congested)
+    np.maximum(ve, 0.0, out=ve)
+    if speed_cap_mps is not None:
+        np.minimum(ve, speed_cap_mps, out=ve)
+    return ve
+
+
+def _broadcast_boundary(value, like: np.ndarray) -> np.ndarray:
+    """Boundary value broadcast to the shape of ``like[..., 0]`` (one value per lane)."""
+    return np.broadcast_to(np.asarray(value, dtype=float), like.shape[:-1])
+
+
+def _substep(rho: np.ndarray, v: np.ndarray, h_s: float, p: CellModelParams,
+             q_lc: Optional[np.ndarray], v_lc: Optional[np.ndarray],
+             red_cell: Optional[int], speed_cap: Optional[np.ndarray],
+             inflow_rho, inflow_v, outflow_rho) -> Tuple[np.ndarray, np.ndarray]:
+    """One explicit sub-step of eqs. (eqmodifyrho), (eqmodifyv); inputs are in bounds.
+
+    Written with in-place operations (it runs on all UKF sigma points at once).
+    """
+    k = h_s / p.cell_length_m
+    if red_cell is not None:
+        v = v.copy()
+        v[..., red_cell] = 0.0
+    rho_in = rho[..., 0] if inflow_rho is None else _broadcast_boundary(inflow_rho, rho)
+    v_in = v[..., 0] if inflow_v is None else _broadcast_boundary(inflow_v, v)
+
+    # ---- eq. (eqmodifyrho): flux_in_j = rho_{j-1} V_{j-1}, flux_out_j = rho_j V_j
+    flux = rho * v
+    net = np.empty_like(flux)                 # becomes rho_new
+    net[..., 1:] = flux[..., :-1]
+    net[..., 0] = rho_in * v_in
+    if p.flux_limiter:
+        # receiving limit: never push a cell beyond rho_jam; the same limited value
+        # is the sending cell's outflow, so vehicles are conserved
+        room = np.subtract(p.rho_jam_veh_per_m, rho)
+        room *= 1.0 / k
+        np.minimum(net, room, out=net)
+        flux[..., :-1] = net[..., 1:]
+    net -= flux
+    net *= k
+    net += rho
+    if q_lc is not None:
+        net += k * q_lc
+    rho_new = net
+
+    # ---- eq. (eqmodifyv)
+    inv_rho = rho + p.epsilon_veh_per_m
+    np.reciprocal(inv_rho, out=inv_rho)       # 1 / (rho_j + eps)
+    # equilibrium speed eq. (eqVe): min(v0, c (rho_jam / max(rho, rho_c) - 1)), capped if red
+    ve = np.maximum(rho, p.rho_c_veh_per_m)
+    np.divide(p.c_mps * p.rho_jam_veh_per_m, ve, out=ve)
+    ve -= p.c_mps
+    np.minimum(ve, p.v0_mps, out=ve)
+    np.maximum(ve, 0.0, out=ve)
+    if speed_cap is not None:
+        np.minimum(ve, speed_cap, out=ve)
+    relax = h_s / p.tau_s
+    v_new = ve
+    v_new *= relax                            # dt V_e / tau
+    tmp = v * (1.0 - relax)                   # V_j - dt V_j / tau
+    v_new += tmp
+    dv = tmp                                  # V_j - V_{j-1}
+    np.subtract(v[..., 1:], v[..., :-1], out=dv[..., 1:])
+    dv[..., 0] = v[..., 0] - v_in
+    if red_cell is not None and red_cell + 1 < v.shape[-1]:
+        # a red signal separates the road: the stopped stop-line cell does not drag
+        # the speed of the cell beyond the stop line through the convective term
+        dv[..., red_cell + 1] = 0.0
+    dv *= v
+    dv *= -k                                  # -dt/dx V_j (V_j - V_{j-1})
+    v_new += dv
+    drho = dv                                 # rho_{j+1} - rho_j
+    np.subtract(rho[..., 1:], rho[..., :-1], out=drho[..., :-1])
+    drho[..., -1] = (rho[..., -1] if outflow_rho is None
+                     else _broadcast_boundary(outflow_rho, rho)) - rho[..., -1]
+    drho *= inv_rho
+    drho *= -k * p.c0_sq_m2_per_s2            # -dt/dx c0^2 (rho_{j+1}-rho_j)/(rho_j+eps)
+    v_new += drho
+    if q_lc is not None:
+        v_new += k * q_lc * (v_lc - v) * inv_rho  # LC term: dt/dx rho_LC V_LC (V_LC - V_j)/(rho_j+eps)
+
+    _clamp(rho_new, 0.0, p.rho_jam_veh_per_m)
+    _clamp(v_new, 0.0, p.v0_mps)
+    return rho_new, v_new
+
+
+def _clamp(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """In-place clip of a float array (np.clip has a large per-call overhead)."""
+    np.maximum(a, lo, out=a)
+    np.minimum(a, hi, out=a)
+    return a
+
+
+def clip_state(rho: np.ndarray, v: np.ndarray, p: CellModelParams) -> Tuple[np.ndarray, np.ndarray]:
+    """Copies of (rho, v) inside [0, rho_jam] x [0, v0]; NaN -> 0."""
+    rho = np.minimum(np.maximum(np.asarray(rho, dtype=float), 0.0), p.rho_jam_veh_per_m)
+    v = np.minimum(np.maximum(np.asarray(v, dtype=float), 0.0), p.v0_mps)
+    if not (np.isfinite(rho.sum()) and np.isfinite(v.sum())):
+        np.nan_to_num(rho, copy=False, nan=0.0)
+        np.nan_to_num(v, copy=False, nan=0.0)
+    return rho, v
+
+
+def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = CellModelParams(),
+         *, rho_lc: Optional[np.ndarray] = None, v_lc: Optional[np.ndarray] = None,
+         signal: Optional[SignalTiming] = None, t_s: float = 0.0,
+         inflow_rho=None, inflow_v=None, outflow_rho=None,
+         n_substeps: Optional[int] = None) -> Tuple[np.ndarray, np.ndarray]:
+    """Advance the cell states by ``dt_s`` seconds (eqs. eqmodifyrho, eqmodifyv).
+
+    Parameters
+    ----------
+    rho, v: densities [veh/m] and speeds [m/s], shape ``(..., n_lanes, n_cells)``.
+        Inputs are first clipped to [0, rho_jam] x [0, v0] (NaN -> 0).
+    dt_s: step length [s]; split into :func:`substeps_for` sub-steps unless
+        ``n_substeps`` is given.
+    rho_lc, v_lc: lane-change density rho_LC [veh/m] (positive = entering this
+        lane, negative = leaving) and speed V_LC [m/s] of the changing vehicles,
+        broadcastable to ``rho``; held constant over the step. ``None`` (or zeros)
+        gives the standard PW model.
+    signal: red periods at the stop-line cell; ``t_s`` is the time at the start of
+        the step on the signal's clock (each sub-step looks at its own start time).
+    inflow_rho, inflow_v: upstream ghost cell [veh/m], [m/s], scalar or per lane;
+        None = zero-gradient (copy of cell 0).
+    outflow_rho: downstream ghost-cell density [veh/m]; None = copy of last cell.
+
+    Returns
+    -------
+    (rho, v) after dt_s, same shape, inside physical bounds.
+    """
+    p = params
+    rho, v = clip_state(rho, v, p)
+    n = substeps_for(dt_s, p) if n_substeps is None else int(n_substeps)
+    if n < 1:
+        raise ValueError("n_substeps must be >= 1")
+    h = dt_s / n
+    q_lc = None
+    if rho_lc is not None:
+        rho_lc = np.asarray(rho_lc, dtype=float)
+        if v_lc is None:
+            raise ValueError("v_lc is required with rho_lc")
+        v_lc = np.asarray(v_lc, dtype=float)
+        q_lc = rho_lc * v_lc
+        if not np.any(q_lc):
+            q_lc = None          # identical to the standard PW model
+    n_cells = rho.shape[-1]
+    for i in range(n):
+        red_cell = None
+        cap = None
+        if signal is not None and signal.is_red(t_s + i * h) and 0 <= signal.stop_line_cell < n_cells:
+            red_cell = signal.stop_line_cell
+            cap = red_speed_cap_mps(n_cells, red_cell, p)
+        rho, v = _substep(rho, v, h, p, q_lc, v_lc, red_cell, cap, inflow_rho, inflow_v, outflow_rho)
+    if signal is not None and signal.is_red(t_s + dt_s) and 0 <= signal.stop_line_cell < n_cells:
+        v[..., signal.stop_line_cell] = 0.0
+    return rho, v
+
+
+def rollout(rho: np.ndarray, v: np.ndarray, params: CellModelParams = CellModelParams(), *,
+            horizon_s: float = 10.0, dt_s: float = 1.0, t0_s: float = 0.0,
+            rho_lc_steps: Optional[np.ndarray] = None, v_lc_steps: Optional[np.ndarray] = None,
+            signal: Optional[SignalTiming] = None,
+            inflow_rho=None, inflow_v=None, outflow_rho=None) -> Rollout:
+    """Predict ``horizon_s`` seconds ahead with output every ``dt_s`` (default 10 x 1 s).
+
+    ``rho_lc_steps`` / ``v_lc_steps`` have shape ``(K, ..., n_lanes, n_cells)`` (or
+    broadcast to it): entry ``k`` is applied during the step from ``t0 + k dt`` to
+    ``t0 + (k+1) dt``. Returns a :class:`Rollout` with ``K = round(horizon/dt)``
+    states at ``t0 + dt, ..., t0 + K dt`` (the initial state is not repeated).
+    """
+    n_steps = int(round(horizon_s / dt_s))
+    if n_steps < 1:
+        raise ValueError("horizon_s must be at least one dt_s")
+    rho, v = clip_state(rho, v, params)
+    out_rho = np.empty((n_steps,) + rho.shape)
+    out_v = np.empty((n_steps,) + rho.shape)
+    n_sub = substeps_for(dt_s, params)
+    for k in range(n_steps):
+        rl = None if rho_lc_steps is None else rho_lc_steps[k]
+        vl = None if v_lc_steps is None else v_lc_steps[k]
+        rho, v = step(rho, v, dt_s, params, rho_lc=rl, v_lc=vl, signal=signal,
+                      t_s=t0_s + k * dt_s, inflow_rho=inflow_rho, inflow_v=inflow_v,
+                      outflow_rho=outflow_rho, n_substeps=n_sub)
+        out_rho[k] = rho
+        out_v[k] = v
+    times = t0_s + dt_s * np.arange(1, n_steps + 1)
+    return Rollout(times, out_rho, out_v)
+
+
+def vehicle_count(rho: np.ndarray, params: CellModelParams = CellModelParams()) -> np.ndarray:
+    """Number of vehicles per lane, sum_j rho_j dx, shape ``(..., n_lanes)``."""
+    return np.asarray(rho).sum(axis=-1) * params.cell_length_m
+
+
+def boundary_flows_veh(rho: np.ndarray, v: np.ndarray, dt_s: float,
+                       params: CellModelParams = CellModelParams(), *,
+                       inflow_rho=None, inflow_v=None) -> Tuple[np.ndarray, np.ndarray]:
+    """(inflow, outflow) vehicles per lane during one sub-step of ``dt_s`` from state
+    (rho, v): ``dt rho_in v_in`` and ``dt rho_last v_last``. Used by conservation checks."""
+    rho, v = clip_state(rho, v, params)
+    rin = rho[..., 0] if inflow_rho is None else _broadcast_boundary(inflow_rho, rho)
+    vin = v[..., 0] if inflow_v is None else _broadcast_boundary(inflow_v, v)
+    q_in = rin * vin
+    if params.flux_limiter:
+        q_in = np.minimum(q_in, (params.rho_jam_veh_per_m - rho[..., 0]) * params.cell_length_m / dt_s)
+    return dt_s * q_in, dt_s * rho[..., -1] * v[..., -1]
+
+
+__all__: Sequence[str] = (
+    "SignalTiming", "Rollout", "stop_line_cell_index", "substeps_for", "red_speed_cap_mps", "clip_state",
+    "equilibrium_speed_mps", "step", "rollout", "vehicle_count", "boundary_flows_veh",
+)

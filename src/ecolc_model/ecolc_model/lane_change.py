@@ -1,0 +1,574 @@
+"""Lane-change (LC) model: speed-gain lane changes predicted from cell states.
+
+Paper, section "Lane change model" (an adaptation of Krajzewicz's model):
+
+* safe speed, eq. (eqsafespeed)::
+
+      v_safe = min(v_max, -tau b + sqrt((tau b)^2 + v_leader^2 + 2 b g))
+
+  with tau the reaction time, b the maximum deceleration, v_leader and g the
+  leader's speed and bumper-to-bumper gap one step earlier. A missing leader, or
+  one beyond ``leader_range_m``, gives v_safe = v_max.
+* benefit, eq. (eqbenefit): ``b = (v_safe(target) - v_safe(current)) / v_max``.
+
+  Worked example (DESIGN.md §3 and the paper): leader 15 m/s, gap 15 m,
+  tau = 0.9 s, b = 4.5 m/s^2: tau b = 4.05, sqrt(4.05^2 + 15^2 + 2*4.5*15) =
+  sqrt(16.4025 + 225 + 135) = sqrt(376.4025) = 19.4011, so v_safe = 15.351 m/s;
+  against a free adjacent lane (v_safe = v_max = 20 m/s):
+  (20 - 15.351) / 20 = 0.2325 ~ 0.233 per step. This is eq. (eqsafespeed) as
+  printed; no other term is needed to reproduce the paper's numbers.
+* benefit memory: each step a positive benefit is added to the vehicle's memory
+  for that direction; with no benefit (<= 0) the memory is halved. A lane change
+  is predicted when the memory exceeds ``threshold`` *and* the target lane has
+  room (gap check); otherwise it is postponed to the next step and happens then
+  if the memory is still above the threshold.
+* gap check: the vehicle's footprint in the target lane, ``[x - L - g_min,
+  x + g_min]`` (x its front bumper), must be free, i.e. the space between the
+  target-lane neighbours is at least ``L + 2 g_min`` and the vehicle sits in it.
+* LC density, eq. (rhoLCestimation): ``rho_LC = I alpha / dx`` with I = +1 in the
+  target lane, -1 in the source lane, ``alpha = dt / lc_duration``; at most one LC
+  per cell and step (the paper's assumption; the one with the larger memory wins).
+
+Vehicles are located from cell occupancy (section "LC model for cell occupancy
+estimation"): per lane the cumulative count from the downstream end,
+``N(x) = integral rho dx``, places the k-th vehicle where N = k - 1/2, and its speed
+is the interpolated cell speed. V2V reports then replace the located vehicles they
+match (a CV and, through its sensors, its leader) with their measured positions
+and speeds. Over the horizon the located vehicles are carried as particles moving
+with the predicted cell speeds (no overtaking within a lane), so each keeps its
+benefit memory; vehicles that enter the corridor during the horizon are not
+represented (the LC horizon is only 4-6 s). Works for any number of lanes >= 2;
+lane ``l`` has neighbours ``l-1`` (right) and ``l+1`` (left).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Collection, Dict, List, NamedTuple, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import cell_model as cm
+from .grid import cell_index, interp_field
+from .params import CellModelParams, LaneChangeParams
+from .reports import VehicleReport
+
+_KEY_STRIDE_M = 1.0e6      # sort key = lane * stride + position (corridors < 1000 km)
+_DIRECTIONS = (-1, +1)     # column 0: towards lane-1 (right), column 1: towards lane+1 (left)
+
+
+@dataclass(frozen=True)
+class LaneChangeEvent:
+    """A predicted lane change.
+
+    time_s: time of the lane change [s] (same clock as ``t0_s``).
+    position_m: front-bumper position along the corridor [m].
+    from_lane, to_lane: lane indices (0 = rightmost).
+    speed_mps: speed of the changing vehicle [m/s] (V_LC).
+    vehicle_id: id when known from V2V, '' when located from cell occupancy.
+    """
+
+    time_s: float
+    position_m: float
+    from_lane: int
+    to_lane: int
+    speed_mps: float
+    vehicle_id: str = ""
+
+
+@dataclass
+class Vehicles:
+    """Struct of arrays, one entry per vehicle, sorted by (lane, position)."""
+
+    lane: np.ndarray            # int64
+    position_m: np.ndarray      # front bumper [m]
+    speed_mps: np.ndarray
+    vehicle_id: np.ndarray      # object array of str ('' = located from occupancy)
+    measured: np.ndarray        # bool: position/speed come from V2V
+    memory: np.ndarray          # (N, 2) benefit memory towards lane-1, lane+1
+
+    def __len__(self) -> int:
+        return int(self.lane.shape[0])
+
+    def sorted(self) -> "Vehicles":
+        order = np.lexsort((self.position_m, self.lane))
+        return self.take(order)
+
+    def take(self, idx: np.ndarray) -> "Vehicles":
+        return Vehicles(self.lane[idx], self.position_m[idx], self.speed_mps[idx],
+                        self.vehicle_id[idx], self.measured[idx], self.memory[idx])
+
+    def keys(self) -> np.ndarray:
+        return self.lane * _KEY_STRIDE_M + self.position_m
+
+    @staticmethod
+    def empty() -> "Vehicles":
+        return Vehicles(np.zeros(0, np.int64), np.zeros(0), np.zeros(0), np.zeros(0, object),
+                        np.zeros(0, bool), np.zeros((0, 2)))
+
+    @staticmethod
+    def concat(parts: Sequence["Vehicles"]) -> "Vehicles":
+        return Vehicles(*(np.concatenate([getattr(p, f) for p in parts])
+                          for f in ("lane", "position_m", "speed_mps", "vehicle_id",
+                                    "measured", "memory")))
+
+
+class LaneChangeRollout(NamedTuple):
+    """Prediction with the LC model: states at ``times_s`` (initial excluded), events,
+    the vehicles at the start with their memory after the first step's update
+    (used to carry memory to the next call), and the rho_LC / V_LC applied."""
+
+    times_s: np.ndarray
+    rho: np.ndarray               # (K, n_lanes, n_cells)
+    v: np.ndarray                 # (K, n_lanes, n_cells)
+    events: List[LaneChangeEvent]
+    vehicles_t0: Vehicles
+    rho_lc: np.ndarray            # (K, n_lanes, n_cells)
+    v_lc: np.ndarray              # (K, n_lanes, n_cells)
+
+
+# ----------------------------------------------------------------------------- equations
+
+def safe_speed_mps(leader_speed_mps, gap_m, params: LaneChangeParams = LaneChangeParams(),
+                   v_max_mps: float = 15.0) -> np.ndarray:
+    """Safe speed [m/s], eq. (eqsafespeed); negative gaps count as zero."""
+    tb = params.reaction_time_s * params.decel_mps2
+    g = np.maximum(np.asarray(gap_m, dtype=float), 0.0)
+    vl = np.asarray(leader_speed_mps, dtype=float)
+    v = -tb + np.sqrt(tb * tb + vl * vl + 2.0 * params.decel_mps2 * g)
+    return np.minimum(v_max_mps, v)
+
+
+def lane_change_benefit(v_safe_target_mps, v_safe_current_mps, v_max_mps: float) -> np.ndarray:
+    """Benefit of changing to the target lane, eq. (eqbenefit), per step."""
+    return (np.asarray(v_safe_target_mps, float) - np.asarray(v_safe_current_mps, float)) / v_max_mps
+
+
+def update_benefit_memory(memory, benefit) -> np.ndarray:
+    """Cumulative benefit memory: add a positive benefit, halve the memory otherwise."""
+    memory = np.asarray(memory, dtype=float)
+    benefit = np.asarray(benefit, dtype=float)
+    return np.where(benefit > 0.0, memory + benefit, 0.5 * memory)
+
+
+def lane_change_alpha(dt_s: float, lc_duration_s: float) -> float:
+    """Modification factor alpha = dt / lane-change duration (eq. rhoLCestimation)."""
+    return dt_s / lc_duration_s
+
+
+# ----------------------------------------------------------------------------- vehicles
+
+def _v_max(cell_params: CellModelParams, lc: LaneChangeParams) -> float:
+    return cell_params.v0_mps if lc.v_max_mps is None else lc.v_max_mps
+
+
+def _match_nearest(keys_sorted: np.ndarray, lanes_sorted: np.ndarray, q_lane: np.ndarray,
+                   q_pos: np.ndarray, radius_m: np.ndarray) -> np.ndarray:
+    """Index (into the sorted arrays) of the nearest same-lane entry within radius, or -1."""
+    n = keys_sorted.shape[0]
+    if n == 0 or q_lane.shape[0] == 0:
+        return np.full(q_lane.shape[0], -1, np.int64)
+    qk = q_lane * _KEY_STRIDE_M + q_pos
+    idx = np.searchsorted(keys_sorted, qk)
+    best = np.full(q_lane.shape[0], -1, np.int64)
+    best_d = np.full(q_lane.shape[0], np.inf)
+    for cand in (idx - 1, idx):
+        ok = (cand >= 0) & (cand < n)
+        c = np.where(ok, cand, 0)
+        ok &= lanes_sorted[c] == q_lane
+        d = np.abs(keys_sorted[c] - qk)
+        better = ok & (d < best_d) & (d <= radius_m)
+        best = np.where(better, c, best)
+        best_d = np.where(better, d, best_d)
+    return best
+
+
+def locate_vehicles(rho: np.ndarray, v: np.ndarray, cell_params: CellModelParams = CellModelParams(),
+                    lc_params: LaneChangeParams = LaneChangeParams(), *,
+                    reports: Sequence[VehicleReport] = (), origin_m: float = 0.0) -> Vehicles:
+    """Vehicles located from cell occupancy, refined by V2V reports.
+
+    Per lane, the k-th vehicle from the downstream end is put where the cumulative
+    count ``integral rho dx`` from the downstream end reaches ``k - 1/2`` (fractional
+    densities spread a vehicle over neighbouring cells); its speed is the
+    interpolated cell speed. Each reported CV, and the leader it reports (at
+    ``x + gap + L`` with the reported leader speed), replaces the nearest located
+    vehicle in its lane within half the local spacing (at least ``match_radius_m``,
+    at most 30 m), or is added if none is that close.
+    """
+    dx = cell_params.cell_length_m
+    n_lanes, n_cells = rho.shape
+    x_rev = origin_m + dx * (n_cells - np.arange(n_cells + 1, dtype=float))   # downstream -> upstream
+    lanes, pos = [], []
+    for lane in range(n_lanes):
+        counts_rev = np.clip(rho[lane, ::-1], 0.0, None) * dx
+        cum = np.concatenate(([0.0], np.cumsum(counts_rev)))
+        n_veh = int(math.floor(cum[-1] + 0.5))
+        if n_veh == 0:
+            continue
+        targets = 0.5 + np.arange(n_veh, dtype=float)
+        p = np.interp(targets, cum, x_rev)
+        lanes.append(np.full(n_veh, lane, np.int64))
+        pos.append(p[::-1])
+    if lanes:
+        lane_a = np.concatenate(lanes)
+        pos_a = np.concatenate(pos)
+    else:
+        lane_a = np.zeros(0, np.int64)
+        pos_a = np.zeros(0)
+    speed = interp_field(v, lane_a, pos_a, origin_m, dx) if lane_a.size else np.zeros(0)
+    anon = Vehicles(lane_a, pos_a, speed, np.full(lane_a.shape[0], "", object),
+                    np.zeros(lane_a.shape[0], bool), np.zeros((lane_a.shape[0], 2))).sorted()
+
+    known = _known_from_reports(reports, n_lanes, lc_params)
+    if len(known) == 0:
+        return anon
+    local_rho = np.maximum(interp_field(rho, known.lane, known.position_m, origin_m, dx), 1e-6)
+    radius = np.clip(0.5 / local_rho, lc_params.match_radius_m, 30.0)
+    hit = _match_nearest(anon.keys(), anon.lane, known.lane, known.position_m, radius)
+    keep = np.ones(len(anon), bool)
+    keep[hit[hit >= 0]] = False
+    return Vehicles.concat([anon.take(np.nonzero(keep)[0]), known]).sorted()
+
+
+def _known_from_reports(reports: Sequence[VehicleReport], n_lanes: int,
+                        lc_params: LaneChangeParams) -> Vehicles:
+    """CVs and the leaders they report; a reported leader that is itself a reporting
+    CV (same lane, within match_radius_m) is not added twice."""
+    n = len(reports)
+    if n == 0:
+        return Vehicles.empty()
+    lane = np.fromiter((r.lane for r in reports), np.int64, n)
+    pos = np.fromiter((r.position_m for r in reports), float, n)
+    spd = np.fromiter((r.speed_mps for r in reports), float, n)
+    has = np.fromiter((r.leader_usable for r in reports), bool, n)
+    gap = np.fromiter((r.gap_m for r in reports), float, n)
+    lspd = np.fromiter((r.leader_speed_mps for r in reports), float, n)
+    ids = np.array([r.vehicle_id for r in reports], dtype=object)
+    ok = (lane >= 0) & (lane < n_lanes) & np.isfinite(pos) & np.isfinite(spd)
+    lane, pos, spd, has, gap, lspd, ids = (a[ok] for a in (lane, pos, spd, has, gap, lspd, ids))
+    lead_pos = pos + np.where(has, gap, 0.0) + lc_params.vehicle_length_m
+    dup = ((lane[:, None] == lane[None, :])
+           & (np.abs(pos[None, :] - lead_pos[:, None]) <= lc_params.match_radius_m)).any(axis=1)
+    use = has & ~dup
+    n_cv, n_lead = lane.shape[0], int(use.sum())
+    veh = Vehicles(np.concatenate((lane, lane[use])), np.concatenate((pos, lead_pos[use])),
+                   np.concatenate((np.maximum(spd, 0.0), lspd[use])),
+                   np.concatenate((ids, np.full(n_lead, "", dtype=object))),
+                   np.ones(n_cv + n_lead, bool), np.zeros((n_cv + n_lead, 2)))
+    return veh.sorted()
+
+
+# ----------------------------------------------------------------------------- one LC step
+
+@dataclass
+class _StepDecision:
+    changer: np.ndarray     # indices (into the sorted vehicles) that change lanes now
+    to_lane: np.ndarray
+
+
+def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
+                     lc: LaneChangeParams, frozen: Optional[np.ndarray] = None,
+                     allow_change: bool = True, origin_m: float = 0.0) -> _StepDecision:
+    """Update ``veh.memory`` in place with this step's benefits and decide who changes.
+
+    ``veh`` must be sorted by (lane, position). For every vehicle: v_safe in its
+    lane and in each adjacent lane (eq. eqsafespeed, leader = first vehicle ahead
+    in that lane), benefit (eq. eqbenefit), memory update (add if > 0, else
+    halve). A vehicle changes towards the direction whose memory exceeds the
+    threshold (the larger one if both) when its footprint ``[x - L - g_min,
+    x + g_min]`` in that lane is free; otherwise it waits (postponement). At most one
+    change per (target lane, cell) and per (source lane, cell) in a step: the larger
+    memory wins.
+    """
+    n = len(veh)
+    empty = _StepDecision(np.zeros(0, np.int64), np.zeros(0, np.int64))
+    if n == 0:
+        return empty
+    v_max = _v_max(cell_params, lc)
+    L, g = lc.vehicle_length_m, lc.min_gap_m
+    lane, pos = veh.lane, veh.position_m
+    keys = veh.keys()
+    # rows: 0 = own lane, 1 = lane-1, 2 = lane+1
+    target = lane[None, :] + np.array([0, -1, 1])[:, None]
+    valid = (target >= 0) & (target < n_lanes)
+    idx = np.searchsorted(keys, target * _KEY_STRIDE_M + pos[None, :], side="left")
+    idx[0] = np.arange(1, n + 1)                                  # own lane: next vehicle
+    li = np.minimum(idx, n - 1)
+    leader = np.where(valid & (idx < n) & (lane[li] == target), li, -1)
+    fi = np.maximum(idx - 1, 0)
+    follower = np.where(valid & (idx >= 1) & (lane[fi] == target), fi, -1)
+    has = leader >= 0
+    lsafe = np.where(has, leader, 0)
+    gap = pos[lsafe] - L - pos[None, :]
+    has &= gap <= lc.leader_range_m
+    v_safe = np.where(has, safe_speed_mps(veh.speed_mps[lsafe], gap, lc, v_max), v_max)
+    ben = (v_safe[1:] - v_safe[0][None, :]) * (1.0 / v_max)      # eq. (eqbenefit), (2, N)
+    ben = np.where(valid[1:], ben, 0.0).T
+    mem = veh.memory
+    np.copyto(mem, np.where(ben > 0.0, mem + ben, 0.5 * mem))    # memory: add or halve
+    if not allow_change:
+        return empty
+    want = (valid[1:].T) & (mem > lc.threshold)
+    if frozen is not None:
+        want &= ~frozen[:, None]
+    if not want.any():
+        return empty
+    lead_ok = (leader[1:] < 0) | (gap[1:] >= g)
+    foll_ok = (follower[1:] < 0) | (pos[None, :] - L - pos[np.maximum(follower[1:], 0)] >= g)
+    ok_dir = want & (lead_ok & foll_ok).T
+    any_ok = ok_dir.any(axis=1)
+    if not any_ok.any():
+        return empty
+    cand = np.nonzero(any_ok)[0]
+    col = np.argmax(np.where(ok_dir[cand], mem[cand], -np.inf), axis=1)
+    to_lane = lane[cand] + np.asarray(_DIRECTIONS)[col]
+    strength = mem[cand, col]
+    cell = cell_index(pos[cand], origin_m, cell_params.cell_length_m)
+    keep = _one_per_cell(to_lane, cell, strength) & _one_per_cell(lane[cand], cell, strength)
+    return _StepDecision(cand[keep], to_lane[keep])
+
+
+def _one_per_cell(lane: np.ndarray, cell: np.ndarray, strength: np.ndarray) -> np.ndarray:
+    """Mask keeping, for each (lane, cell), only the entry with the largest strength."""
+    if lane.size <= 1:
+        return np.ones(lane.size, bool)
+    order = np.lexsort((-strength, cell, lane))
+    first = np.ones(lane.size, bool)
+    first[1:] = (lane[order][1:] != lane[order][:-1]) | (cell[order][1:] != cell[order][:-1])
+    keep = np.zeros(lane.size, bool)
+    keep[order[first]] = True
+    return keep
+
+
+# ----------------------------------------------------------------------------- events -> rho_LC
+
+def events_to_lane_change_density(events: Sequence[LaneChangeEvent], n_lanes: int, n_cells: int,
+                                  n_steps: int, dt_s: float, *, t0_s: float = 0.0,
+                                  origin_m: float = 0.0,
+                                  cell_params: CellModelParams = CellModelParams(),
+                                  lc_params: LaneChangeParams = LaneChangeParams()
+                                  ) -> Tuple[np.ndarray, np.ndarray]:
+    """rho_LC [veh/m] and V_LC [m/s] arrays ``(n_steps, n_lanes, n_cells)`` from events,
+    eq. (rhoLCestimation): +I alpha/dx in the target lane, -I alpha/dx in the source lane.
+
+    An event at ``time_s`` acts from the step containing it, during
+    ``max(1, ceil(lc_duration/dt))`` steps with ``alpha = dt / lc_duration`` each (the
+    last one takes the remainder, so alpha sums to 1 when dt <= lc_duration; with
+    dt > lc_duration the single step has alpha = dt / lc_duration > 1, as in the
+    paper). With ``lc_params.transfer == "one_vehicle"`` the alphas sum to 1 and
+    rho_LC = I alpha / (V_LC dt), so each event moves exactly one vehicle.
+    Coincident events in a cell add up; V_LC is their |rho_LC|-weighted mean speed.
+    Events outside the horizon or the corridor are ignored.
+    """
+    dx = cell_params.cell_length_m
+    t_lc = cell_params.lc_duration_s
+    shape = (n_steps, n_lanes, n_cells)
+    acc_r = np.zeros(shape)
+    acc_w = np.zeros(shape)
+    acc_wv = np.zeros(shape)
+    n_active = max(1, int(math.ceil(t_lc / dt_s - 1e-9)))
+    for ev in events:
+        k0 = int(math.floor((ev.time_s - t0_s) / dt_s + 1e-9))
+        j = int(cell_index(ev.position_m, origin_m, dx))
+        if not (0 <= j < n_cells and 0 <= ev.from_lane < n_lanes and 0 <= ev.to_lane < n_lanes):
+            continue
+        remaining = 1.0
+        for i in range(n_active):
+            k = k0 + i
+            alpha = dt_s / t_lc
+            if n_active > 1 or lc_params.transfer == "one_vehicle":
+                alpha = min(alpha, remaining)
+            remaining -= alpha
+            if not 0 <= k < n_steps or alpha <= 0.0:
+                continue
+            if lc_params.transfer == "one_vehicle":
+                r = alpha / (dt_s * max(ev.speed_mps, 0.1))
+            else:
+                r = alpha / dx
+            for lane, sign in ((ev.to_lane, 1.0), (ev.from_lane, -1.0)):
+                acc_r[k, lane, j] += sign * r
+                acc_w[k, lane, j] += r
+                acc_wv[k, lane, j] += r * ev.speed_mps
+    v_lc = np.divide(acc_wv, acc_w, out=np.zeros(shape), where=acc_w > 0.0)
+    return acc_r, v_lc
+
+
+# ----------------------------------------------------------------------------- rollout
+
+def _advance(veh: Vehicles, dt_s: float, lc: LaneChangeParams, end_m: float) -> Vehicles:
+    """Move vehicles by speed * dt; keep order and >= L spacing within a lane; drop
+    vehicles that left the corridor."""
+    pos = veh.position_m + veh.speed_mps * dt_s
+    n = len(veh)
+    if n:
+        # within a lane: x_i <= x_{i+1} - L, i.e. u_i = x_i - i L non-decreasing
+        rank = np.arange(n, dtype=float)
+        u = pos - rank * lc.vehicle_length_m
+        starts = np.ones(n, bool)
+        starts[1:] = veh.lane[1:] != veh.lane[:-1]
+        for s, e in _segments(starts):
+            u[s:e] = np.minimum.accumulate(u[s:e][::-1])[::-1]
+        pos = u + rank * lc.vehicle_length_m
+    out = replace(veh, position_m=pos)
+    inside = pos < end_m
+    return out if inside.all() else out.take(np.nonzero(inside)[0])
+
+
+def _segments(starts: np.ndarray):
+    idx = list(np.nonzero(starts)[0]) + [starts.shape[0]]
+    return zip(idx[:-1], idx[1:])
+
+
+def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
+                              cell_params: CellModelParams = CellModelParams(),
+                              lc_params: LaneChangeParams = LaneChangeParams(), *,
+                              horizon_s: float = 10.0, dt_s: float = 1.0, t0_s: float = 0.0,
+                              origin_m: float = 0.0, reports: Sequence[VehicleReport] = (),
+                              signal: Optional[cm.SignalTiming] = None,
+                              vehicles: Optional[Vehicles] = None,
+                              frozen_ids: Collection[str] = (),
+                              inflow_rho=None, inflow_v=None, outflow_rho=None) -> LaneChangeRollout:
+    """Modified-PW prediction with lane changes predicted on the way.
+
+    At each step k (time ``t0 + k dt``) with ``k dt <= lc_params.horizon_s`` the LC
+    model runs on the predicted state of step k: benefits, memory, threshold, gap
+    check; the resulting events act on the cell model during the step k -> k+1 as
+    rho_LC / V_LC (:func:`events_to_lane_change_density`; with the default dt =
+    lc_duration = 1 s an event acts in exactly one step). ``vehicles`` (e.g. with
+    memory carried over by :class:`LaneChangePredictor`) replaces the located ones.
+    ``frozen_ids`` never change lanes (the controlled CAV). The LC step is the
+    prediction step ``dt_s``: the threshold counts memory per step of that length.
+    """
+    rho, v = cm.clip_state(rho, v, cell_params)
+    n_lanes, n_cells = rho.shape
+    if n_lanes < 2:
+        raise ValueError("the lane-change model needs at least two lanes")
+    n_steps = int(round(horizon_s / dt_s))
+    if vehicles is None:
+        vehicles = locate_vehicles(rho, v, cell_params, lc_params, reports=reports, origin_m=origin_m)
+    veh = vehicles.sorted()
+    veh = replace(veh, memory=veh.memory.copy())
+    frozen_set = set(frozen_ids)
+    end_m = origin_m + n_cells * cell_params.cell_length_m
+    n_lc_steps = int(math.floor(lc_params.horizon_s / dt_s + 1e-9)) + 1
+    n_active = max(1, int(math.ceil(cell_params.lc_duration_s / dt_s - 1e-9)))
+
+    out_rho = np.empty((n_steps, n_lanes, n_cells))
+    out_v = np.empty((n_steps, n_lanes, n_cells))
+    rho_lc_all = np.zeros((n_steps, n_lanes, n_cells))
+    v_lc_all = np.zeros((n_steps, n_lanes, n_cells))
+    events: List[LaneChangeEvent] = []
+    vehicles_t0 = veh
+    n_sub = cm.substeps_for(dt_s, cell_params)
+    for k in range(n_steps):
+        t_k = t0_s + k * dt_s
+        if k < n_lc_steps and len(veh):
+            frozen = (np.fromiter((i in frozen_set for i in veh.vehicle_id), bool, len(veh))
+                      if frozen_set else None)
+            dec = lane_change_step(veh, n_lanes, cell_params, lc_params, frozen, origin_m=origin_m)
+            if k == 0:
+                vehicles_t0 = replace(veh, memory=veh.memory.copy())
+            if dec.changer.size:
+                new_events = [LaneChangeEvent(t_k, float(veh.position_m[i]), int(veh.lane[i]),
+                                              int(tl), float(veh.speed_mps[i]), str(veh.vehicle_id[i]))
+                              for i, tl in zip(dec.changer, dec.to_lane)]
+                events.extend(new_events)
+                rl, vl = events_to_lane_change_density(
+                    new_events, n_lanes, n_cells, min(n_active, n_steps - k), dt_s, t0_s=t_k,
+                    origin_m=origin_m, cell_params=cell_params, lc_params=lc_params)
+                w_old = np.abs(rho_lc_all[k:k + rl.shape[0]])
+                w_new = np.abs(rl)
+                mixed = np.divide(w_old * v_lc_all[k:k + rl.shape[0]] + w_new * vl, w_old + w_new,
+                                  out=np.zeros_like(vl), where=(w_old + w_new) > 0)
+                rho_lc_all[k:k + rl.shape[0]] += rl
+                v_lc_all[k:k + rl.shape[0]] = mixed
+                veh.lane[dec.changer] = dec.to_lane
+                veh.memory[dec.changer] = 0.0
+                veh = veh.sorted()
+        rho_lc_k = rho_lc_all[k] if np.any(rho_lc_all[k]) else None
+        rho_n, v_n = cm.step(rho, v, dt_s, cell_params, rho_lc=rho_lc_k, v_lc=v_lc_all[k],
+                             signal=signal, t_s=t_k, inflow_rho=inflow_rho, inflow_v=inflow_v,
+                             outflow_rho=outflow_rho, n_substeps=n_sub)
+        if k + 1 < n_lc_steps and len(veh):
+            veh = _advance(veh, dt_s, lc_params, end_m)
+            if len(veh):
+                veh.speed_mps = interp_field(v_n, veh.lane, veh.position_m, origin_m,
+                                             cell_params.cell_length_m)
+        rho, v = rho_n, v_n
+        out_rho[k] = rho
+        out_v[k] = v
+    times = t0_s + dt_s * np.arange(1, n_steps + 1)
+    return LaneChangeRollout(times, out_rho, out_v, events, vehicles_t0, rho_lc_all, v_lc_all)
+
+
+class LaneChangePredictor:
+    """Stateful wrapper that carries each vehicle's benefit memory between calls.
+
+    CVs are matched by id; vehicles located from occupancy by position: the
+    previous call's vehicles are advanced by their speed over the elapsed time and
+    each new vehicle inherits the memory of the nearest one in the same lane
+    within ``max(match_radius_m, 0.25 spacing)``. The memory carried is the one
+    after the first step's update of the previous call (before any predicted lane
+    change reset it: if that change really happened the vehicle is found in the
+    other lane and starts from zero).
+    """
+
+    def __init__(self, cell_params: CellModelParams = CellModelParams(),
+                 lc_params: LaneChangeParams = LaneChangeParams(), origin_m: float = 0.0) -> None:
+        self.cell_params = cell_params
+        self.lc_params = lc_params
+        self.origin_m = origin_m
+        self._prev: Optional[Vehicles] = None
+        self._prev_t: Optional[float] = None
+
+    def reset(self) -> None:
+        self._prev = None
+        self._prev_t = None
+
+    def _carry_memory(self, veh: Vehicles, t_s: float) -> Vehicles:
+        prev = self._prev
+        if prev is None or len(prev) == 0 or len(veh) == 0 or self._prev_t is None:
+            return veh
+        elapsed = max(0.0, t_s - self._prev_t)
+        moved = replace(prev, position_m=prev.position_m + prev.speed_mps * elapsed).sorted()
+        mem = veh.memory.copy()
+        by_id: Dict[str, int] = {vid: i for i, vid in enumerate(moved.vehicle_id) if vid}
+        named = np.array([bool(vid) and vid in by_id for vid in veh.vehicle_id], bool)
+        for i in np.nonzero(named)[0]:
+            mem[i] = moved.memory[by_id[veh.vehicle_id[i]]]
+        anon_prev = moved.take(np.nonzero(moved.vehicle_id == "")[0])
+        anon_new = np.nonzero(~named)[0]
+        if len(anon_prev) and anon_new.size:
+            spacing = np.diff(veh.position_m, append=np.inf)
+            radius = np.clip(0.25 * spacing[anon_new], self.lc_params.match_radius_m, 10.0)
+            hit = _match_nearest(anon_prev.keys(), anon_prev.lane, veh.lane[anon_new],
+                                 veh.position_m[anon_new], radius)
+            ok = hit >= 0
+            mem[anon_new[ok]] = anon_prev.memory[hit[ok]]
+        return replace(veh, memory=mem)
+
+    def predict(self, rho: np.ndarray, v: np.ndarray, t_s: float, *,
+                reports: Sequence[VehicleReport] = (), signal: Optional[cm.SignalTiming] = None,
+                frozen_ids: Collection[str] = (), horizon_s: float = 10.0, dt_s: float = 1.0,
+                inflow_rho=None, inflow_v=None, outflow_rho=None) -> LaneChangeRollout:
+        """Locate vehicles, inherit their memory, and run :func:`predict_with_lane_changes`."""
+        veh = locate_vehicles(rho, v, self.cell_params, self.lc_params, reports=reports,
+                              origin_m=self.origin_m)
+        veh = self._carry_memory(veh, t_s)
+        out = predict_with_lane_changes(rho, v, self.cell_params, self.lc_params,
+                                        horizon_s=horizon_s, dt_s=dt_s, t0_s=t_s,
+                                        origin_m=self.origin_m, signal=signal, vehicles=veh,
+                                        frozen_ids=frozen_ids, inflow_rho=inflow_rho,
+                                        inflow_v=inflow_v, outflow_rho=outflow_rho)
+        self._prev = out.vehicles_t0
+        self._prev_t = t_s
+        return out
+
+
+__all__ = (
+    "LaneChangeEvent", "Vehicles", "LaneChangeRollout", "safe_speed_mps", "lane_change_benefit",
+    "update_benefit_memory", "lane_change_alpha", "locate_vehicles", "lane_change_step",
+    "events_to_lane_change_density", "predict_with_lane_changes", "LaneChangePredictor",
+)

@@ -1,0 +1,179 @@
+"""Parameters of the cell (modified Payne-Whitham) model and of the lane-change model.
+
+Values come from the paper (``seed/paper.tex``): Table ``tableparams`` ("Traffic
+modeling, optimization, and simulation parameters"), the section "Method
+implementation process" (cell length 15 m, red light acting on the last 6 cells),
+and the section "Lane change density parameter" (lane change duration ~1 s).
+Where the paper gives no value, the choice is documented next to the field.
+
+Units are SI throughout: m, s, m/s, m/s^2, vehicles per metre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Optional
+
+
+@dataclass(frozen=True)
+class CellModelParams:
+    """Parameters of the modified PW cell model, eqs. (eqmodifyrho), (eqmodifyv), (eqVe).
+
+    Attributes
+    ----------
+    cell_length_m:
+        Delta x [m]; paper, "Method implementation process": 15 m.
+    v0_mps:
+        Free-flow speed v0 [m/s] of eq. (eqVe); Table tableparams: 15 m/s.
+    rho_jam_veh_per_m:
+        Jam density [veh/m]; Table tableparams: 130 veh/km = 0.130 veh/m.
+    c_mps:
+        Slope c [m/s] of the congested branch of eq. (eqVe); Table tableparams: 10.14.
+        With V_e = c (rho_jam/rho - 1) the flow is q = c (rho_jam - rho), i.e. c is
+        the backward wave speed of a triangular fundamental diagram.
+    tau_s:
+        Relaxation (speed adaptation) time tau [s] of eq. (eqmodifyv). Table
+        tableparams lists tau = 1 s; we use it as the relaxation time (the paper
+        does not give a separate value). 1 s also matches SUMO's Krauss drivers,
+        which reach the equilibrium speed of a 15 m cell within about a second.
+    c0_sq_m2_per_s2:
+        Traffic pressure c0^2 [m^2/s^2] of eq. (eqmodifyv); NOT given by the paper.
+        Chosen c0^2 = 100 (c0 = 10 m/s, i.e. c0 ~ c, the backward wave speed of
+        the fundamental diagram). In our red-light runs (1 lane, 57 cells, 0.5 s)
+        it gives a queue-discharge (saturation) flow of ~0.55-0.6 veh/s, close to
+        SUMO's Krauss drivers (tau 1 s, accel 2.6 m/s^2), queues that clear within
+        a 20 s green at 720 veh/h, and no oscillation at queue tails. c0^2 <= 36
+        discharges too slowly (queues grow from cycle to cycle at 720 veh/h, down
+        to no discharge at all with c0^2 = 0, because V_e(rho_jam) = 0); c0^2 >=
+        400 suppresses PW's stop-and-go instability in dense homogeneous traffic
+        (linear stability needs c0 >= c rho_jam / rho, up to v0 + c = 25 m/s)
+        but raises saturation flow to ~0.75 veh/s, needs two sub-steps at 0.5 s
+        and oscillates at 625. Re-calibrate against SUMO with the accuracy
+        command (issue 3, part 6).
+    epsilon_veh_per_m:
+        Epsilon [veh/m] added to rho_j in the denominators of eq. (eqmodifyv)
+        ("a small value to avoid a zero denominator"). The paper gives no value;
+        0.005 veh/m (0.075 vehicles per 15 m cell) keeps the pressure and
+        lane-change terms bounded in nearly empty cells, where one vehicle is a
+        large relative density change.
+    red_light_cells:
+        Number of cells before the stop line whose equilibrium speed is shaped by a
+        red light ("Method implementation process": last 6 cells, 90 m).
+    lc_duration_s:
+        Duration of one lane change [s] (section "Lane change density parameter",
+        citing timeLC: ~1 s). alpha = dt / lc_duration_s in eq. (rhoLCestimation).
+    cfl_max:
+        Largest Courant number allowed per sub-step; the sub-step h satisfies
+        (v0 + c0) h / dx <= cfl_max (speeds are clipped to [0, v0], c0 is the
+        pressure wave speed, so this bounds the true CFL number v h / dx too).
+    max_substep_s:
+        Upper bound on the sub-step [s] (the paper's model step is 0.5 s);
+        sub-stepping also keeps h / tau <= 1 for the explicit relaxation term.
+    flux_limiter:
+        Limit the flux into a cell to the room left below rho_jam (see
+        ``cell_model``); False gives the paper's equations verbatim, with
+        clipping as the only bound enforcement.
+    """
+
+    cell_length_m: float = 15.0
+    v0_mps: float = 15.0
+    rho_jam_veh_per_m: float = 0.130
+    c_mps: float = 10.14
+    tau_s: float = 1.0
+    c0_sq_m2_per_s2: float = 100.0
+    epsilon_veh_per_m: float = 0.005
+    red_light_cells: int = 6
+    lc_duration_s: float = 1.0
+    cfl_max: float = 1.0
+    max_substep_s: float = 0.5
+    flux_limiter: bool = True
+
+    def __post_init__(self) -> None:
+        positive = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s",
+                    "epsilon_veh_per_m", "lc_duration_s", "cfl_max", "max_substep_s")
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"CellModelParams.{name} must be > 0")
+        if self.c0_sq_m2_per_s2 < 0.0:
+            raise ValueError("CellModelParams.c0_sq_m2_per_s2 must be >= 0")
+        if self.red_light_cells < 1:
+            raise ValueError("CellModelParams.red_light_cells must be >= 1")
+
+    @property
+    def rho_c_veh_per_m(self) -> float:
+        """Critical density rho_c = rho_jam / (v0/c + 1) [veh/m] (paper, after eq. eqVe)."""
+        return self.rho_jam_veh_per_m / (self.v0_mps / self.c_mps + 1.0)
+
+    @property
+    def c0_mps(self) -> float:
+        """Pressure wave speed c0 = sqrt(c0^2) [m/s]."""
+        return self.c0_sq_m2_per_s2 ** 0.5
+
+
+@dataclass(frozen=True)
+class LaneChangeParams:
+    """Parameters of the lane-change model, eqs. (eqsafespeed), (eqbenefit), (rhoLCestimation).
+
+    Attributes
+    ----------
+    threshold:
+        Benefit-memory threshold; paper "LC model performance": 2.5 is the default,
+        swept 0.5-3.5 in the results.
+    reaction_time_s:
+        tau of eq. (eqsafespeed) [s]; DESIGN.md §3 check value 0.9 s (the CV
+        headway of the paper's vehicle tables).
+    decel_mps2:
+        b of eq. (eqsafespeed) [m/s^2]; Table tableparams: 4.5.
+    vehicle_length_m:
+        Vehicle length [m] (paper vehicle tables: 5 m).
+    min_gap_m:
+        Minimum gap [m]; Table tableparams gap_min = 2.5 m. The gap check needs a
+        free space of vehicle_length_m + 2 min_gap_m in the target lane.
+    horizon_s:
+        How far ahead lane changes are predicted [s]; paper: 4-6 s ("Method
+        implementation process"), the worked example uses 6 s.
+    v_max_mps:
+        v_max(l) of eqs. (eqsafespeed), (eqbenefit) [m/s]; None = the cell model's
+        free-flow speed v0 ("assumed to be free flow speed").
+    leader_range_m:
+        Effective range [m]: a leader farther than this (or none) is treated as
+        absent and the vehicle drives at v_max (paper, "LC model for cell
+        occupancy estimation").
+    match_radius_m:
+        A vehicle located from cell occupancy within this distance [m] of a
+        vehicle known from V2V (a CV or the leader it reports) is taken to be that
+        vehicle and replaced by the measured one; also the tolerance used to carry
+        benefit memory of anonymous vehicles from one prediction call to the next.
+    transfer:
+        How an event becomes lane-change density. "paper": eq. (rhoLCestimation),
+        rho_LC = I alpha / dx, so one event moves alpha V_LC dt / dx vehicles (one
+        vehicle when dt = lc_duration = 1 s and V_LC = dx/dt = 15 m/s).
+        "one_vehicle": rho_LC = I alpha / (V_LC dt), so every event moves exactly
+        one vehicle whatever its speed (a documented alternative, not the paper).
+    """
+
+    threshold: float = 2.5
+    reaction_time_s: float = 0.9
+    decel_mps2: float = 4.5
+    vehicle_length_m: float = 5.0
+    min_gap_m: float = 2.5
+    horizon_s: float = 6.0
+    v_max_mps: Optional[float] = None
+    leader_range_m: float = 100.0
+    match_radius_m: float = 3.5
+    transfer: Literal["paper", "one_vehicle"] = "paper"
+
+    def __post_init__(self) -> None:
+        for name in ("reaction_time_s", "decel_mps2", "vehicle_length_m", "leader_range_m",
+                     "match_radius_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"LaneChangeParams.{name} must be > 0")
+        if self.min_gap_m < 0.0 or self.horizon_s < 0.0 or self.threshold < 0.0:
+            raise ValueError("LaneChangeParams: min_gap_m, horizon_s, threshold must be >= 0")
+        if self.transfer not in ("paper", "one_vehicle"):
+            raise ValueError("LaneChangeParams.transfer must be 'paper' or 'one_vehicle'")
+
+    @property
+    def required_space_m(self) -> float:
+        """Free space a lane change needs in the target lane: length + 2 min gaps [m]."""
+        return self.vehicle_length_m + 2.0 * self.min_gap_m

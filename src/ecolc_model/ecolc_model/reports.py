@@ -1,0 +1,42 @@
+"""Plain input records shared by the estimator, the lane-change model and evaluation.
+
+A V2V report describes two vehicles (paper, "Framework"): the connected vehicle
+itself and, through its own sensors, its leader (gap and leader speed). The ROS
+adapter converts ``ecolc_msgs/V2VReport`` (and the CAV's ``EgoState``) into
+these records after validation; the core modules never see ROS types.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class VehicleReport:
+    """One vehicle known from V2V.
+
+    Attributes
+    ----------
+    vehicle_id: sender id ('' if unknown).
+    lane: lane index, 0 = rightmost (SUMO convention).
+    position_m: front-bumper position along the corridor [m].
+    speed_mps: speed [m/s].
+    has_leader: the vehicle's sensors see a leader in its lane.
+    gap_m: bumper-to-bumper gap to that leader [m] (NaN if none).
+    leader_speed_mps: leader speed [m/s] (NaN if none).
+    """
+
+    vehicle_id: str
+    lane: int
+    position_m: float
+    speed_mps: float
+    has_leader: bool = False
+    gap_m: float = math.nan
+    leader_speed_mps: float = math.nan
+
+    @property
+    def leader_usable(self) -> bool:
+        """True when the leader gap and speed are finite and physically possible."""
+        return (self.has_leader and math.isfinite(self.gap_m) and self.gap_m >= 0.0
+                and math.isfinite(self.leader_speed_mps) and self.leader_speed_mps >= 0.0)
