@@ -29,6 +29,9 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario", default=str(default_scenario_path()))
     parser.add_argument("--controller", default="auto", choices=("auto",) + CONTROLLERS)
     parser.add_argument("--no-record", action="store_true", help="do not write an MCAP bag")
+    parser.add_argument("--compare", default="auto",
+                        help="also run this controller on the same seed and print both side by side "
+                             "(auto: krauss when the controller is an eco one; none: no comparison)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. --set demand.mpr=0.5 (repeatable)")
     args = parser.parse_args(argv)
@@ -52,8 +55,49 @@ def main(argv=None) -> int:
             print(f"  {topic:28s} {n:7d}")
     print(f"\nsummary ({run_dir / 'summary.json'}):")
     print(json.dumps(result.summary, indent=2, default=float))
-    print(f"\nwall time {result.wall_time_s:.1f} s")
+    print(f"\nwall time {result.wall_time_s:.1f} s", flush=True)
+    compare = args.compare
+    if compare == "auto":
+        compare = "krauss" if controller.startswith("eco") else "none"
+    if compare != "none":
+        other_dir = new_run_dir(scenario_name, compare)
+        other = run_scenario(args.scenario, compare, other_dir, record=False, overrides=overrides)
+        print(f"\n{controller} beside {compare} on the same seed ({other_dir / 'summary.json'}):")
+        print(side_by_side({controller: result.summary, compare: other.summary}))
+        return result.exit_code or other.exit_code
     return result.exit_code
+
+
+#: (summary key, label, scale, format) of the side-by-side table.
+_ROWS = (("energy_road_load_J", "CAV energy, road-load model [kJ]", 1e-3, "{:.1f}"),
+         ("energy_battery_consumed_J", "CAV energy, SUMO battery [kJ]", 1e-3, "{:.1f}"),
+         ("travel_time_s", "travel time over 700 m [s]", 1.0, "{:.1f}"),
+         ("stops", "stops", 1, "{:d}"),
+         ("min_gap_m", "minimum gap [m]", 1.0, "{:.2f}"),
+         ("min_ttc_s", "minimum time to collision [s]", 1.0, "{:.2f}"),
+         ("collisions", "collisions", 1, "{:d}"),
+         ("overrides", "SUMO overrides of the command", 1, "{:d}"),
+         ("lane_changes_in_front", "lane changes in front of the CAV", 1, "{:d}"))
+
+
+def side_by_side(summaries: dict) -> str:
+    """A text table of the main metrics of several runs, plus the change of the first vs the others."""
+    names = list(summaries)
+    lines = [f"  {'':36s}" + "".join(f"{n:>12s}" for n in names) + (f"{'change':>10s}" if len(names) == 2 else "")]
+    for key, label, scale, fmt in _ROWS:
+        values = [summaries[n].get(key) for n in names]
+        cells = []
+        for v in values:
+            if v is None:
+                cells.append(f"{'-':>12s}")
+            else:
+                x = v * scale if not isinstance(v, int) else v
+                cells.append(f"{fmt.format(x):>12s}")
+        change = ""
+        if len(names) == 2 and all(isinstance(v, (int, float)) for v in values) and values[1]:
+            change = f"{100.0 * (values[0] - values[1]) / values[1]:+9.1f}%"
+        lines.append(f"  {label:36s}" + "".join(cells) + f"{change:>10s}")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
