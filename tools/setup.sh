@@ -64,7 +64,7 @@ src_hash=$( { find msg src -type f \( -name '*.msg' -o -name 'CMakeLists.txt' -o
 if [ "$(cat "$STAMPS/colcon" 2>/dev/null)" != "$src_hash" ] || [ ! -f ros2_ws/install/setup.sh ]; then
   say "colcon build of ros2_ws (msg/ + src/)"
   (
-    cd ros2_ws && mkdir -p log
+    mkdir -p ros2_ws/log && cd ros2_ws
     export PATH="$VENV/bin:$PATH"
     export AMENT_PREFIX_PATH="$VENV" CMAKE_PREFIX_PATH="$VENV"
     "$VENV/bin/colcon" --log-base log build --base-paths ../msg ../src --symlink-install \
