@@ -16,6 +16,7 @@ as a plan passes again.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -35,6 +36,7 @@ from ecolc_common.timeconv import to_seconds
 from ecolc_controller.controller_core import ControllerCore
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_types import PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_controller.plan_check import PlanCheckParams
 from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, EgoMeasurement, InputAges, SupervisorParams
 from ecolc_msgs.msg import AccelCommand, EgoState, PrecedingTrajectory as PrecedingMsg, SPaT, TrafficPrediction
 
@@ -72,7 +74,11 @@ class ControllerNode(Node):
         self.prediction_wait_s = float(self.declare_parameter("prediction_wait_s", 0.5).value)
         fields = MpcParams.__dataclass_fields__
         mpc_kw = {n: self.declare_parameter(f"mpc.{n}", fields[n].default).value for n in MPC_PARAMS}
-        self.core = ControllerCore(MpcParams(**mpc_kw), SupervisorParams())
+        mpc_params = MpcParams(**mpc_kw)
+        # A plan the solver finished within its own time limit is not "too slow": one
+        # wall-clock limit (mpc.timeout_s), so a lockstep run can raise it as a whole.
+        check = dataclasses.replace(PlanCheckParams(), solve_timeout_s=mpc_params.timeout_s)
+        self.core = ControllerCore(mpc_params, SupervisorParams(check=check))
         self._prediction: TrafficPrediction | None = None
         self._spat: SpatInfo | None = None
         self._spat_stamp_s: float | None = None
@@ -85,10 +91,12 @@ class ControllerNode(Node):
         group = MutuallyExclusiveCallbackGroup()
         self.pub = self.create_publisher(AccelCommand, "/ego/accel_cmd", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
+        # SPaT first: the executor takes waiting samples in subscription order, so the
+        # step's SPaT is in hand when its ego state is answered.
+        self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
         self.create_subscription(EgoState, "/ego/state", self._on_ego, DATA_QOS, callback_group=group)
         self.create_subscription(TrafficPrediction, "/traffic/prediction", self._on_prediction, DATA_QOS,
                                  callback_group=group)
-        self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
         # Wall-clock timer: under use_sim_time the ROS clock stands still while we wait.
         self.create_timer(0.01, self._on_wait_timer, callback_group=group,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))

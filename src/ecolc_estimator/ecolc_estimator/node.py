@@ -106,9 +106,12 @@ class EstimatorNode(Node):
         group = MutuallyExclusiveCallbackGroup()
         self.pub = self.create_publisher(TrafficState, "/traffic/estimate", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
-        self.create_subscription(V2VArray, "/v2v", self._on_v2v, DATA_QOS, callback_group=group)
-        self.create_subscription(EgoState, "/ego/state", self._on_ego, DATA_QOS, callback_group=group)
+        # Inputs before the trigger: when samples of several topics wait at once, rclpy's
+        # executor takes them in subscription order, so this step's ego state and SPaT are
+        # in hand when its /v2v array runs the cycle (lockstep determinism).
         self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
+        self.create_subscription(EgoState, "/ego/state", self._on_ego, DATA_QOS, callback_group=group)
+        self.create_subscription(V2VArray, "/v2v", self._on_v2v, DATA_QOS, callback_group=group)
         self.create_timer(self.period_s, self._on_timer, callback_group=group)
         self.get_logger().info(f"estimating {grid.n_lanes} lanes x {self.core.n_cells} cells of "
                                f"{cell.cell_length_m} m every {self.period_s} s")

@@ -100,12 +100,14 @@ class PredictorNode(Node):
         group = MutuallyExclusiveCallbackGroup()
         self.pub = self.create_publisher(TrafficPrediction, "/traffic/prediction", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
-        self.create_subscription(TrafficState, "/traffic/estimate", self._on_estimate, DATA_QOS, callback_group=group)
+        # Inputs before the trigger (/traffic/estimate): the executor takes waiting samples
+        # in subscription order, so the step's V2V, ego and SPaT are in hand first.
         self.create_subscription(EgoState, "/ego/state", lambda m: setattr(self, "_ego", m), DATA_QOS,
                                  callback_group=group)
         self.create_subscription(V2VArray, "/v2v", lambda m: setattr(self, "_v2v", m), DATA_QOS,
                                  callback_group=group)
         self.create_subscription(SPaT, "/spat", self._on_spat, DATA_QOS, callback_group=group)
+        self.create_subscription(TrafficState, "/traffic/estimate", self._on_estimate, DATA_QOS, callback_group=group)
         self.get_logger().info(f"predicting {settings.horizon_s} s every {self.period_s} s, "
                                f"lane-change model {'on' if self.lc_enabled else 'off (standard PW)'}")
 
