@@ -23,11 +23,11 @@ import time
 from collections import Counter
 
 import numpy as np
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.schedule import is_due, on_grid
@@ -72,9 +72,7 @@ class ControllerNode(Node):
         super().__init__("ecolc_controller", **kwargs)
         self.replan_period_s = float(self.declare_parameter("replan_period_s", 1.0).value)
         self.prediction_wait_s = float(self.declare_parameter("prediction_wait_s", 0.5).value)
-        fields = MpcParams.__dataclass_fields__
-        mpc_kw = {n: self.declare_parameter(f"mpc.{n}", fields[n].default).value for n in MPC_PARAMS}
-        mpc_params = MpcParams(**mpc_kw)
+        mpc_params = MpcParams(**declare_dataclass_params(self, "mpc", MpcParams, MPC_PARAMS))
         # A plan the solver finished within its own time limit is not "too slow": one
         # wall-clock limit (mpc.timeout_s), so a lockstep run can raise it as a whole.
         check = dataclasses.replace(PlanCheckParams(), solve_timeout_s=mpc_params.timeout_s)
@@ -175,16 +173,7 @@ class ControllerNode(Node):
 
 def main(args=None) -> int:
     """Executable: ``ros2 run ecolc_controller controller --ros-args -p use_sim_time:=true``."""
-    rclpy.init(args=args)
-    node = ControllerNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(ControllerNode, args)
 
 
 if __name__ == "__main__":

@@ -18,10 +18,10 @@ from __future__ import annotations
 import math
 import sys
 
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
+from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.schedule import is_due
@@ -43,24 +43,6 @@ CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s",
 UKF_PARAMS = ("q_density_per_s", "q_speed_per_s", "sigma_speed_mps", "sigma_spacing_rel",
               "sigma_spacing_min_m", "max_spacing_m", "p0_density_std", "p0_speed_std", "alpha")
 LIMIT_PARAMS = ("speed_max_mps", "accel_abs_max_mps2", "max_age_s", "future_tolerance_s", "jump_margin_m")
-
-
-def declare_dataclass_params(node: Node, prefix: str, cls, names):
-    """Declare ``prefix.name`` parameters with the dataclass defaults; return the kwargs."""
-    defaults = cls.__dataclass_fields__
-    values = {}
-    for name in names:
-        default = defaults[name].default
-        values[name] = node.declare_parameter(f"{prefix}.{name}", default).value
-    return values
-
-
-def received_report(r, stamp_s: float | None = None) -> ReceivedReport:
-    """An ``ecolc_msgs/V2VReport`` (or ``EgoState``) as a plain record."""
-    t = to_seconds(r.stamp) if stamp_s is None else stamp_s
-    return ReceivedReport(r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
-                          float(r.accel_mps2), t, bool(r.has_leader), float(r.gap_m),
-                          float(r.leader_speed_mps))
 
 
 def traffic_state_msg(est, grid: GridSpec, cell_length_m: float) -> TrafficState:
@@ -141,10 +123,10 @@ class EstimatorNode(Node):
             return
         elif not is_due(t_s, last, self.period_s):
             return   # within the current period: skipped
-        reports = [received_report(r) for r in msg.reports]
+        reports = [ReceivedReport.from_msg(r, to_seconds(r.stamp)) for r in msg.reports]
         ego = self._ego
         if ego is not None and to_seconds(ego.header.stamp) == t_s:
-            reports.append(received_report(ego, stamp_s=t_s))
+            reports.append(ReceivedReport.from_msg(ego, t_s))
         self._run_cycle(t_s, reports)
 
     def _on_timer(self) -> None:
@@ -188,16 +170,7 @@ class EstimatorNode(Node):
 
 def main(args=None) -> int:
     """Executable: ``ros2 run ecolc_estimator estimator --ros-args -p use_sim_time:=true``."""
-    rclpy.init(args=args)
-    node = EstimatorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(EstimatorNode, args)
 
 
 if __name__ == "__main__":

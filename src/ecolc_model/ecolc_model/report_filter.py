@@ -45,6 +45,13 @@ class ReceivedReport:
     gap_m: float
     leader_speed_mps: float
 
+    @classmethod
+    def from_msg(cls, r, stamp_s: float) -> "ReceivedReport":
+        """From an ``ecolc_msgs/V2VReport`` or ``EgoState`` (any object with those fields)."""
+        return cls(str(r.vehicle_id), int(r.lane), float(r.position_m), float(r.speed_mps),
+                   float(r.accel_mps2), float(stamp_s), bool(r.has_leader), float(r.gap_m),
+                   float(r.leader_speed_mps))
+
 
 @dataclass(frozen=True)
 class ReportLimits:

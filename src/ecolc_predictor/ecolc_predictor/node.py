@@ -19,10 +19,10 @@ import math
 import sys
 
 import numpy as np
-import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 
+from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.schedule import is_due, on_grid
@@ -39,17 +39,6 @@ CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s",
                "epsilon_veh_per_m", "red_light_cells")
 LC_PARAMS = ("threshold", "reaction_time_s", "decel_mps2", "vehicle_length_m", "min_gap_m", "horizon_s",
              "leader_range_m")
-
-
-def _declare(node: Node, prefix: str, cls, names) -> dict:
-    fields = cls.__dataclass_fields__
-    return {n: node.declare_parameter(f"{prefix}.{n}", fields[n].default).value for n in names}
-
-
-def _received(r, stamp_s=None) -> ReceivedReport:
-    t = to_seconds(r.stamp) if stamp_s is None else stamp_s
-    return ReceivedReport(r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
-                          float(r.accel_mps2), t, bool(r.has_leader), float(r.gap_m), float(r.leader_speed_mps))
 
 
 def prediction_msg(pred, est_msg: TrafficState, lc_enabled: bool) -> TrafficPrediction:
@@ -85,8 +74,8 @@ class PredictorNode(Node):
         settings = PredictorSettings(horizon_s=float(self.declare_parameter("horizon_s", 10.0).value),
                                      dt_s=float(self.declare_parameter("dt_s", 1.0).value),
                                      lane_change_model=self.lc_enabled)
-        self.cell = CellModelParams(**_declare(self, "cell", CellModelParams, CELL_PARAMS))
-        self.lc = LaneChangeParams(**_declare(self, "lane_change", LaneChangeParams, LC_PARAMS))
+        self.cell = CellModelParams(**declare_dataclass_params(self, "cell", CellModelParams, CELL_PARAMS))
+        self.lc = LaneChangeParams(**declare_dataclass_params(self, "lane_change", LaneChangeParams, LC_PARAMS))
         self.settings = settings
         self.core: TrafficPredictorCore | None = None   # built on the first estimate (grid origin)
         self._origin = None
@@ -146,14 +135,14 @@ class PredictorNode(Node):
         v_var = np.asarray(msg.speed_var).reshape(shape)
         received = []
         if self._v2v is not None and to_seconds(self._v2v.header.stamp) <= t_s:
-            received = [_received(r) for r in self._v2v.reports]
+            received = [ReceivedReport.from_msg(r, to_seconds(r.stamp)) for r in self._v2v.reports]
         ego_msg = self._ego
         ego = None
         if ego_msg is not None and 0.0 <= t_s - to_seconds(ego_msg.header.stamp) <= self.period_s:
             ego = EgoInfo(ego_msg.vehicle_id, int(ego_msg.lane), float(ego_msg.position_m),
                           float(ego_msg.speed_mps), bool(ego_msg.has_leader), float(ego_msg.gap_m),
                           float(ego_msg.leader_speed_mps))
-            received.append(_received(ego_msg, to_seconds(ego_msg.header.stamp)))
+            received.append(ReceivedReport.from_msg(ego_msg, to_seconds(ego_msg.header.stamp)))
         reports, rejected = self._filter.filter(received, now_s=t_s)
         for reason, n in rejected.items():
             self.diagnostics.count(f"reports_dropped_{reason}", n)
@@ -177,16 +166,7 @@ class PredictorNode(Node):
 
 def main(args=None) -> int:
     """Executable: ``ros2 run ecolc_predictor predictor --ros-args -p use_sim_time:=true``."""
-    rclpy.init(args=args)
-    node = PredictorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(PredictorNode, args)
 
 
 if __name__ == "__main__":
