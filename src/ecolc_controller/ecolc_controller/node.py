@@ -13,6 +13,11 @@ fails, a plan fails the safety check, or inputs are missing or stale, the
 documented safe law of :mod:`ecolc_controller.safe_law` is applied (mode FALLBACK,
 reason in the command and on ``/diagnostics``); control returns to OPTIMAL as soon
 as a plan passes again.
+
+A ``/spat`` that is malformed or contradicts itself (overlapping or unsorted
+intervals, current state not matching them) is counted (``spat_rejected``) and
+leaves the signal's phases unknown, which counts as red, until a valid one arrives;
+parameter ``map_stop_line_m`` does the same for a SPaT that never arrives.
 """
 from __future__ import annotations
 
@@ -72,6 +77,10 @@ class ControllerNode(Node):
         super().__init__("ecolc_controller", **kwargs)
         self.replan_period_s = float(self.declare_parameter("replan_period_s", 1.0).value)
         self.prediction_wait_s = float(self.declare_parameter("prediction_wait_s", 0.5).value)
+        # Stop line known from the map [m] (NaN: none). Until a valid SPaT arrives, the
+        # signal there counts as red within SPaT range (a SPaT that never comes is
+        # "missing", not "no signal").
+        self.map_stop_line_m = float(self.declare_parameter("map_stop_line_m", math.nan).value)
         mpc_params = MpcParams(**declare_dataclass_params(self, "mpc", MpcParams, MPC_PARAMS))
         # A plan the solver finished within its own time limit is not "too slow": one
         # wall-clock limit (mpc.timeout_s), so a lockstep run can raise it as a whole.
@@ -103,10 +112,16 @@ class ControllerNode(Node):
 
     # -- inputs ----------------------------------------------------------------------
     def _on_spat(self, msg: SPaT) -> None:
-        spat = spat_intervals(msg, to_seconds(msg.header.stamp))
+        stamp_s = to_seconds(msg.header.stamp)
+        spat = spat_intervals(msg, stamp_s)
         if spat is None:
             self.diagnostics.count("spat_rejected")
             self.get_logger().warning("ignored a malformed /spat message", throttle_duration_sec=5.0)
+            if math.isfinite(msg.stop_line_position_m) and math.isfinite(stamp_s):
+                # A signal is there but its plan is unknown: no phase is known, so no
+                # crossing is planned (unknown counts as red) until a valid SPaT comes.
+                self._spat = SpatInfo(float(msg.stop_line_position_m), ())
+                self._spat_stamp_s = stamp_s
             return
         self._spat = SpatInfo(spat.stop_line_m, tuple(PhaseInterval(s, a, b) for s, a, b in spat.intervals))
         self._spat_stamp_s = spat.stamp_s
@@ -123,8 +138,9 @@ class ControllerNode(Node):
         if self._pending is not None:      # its prediction never came: plan with what we have
             self._answer(self._pending, replan=True)
             self._pending = None
-        due = is_due(t_s, self._last_replan_s, self.replan_period_s) and (
-            on_grid(t_s, self.replan_period_s) or self._last_replan_s is None)
+        # Plans are made on the 1 s grid only, where the predictor publishes; before the
+        # first one (the CAV appeared at t = n + 0.5) the supervisor's safe law answers.
+        due = on_grid(t_s, self.replan_period_s) and is_due(t_s, self._last_replan_s, self.replan_period_s)
         if not due:
             self._answer(msg, replan=False)
         elif self._prediction is not None and self._prediction.header.stamp == msg.header.stamp:
@@ -149,7 +165,10 @@ class ControllerNode(Node):
         leader = leader_from_msg(pred.preceding) if pred is not None else None
         if replan:
             self._last_replan_s = now_s
-        step = self.core.step(now_s, ego, ages, replan=replan, leader=leader, spat=self._spat)
+        spat = self._spat
+        if spat is None and math.isfinite(self.map_stop_line_m):
+            spat = SpatInfo(self.map_stop_line_m, ())   # no phase known: unknown = red
+        step = self.core.step(now_s, ego, ages, replan=replan, leader=leader, spat=spat)
         d = step.decision
         accel = float(d.accel_mps2) if math.isfinite(d.accel_mps2) else -self.core.supervisor.params.safe_law.comfort_decel_mps2
         cmd = AccelCommand(accel_mps2=accel, plan_dt_s=float(self.core.mpc.params.dt_s),

@@ -82,6 +82,7 @@ class EstimatorNode(Node):
         self._spat = None
         self._last_cycle_s: float | None = None
         self._last_v2v_rx_s = -math.inf   # ROS time the last /v2v array arrived
+        self._first_clock_s: float | None = None   # ROS time the timer first saw
         self.n_cycles = 0
         self.n_predict_only = 0
 
@@ -133,7 +134,12 @@ class EstimatorNode(Node):
         now_s = self._now_s()
         if now_s <= 0.0:
             return   # sim time not yet received
-        last_input = max(self._last_v2v_rx_s, self._last_cycle_s if self._last_cycle_s is not None else -math.inf)
+        if self._first_clock_s is None:
+            # The silence is counted from start-up: a predict-only cycle right away would
+            # take the period of the first /v2v array, which is then skipped.
+            self._first_clock_s = now_s
+        last_input = max(self._last_v2v_rx_s, self._first_clock_s,
+                         self._last_cycle_s if self._last_cycle_s is not None else -math.inf)
         if now_s - last_input >= 3.0 * self.period_s:
             self._run_cycle(now_s, [])   # no /v2v at all: keep predicting, say so
 

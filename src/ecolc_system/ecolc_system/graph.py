@@ -64,13 +64,22 @@ class InProcessGraph:
             self._thread.start()
 
     def _spin(self) -> None:
+        from rclpy.exceptions import InvalidHandle
         from rclpy.executors import ExternalShutdownException
 
         try:
             while self.context.ok():
-                self.executor.spin_once(timeout_sec=0.05)
+                try:
+                    self.executor.spin_once(timeout_sec=0.05)
+                except InvalidHandle:
+                    # A callback of a node that remove() destroyed while it ran: that
+                    # node is gone (as a crashed process would be), the others spin on.
+                    continue
         except (ExternalShutdownException, KeyboardInterrupt):
             pass
+        except Exception:  # noqa: BLE001 - rclpy raises RCLError when shut down mid-wait
+            if self.context.ok():
+                raise
 
     def spin_until(self, predicate: Callable[[], bool], timeout_s: float, poll_s: float = 0.01) -> bool:
         """Wait (while the executor spins) until ``predicate()`` is true; False on timeout."""

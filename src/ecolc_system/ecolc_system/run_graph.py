@@ -47,6 +47,16 @@ class GraphRun:
     topic_counts: dict = field(default_factory=dict)
 
 
+#: Lockstep runs must not depend on how busy the machine is: wall-clock limits that
+#: protect a real vehicle (solver time limit, waiting for a prediction or a command)
+#: are generous here, so a slow machine gives the same result, only later. Solve
+#: times are still measured and reported; the real-time limits are the nodes' defaults.
+LOCKSTEP_NODE_PARAMS = {
+    "ControllerNode": {"mpc.timeout_s": 30.0, "prediction_wait_s": 10.0},
+    "SumoBridge": {"lockstep_timeout_s": 60.0},
+}
+
+
 def _params(values: dict) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
@@ -79,13 +89,15 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
             recorder = graph.add(Recorder, parameter_overrides=_params({"output": str(bag_path)}))
         for module_name, class_name, extra in _VEHICLE_NODES.get(controller, []):
             node_class = getattr(importlib.import_module(module_name), class_name)
-            params = {"use_sim_time": True, **extra, **node_params.get(class_name, {})}
+            params = {"use_sim_time": True, **LOCKSTEP_NODE_PARAMS.get(class_name, {}), **extra,
+                      **node_params.get(class_name, {})}
             graph.add(node_class, parameter_overrides=_params(params))
         bridge_params = {"scenario": str(scenario) if scenario else "", "run_dir": str(run_dir), "cav_mode": cav_mode,
                          "clock_mode": "lockstep",
-                         # with the vehicle nodes running, every step also waits for the estimate
+                         # with the vehicle nodes running, every step also waits for the estimate (and the prediction on its grid)
                          "wait_for_estimate": controller in _VEHICLE_NODES,
-                         **node_params.get("SumoBridge", {})}
+                         "wait_for_prediction": controller in _VEHICLE_NODES,
+                         **LOCKSTEP_NODE_PARAMS["SumoBridge"], **node_params.get("SumoBridge", {})}
         if override_items:
             bridge_params["overrides"] = override_items
         if recorder is not None:

@@ -31,8 +31,9 @@ from rosgraph_msgs.msg import Clock
 
 from ecolc_common.diagnostics import ERROR, OK, WARN, DiagnosticsReporter
 from ecolc_common.qos import CLOCK_QOS, DATA_QOS
+from ecolc_common.schedule import on_grid
 from ecolc_common.timeconv import to_time_msg
-from ecolc_msgs.msg import AccelCommand, EgoState, GroundTruth, SPaT, TrafficState, V2VArray
+from ecolc_msgs.msg import AccelCommand, EgoState, GroundTruth, SPaT, TrafficPrediction, TrafficState, V2VArray
 from sumo_bridge import conversions
 from sumo_bridge.paths import new_run_dir
 from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario
@@ -61,6 +62,8 @@ class SumoBridge(Node):
         self.declare_parameter("publish_ground_truth", True)
         self.declare_parameter("start_delay_s", 0.0)
         self.declare_parameter("wait_for_estimate", False)
+        self.declare_parameter("wait_for_prediction", False)
+        self.declare_parameter("prediction_period_s", 1.0)
 
         self.cav_mode = self._choice("cav_mode", CAV_MODES)
         self.clock_mode = self._choice("clock_mode", CLOCK_MODES)
@@ -74,6 +77,10 @@ class SumoBridge(Node):
         # lockstep with SUMO driving the CAV but the estimator running (accuracy runs):
         # wait for the /traffic/estimate of each step instead of a command.
         self.wait_for_estimate = bool(self.get_parameter("wait_for_estimate").value)
+        # ... and, on the predictor's time grid, for its /traffic/prediction, so that a
+        # slow predictor cannot fall behind the steps (full lockstep determinism).
+        self.wait_for_prediction = bool(self.get_parameter("wait_for_prediction").value)
+        self.prediction_period_s = float(self.get_parameter("prediction_period_s").value)
 
         scenario_path = self.get_parameter("scenario").value or str(default_scenario_path())
         overrides = _parse_overrides(self.get_parameter("overrides").value)
@@ -109,6 +116,9 @@ class SumoBridge(Node):
         if self.wait_for_estimate:
             self.create_subscription(TrafficState, "/traffic/estimate", self._on_estimate, DATA_QOS,
                                      callback_group=group)
+        if self.wait_for_prediction:
+            self.create_subscription(TrafficPrediction, "/traffic/prediction", self._on_prediction, DATA_QOS,
+                                     callback_group=group)
         self._timer = self.create_timer(0.001, self._tick, callback_group=group)
         self.get_logger().info(
             f"scenario '{self.scenario.name}' (seed {self.scenario.seed}), cav_mode={self.cav_mode}, "
@@ -141,6 +151,9 @@ class SumoBridge(Node):
 
     def _on_estimate(self, msg: TrafficState) -> None:
         self._answered("estimate", msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+
+    def _on_prediction(self, msg: TrafficPrediction) -> None:
+        self._answered("prediction", msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
 
     def _answered(self, kind: str, stamp_ns: int) -> None:
         """Lockstep: one of the answers for the awaited step arrived; advance when all did."""
@@ -202,6 +215,10 @@ class SumoBridge(Node):
         except SimulationError as exc:
             self._fail(f"SUMO error at t={self._t_s:.1f} s: {exc}")
             return
+        except Exception as exc:  # noqa: BLE001 - a backend failure the session did not wrap
+            # must still end the run with its summary, not kill the executor thread
+            self._fail(f"SUMO failed at t={self._t_s:.1f} s: {type(exc).__name__}: {exc}")
+            return
         self._stats["steps"] += 1
         t_s = self._t_s = result.time_s
         stamp = to_time_msg(t_s)
@@ -215,6 +232,8 @@ class SumoBridge(Node):
                 self._await("command", t_s)
             if self.wait_for_estimate:
                 self._await("estimate", t_s)
+            if self.wait_for_prediction and on_grid(t_s, self.prediction_period_s):
+                self._await("prediction", t_s)
         if result.ego is not None:
             self.pub_ego.publish(conversions.ego_state_msg(result.ego, self.scenario.controlled_cav.vehicle_id, t_s))
         self.pub_v2v.publish(conversions.v2v_array_msg(result.v2v, t_s))
