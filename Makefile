@@ -8,11 +8,12 @@ SCENARIO ?= scenarios/default.yaml
 CONTROLLER ?= krauss
 PYTEST_ARGS ?=
 
-.PHONY: help setup demo test bench lock clean test-native
+.PHONY: help setup demo test reproduce bench lock clean test-native
 
 help:
 	@echo "make demo    set up and run the default scenario (bag + summary under runs/)"
 	@echo "make test    set up and run the test suite"
+	@echo "make reproduce [QUICK=1]  the paper's results into results/ (REPORT.md, JSON, PNG)"
 	@echo "make bench   run the benchmark scripts (numbers printed)"
 	@echo "make setup   only set up .venv and build ros2_ws"
 
@@ -24,6 +25,10 @@ demo: setup
 
 test: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+# The paper's numerical results into results/ (JSON, PNG, REPORT.md); QUICK=1: 3 seeds, coarse sweeps.
+reproduce: setup
+	@$(ENV) python -m ecolc_eval.reproduce $(if $(QUICK),--quick,)
 
 bench: setup
 	@$(ENV) for b in bench/bench_*.py; do echo "== $$b"; python $$b || exit 1; done

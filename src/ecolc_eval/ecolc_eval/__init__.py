@@ -20,4 +20,15 @@ Modules, one job each:
 * :mod:`ecolc_eval.grid` — a sweep YAML file to a list of run configurations;
 * :mod:`ecolc_eval.table` — mean ± std per grid point;
 * :mod:`ecolc_eval.sweep` — :func:`run_sweep` and its command line.
+
+The paper's experiments on top of the runner (``python -m ecolc_eval.reproduce``):
+
+* :mod:`ecolc_eval.experiments` — the experiments: grid files, axes, comparisons;
+* :mod:`ecolc_eval.analysis` — per-point statistics and identical-seed comparisons;
+* :mod:`ecolc_eval.results` — an experiment's results document (``results/<name>.json``);
+* :mod:`ecolc_eval.trajectory` — the CAV's track and cut-in predictions from a bag;
+* :mod:`ecolc_eval.figures` — PNG figures in the paper's style;
+* :mod:`ecolc_eval.paper` — the paper's published numbers;
+* :mod:`ecolc_eval.report` / :mod:`ecolc_eval.discussion` — ``results/REPORT.md``;
+* :mod:`ecolc_eval.reproduce` — everything above in one command.
 """

@@ -12,9 +12,9 @@ The grid is the product of its axes; every grid point runs with every seed::
     mprs: [0.7]                          # optional; omitted: the scenario's value
     volumes_vphpl: [800, 1300, [1300, 900]]   # optional; a number (every lane) or one per lane
     overrides: {simulation.end_s: 200}   # scenario overrides of every run
-    node_params: {PredictorNode: {lc_threshold: 2.5}}   # ROS parameters of every run
+    node_params: {PredictorNode: {lane_change.threshold: 2.5}}   # ROS parameters of every run
     axes:                                # optional further axes, dotted key -> values:
-      node_params.PredictorNode.lc_threshold: [0.5, 1.0, 1.5]
+      node_params.PredictorNode.lane_change.threshold: [0.5, 1.0, 1.5]
       overrides.signal.green_s: [20, 25]
     record: false                        # write an MCAP bag per run
     quick:                               # keys replaced under --quick (default: seeds: 3)
@@ -88,8 +88,9 @@ def _apply_axis(overrides: dict, node_params: dict, key: str, value: Any) -> Non
     head, _, rest = key.partition(".")
     if head == "overrides" and rest:
         overrides[rest] = value
-    elif head == "node_params" and rest.count(".") == 1:
-        node, param = rest.split(".")
+    elif head == "node_params" and "." in rest:
+        # node class names have no dot; ROS parameter names may (``lane_change.threshold``)
+        node, param = rest.split(".", 1)
         node_params.setdefault(node, {})[param] = value
     else:
         raise GridError(f"axes.{key}: expected 'overrides.<dotted scenario key>' or "

@@ -1,0 +1,15 @@
+# Experiment (iv), paper "Energy benefit for various MPRs": MPR 10-100 % at the best
+# volume (1300 veh/h/lane), threshold 2.5. Paper: up to -13 %, beyond -10 % for every
+# MPR >= 60 %, about 0 near 10 %. Beyond the paper: GLOSA (and Krauss) as peers, and
+# the LC prediction's precision/recall per MPR where the runs report them.
+name: mpr_sweep
+description: "(iv) MPR sweep 10-100 %, threshold 2.5, 1300 veh/h/lane"
+scenario: default
+controllers: [eco-lc, eco-nolc, glosa, krauss]
+seeds: 20
+mprs: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+volumes_vphpl: [1300]
+node_params: {PredictorNode: {lane_change.threshold: 2.5}}
+quick:
+  seeds: 3
+  mprs: [0.3, 0.7, 1.0]

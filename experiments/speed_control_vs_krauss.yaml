@@ -1,0 +1,13 @@
+# Experiment (i), paper "Energy benefit of speed control with no LC prediction":
+# the MPC with standard-PW prediction (eco-nolc, the paper's baseline) against SUMO's
+# Krauss car following driving the CAV, 70 % MPR, 20 seeds. Paper: -10.6 % energy.
+# Beyond the paper: SUMO's GLOSA device on the CAV as a peer.
+name: speed_control_vs_krauss
+description: "(i) speed control without LC prediction vs Krauss (+ GLOSA), 70 % MPR"
+scenario: default
+controllers: [eco-nolc, krauss, glosa]
+seeds: 20
+mprs: [0.7]
+volumes_vphpl: [1300]
+quick:
+  seeds: 3

@@ -1,0 +1,14 @@
+# Experiment (v), paper "Travel time assessment": the CAV's travel time over the 700 m
+# segment per volume, eco-lc vs eco-nolc, 70 % MPR. Paper: +1.2 % on average. The same
+# runs as (iii) (same grid: the shared cache runs them once).
+name: travel_time
+description: "(v) travel time per volume, eco-lc vs eco-nolc, 70 % MPR (the (iii) runs)"
+scenario: default
+controllers: [eco-lc, eco-nolc, glosa, krauss]
+seeds: 20
+mprs: [0.7]
+volumes_vphpl: [800, 1000, 1300, 1500, 1800, 2000]
+node_params: {PredictorNode: {lane_change.threshold: 2.5}}
+quick:
+  seeds: 3
+  volumes_vphpl: [800, 1300, 2000]

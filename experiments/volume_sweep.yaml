@@ -1,0 +1,15 @@
+# Experiment (iii), paper "Energy benefits for various traffic volumes": 6 flow sets
+# 800-2000 veh/h/lane, LC threshold 2.5, 70 % MPR. Paper: -9.2 % energy (eco-lc vs
+# eco-nolc) at 1300 veh/h/lane, the best volume. Beyond the paper: GLOSA (and Krauss,
+# cheap) as peers.
+name: volume_sweep
+description: "(iii) volume sweep 800-2000 veh/h/lane, threshold 2.5, 70 % MPR"
+scenario: default
+controllers: [eco-lc, eco-nolc, glosa, krauss]
+seeds: 20
+mprs: [0.7]
+volumes_vphpl: [800, 1000, 1300, 1500, 1800, 2000]
+node_params: {PredictorNode: {lane_change.threshold: 2.5}}
+quick:
+  seeds: 3
+  volumes_vphpl: [800, 1300, 2000]
