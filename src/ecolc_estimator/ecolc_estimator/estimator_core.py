@@ -42,7 +42,7 @@ class Estimate:
     n_measurements: int
     rejected: Counter
     predict_only: bool
-    reset: bool                  # time went backwards: the filter restarted
+    reset: bool                  # time went backwards or jumped ahead: the filter restarted
     nonfinite_reset: bool = False  # the filter produced NaN/inf and was restarted
 
 
@@ -51,8 +51,11 @@ class EstimatorCore:
 
     def __init__(self, grid: GridSpec = GridSpec(), cell_params: CellModelParams = CellModelParams(),
                  ukf_params: UKFParams = UKFParams(), limits: Optional[ReportLimits] = None,
-                 period_s: float = 0.5):
+                 period_s: float = 0.5, max_gap_s: float = 30.0):
         self.grid = grid
+        #: a longer silence restarts the filter: predicting across it would cost
+        #: ~dt/(CFL step) model sub-steps for a state no better than the prior
+        self.max_gap_s = float(max_gap_s)
         self.cell_params = cell_params
         self.ukf_params = ukf_params
         self.period_s = float(period_s)
@@ -77,10 +80,11 @@ class EstimatorCore:
         """Estimate at ``t_s`` from the reports received since the last cycle.
 
         A time that goes backwards (a replayed bag restarted, a clock reset) starts
-        the filter afresh and is reported as ``reset``.
+        the filter afresh and is reported as ``reset``; so does a jump forward by more
+        than ``max_gap_s`` (a clock jump or a corrupt stamp).
         """
         reset = False
-        if self.last_t_s is not None and t_s < self.last_t_s:
+        if self.last_t_s is not None and not 0.0 <= t_s - self.last_t_s <= self.max_gap_s:
             self.ukf = self._new_ukf()
             self.filter = ReportFilter(self.limits)
             self.last_t_s = None

@@ -115,6 +115,9 @@ class EstimatorNode(Node):
 
     def _on_v2v(self, msg: V2VArray) -> None:
         t_s = to_seconds(msg.header.stamp)
+        if t_s < 0.0:   # int32 seconds can be negative; no time of ours is
+            self.diagnostics.count("v2v_arrays_negative_stamp")
+            return
         self._last_v2v_rx_s = self._now_s()
         last = self._last_cycle_s
         if last is not None and t_s < last - RESTART_JUMP_S:
@@ -158,8 +161,8 @@ class EstimatorNode(Node):
                 "dropped V2V reports: " + ", ".join(f"{k}={v}" for k, v in sorted(est.rejected.items())),
                 throttle_duration_sec=5.0)
         if est.reset:
-            self.diagnostics.count("filter_resets_time_backwards")
-            self.get_logger().warning("time went backwards: estimator restarted")
+            self.diagnostics.count("filter_resets_time_jump")
+            self.get_logger().warning("time went backwards or jumped ahead: estimator restarted")
         if est.predict_only:
             self.n_predict_only += 1
             self.diagnostics.set_level(WARN, "no usable V2V reports: predicting only")

@@ -4,19 +4,15 @@ State ``x = [rho (lanes x cells, row-major), v (lanes x cells, row-major)]``
 (``n = 2 L C``; 228 for the default 2 x 57 corridor). Process model: the modified
 PW cell model (``ecolc_model.cell_model.step``, eqs. eqmodifyrho/eqmodifyv) with
 its red-light treatment; rho_LC defaults to zero in estimation (lane changes that
-already happened show up in the measurements). Measurement model, built anew for
-every update from the V2V reports, so its length changes every step:
+already happened show up in the measurements). Measurement model
+(:mod:`ecolc_estimator.measurements`), built anew for every update from the V2V
+reports, so its length changes every step: speeds, eq. (eqvmeasure); spacings,
+eq. (eqrhomeasure); and, by default, the vehicle counts of the cells the reports
+cover, with a weak pull of uncovered cells to the empty-road prior.
 
-* eq. (eqvmeasure), speed of a CV at x_i:  ``y = (1-lam) v_j + lam v_{j+1}``, and
-  the speed of the leader it reports (at ``x_i + gap + L``) unless that leader is
-  itself a reporting CV;
-* eq. (eqrhomeasure), spacing (front to front, ``gap + L``) at the midpoint of the
-  two fronts: ``y = (1-beta)/rho_j + beta/rho_{j+1}``, densities floored at
-  ``1 / max_spacing_m`` and spacings above ``max_spacing_m`` not used (they say
-  little about one 15 m cell).
-
-``j, lam`` come from :func:`ecolc_model.grid.interp_weights` (values at cell
-centres; see that module for the paper's edge convention).
+Bounds in the process model: sigma points go through the cell model unclipped
+(``clip_sigma_points=False``; clipped points bias the mean, see
+:class:`UKFParams`); the mean is clipped below.
 
 filterpy is used as is for the UKF algebra (``MerweScaledSigmaPoints`` weights,
 ``unscented_transform`` maths, the predict/update equations). The vectorised mode
@@ -50,29 +46,70 @@ from scipy.linalg import lapack as _lapack
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
 
 from ecolc_model import cell_model as cm
-from ecolc_model.grid import interp_weights
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
+from ecolc_estimator.measurements import Grid, MeasurementSet, build_measurements
 
 _potrf = _lapack.dpotrf
 
 
 @dataclass(frozen=True)
 class UKFParams:
-    """Noise and sigma-point settings of :class:`TrafficUKF` (all tunable from YAML).
+    """Noise, measurement and sigma-point settings of :class:`TrafficUKF` (tunable from YAML).
+
+    Defaults calibrated against SUMO (default scenario, Krauss drivers, 70 % MPR;
+    ``python -m ecolc_eval.accuracy`` and issue 3's closing note give the numbers);
+    :meth:`paper` gives the paper's measurement equations verbatim.
 
     Process noise Q (diagonal, per second of prediction, scaled by dt):
-      q_density_per_s: variance rate of each cell density [(veh/m)^2/s]; default
-        (0.004)^2: ~0.06 veh per cell per sqrt(s) of unmodelled in/out flow
-        (vehicles entering/leaving, lane changes not in rho_LC).
-      q_speed_per_s: variance rate of each cell speed [(m/s)^2/s]; default 0.8^2.
-    Measurement noise R (diagonal; it models how far one vehicle's value is from
-    the cell average, not the sensor, which is far more accurate):
-      sigma_speed_mps: one vehicle's speed vs the interpolated cell speed; 1.0 m/s.
+      q_density_per_s: variance rate of each cell density [(veh/m)^2/s]; 0.01^2
+        (0.15 veh per cell per sqrt(s): the cell model moves a vehicle's density
+        smoothly, SUMO moves the vehicle from one cell to the next within a step).
+        Against SUMO (3 seeds x 200 s, accuracy runs): 4e-5 lets the estimate lag
+        the counts (0.286 vs 0.261 veh/cell), 2e-4 follows them a little closer
+        (0.247) but costs speed accuracy (1.51 vs 1.20 m/s).
+      q_speed_per_s: variance rate of each cell speed [(m/s)^2/s]; 0.8^2.
+    Measurement noise R (diagonal; how far one report is from the cell value it is
+    compared with, not the sensor, which is far more accurate):
+      sigma_speed_mps: one vehicle's speed vs the interpolated cell speed; 0.5 m/s
+        (cells of 15 m hold 0-2 vehicles; 1.0 gave 1.77 m/s estimate RMSE, 0.5: 1.20).
       sigma_spacing_rel, sigma_spacing_min_m: spacing std = max(min, rel * y)
         (a single spacing vs the cell's mean spacing 1/rho); 0.25 and 1.5 m.
-      max_spacing_m: spacing measurements above this are skipped [m]; 60 m.
-    Initial covariance: p0_density_std [veh/m] 0.03, p0_speed_std [m/s] 4.0.
+      max_spacing_m: longer spacings are clipped to it [m]; 60 m.
+      long_spacing: "clip" (default) or "drop" (the former: unused beyond max).
+      spacing_form: "density" (default, linear: y = 1/s) or "spacing" (the paper's
+        y = s against 1/rho; biased high in the UKF, see ``measurements``).
+      coverage_std_veh: std of a covered cell's vehicle count [veh]; 0.1 (0 = no
+        coverage rows). coverage_mode: "count" (default) or "smooth".
+      uncovered_std_veh: std of the pull of uncovered cells to the prior [veh]; 0.5
+        (0 = none; with sigma_speed 1: 0.3 and 1.0 gave 0.271 / 0.289 vs 0.257
+        veh/cell, and prediction RMSE 0.425 / 0.430 vs 0.417).
+      uncovered_target: "prior" (default: the empty-road prior) or "share": the
+        vehicles the reports imply but do not place (CV share among the sensed
+        leaders as MPR estimate), spread over the uncovered cells. 3 seeds x 200 s
+        at 1300 veh/h/lane, estimate RMSE prior / share [veh/cell]: MPR 10 % 0.624 /
+        0.530 (constant 0.02 veh/m: 0.608), 40 % 0.395 / 0.435, 70 % 0.271 / 0.304.
+      sensing_range_m: range of a CV's leader sensor [m] (the scenario's
+        ``v2v.sensing_range_m``): "no leader" means this much free road; 150 m.
+      min_spacing_m: no other front within this distance of a known front [m]
+        (5 m length + 2.5 m minimum gap, with margin); 7 m.
+      coverage_tol_m: a cell covered to within this length counts as covered; 0.5 m.
+    Prior and boundary:
+      rho_prior_veh_per_m: initial density (and the uncovered-cell target); 0: the
+        estimator starts on an empty road (the prior 0.02 veh/m put 17 phantom
+        vehicles per lane on the corridor that nothing measured away).
+      inflow_rho_veh_per_m: density entering at the upstream boundary; 0: what
+        enters is seen when a report covers it. None = zero gradient (copy of
+        cell 0), which kept feeding cell 0's density in after the demand ended
+        (SUMO, default scenario, 90 s, t >= 50 s, paper measurements: estimate
+        RMSE 0.69 veh/cell; empty prior alone 0.69; with zero inflow 0.49).
+      p0_density_std [veh/m] 0.03, p0_speed_std [m/s] 4.0: initial covariance.
+    clip_sigma_points: clip sigma-point densities to [0, rho_jam] in the process
+      model; False (default) extends the model linearly below zero
+      (``cell_model.step(clip=False)``) and only the mean is clipped. Clipping the
+      points created vehicles: E[max(rho, 0)] > 0 in every empty cell, about one
+      vehicle per lane per second at the default noise (measured: +6 vehicles per
+      lane in the first 10 s with no inflow at all).
     Sigma points (filterpy MerweScaledSigmaPoints): alpha, beta, kappa. Default
       alpha = 1, beta = 2, kappa = 0: all weights are non-negative (Wm0 = 0,
       Wc0 = 2), so the predicted covariance is PSD by construction and the mean
@@ -81,12 +118,12 @@ class UKFParams:
       kappa = 0); with the clipped (non-smooth) cell model that extrapolates the
       mean, and with beta = 2 it made P indefinite (negative density variances)
       within a few open-loop predictions. Synthetic red-light run (model truth,
-      3-20 CVs per 0.5 s, last 40 s): density RMSE 0.12 veh/cell at alpha 0.3,
-      0.077 at 0.5, 0.065 at 1 (per-lane filters; joint filter at alpha 0.1:
-      0.13-0.17); open loop 0.44. kappa > 0 (wider points, positive centre
-      weight) helped speed a little (0.61 -> 0.52 m/s at kappa = 114).
-      ``beta=None`` picks beta = alpha^2 - 1 - Wm0, i.e. Wc0 = 0, which keeps P
-      PSD for alpha < 1 (the mean extrapolation remains).
+      3-20 CVs per 0.5 s, last 40 s, paper measurements): density RMSE 0.12
+      veh/cell at alpha 0.3, 0.077 at 0.5, 0.065 at 1 (per-lane filters; joint
+      filter at alpha 0.1: 0.13-0.17); open loop 0.44. kappa > 0 (wider points,
+      positive centre weight) helped speed a little (0.61 -> 0.52 m/s at kappa =
+      114). ``beta=None`` picks beta = alpha^2 - 1 - Wm0, i.e. Wc0 = 0, which keeps
+      P PSD for alpha < 1 (the mean extrapolation remains).
     vehicle_length_m: turns a gap into a front-to-front spacing; 5 m.
     leader_dedupe_m: a reported leader within this distance of a reporting CV in
       the same lane is that CV, and its speed is not used twice; 3.5 m.
@@ -94,14 +131,26 @@ class UKFParams:
     cell_value_offset: interpolation anchor (0.5 = cell centres, 0 = paper edges).
     """
 
-    q_density_per_s: float = 0.004 ** 2
+    q_density_per_s: float = 0.01 ** 2
     q_speed_per_s: float = 0.8 ** 2
-    sigma_speed_mps: float = 1.0
+    sigma_speed_mps: float = 0.5
     sigma_spacing_rel: float = 0.25
     sigma_spacing_min_m: float = 1.5
     max_spacing_m: float = 60.0
+    long_spacing: str = "clip"
+    spacing_form: str = "density"
+    coverage_std_veh: float = 0.1
+    coverage_mode: str = "count"
+    uncovered_std_veh: float = 0.5
+    uncovered_target: str = "prior"
+    sensing_range_m: float = 150.0
+    min_spacing_m: float = 7.0
+    coverage_tol_m: float = 0.5
+    rho_prior_veh_per_m: float = 0.0
+    inflow_rho_veh_per_m: Optional[float] = 0.0
     p0_density_std: float = 0.03
     p0_speed_std: float = 4.0
+    clip_sigma_points: bool = False
     alpha: float = 1.0
     beta: Optional[float] = 2.0
     kappa: float = 0.0
@@ -110,72 +159,25 @@ class UKFParams:
     min_eigenvalue: float = 1e-10
     cell_value_offset: float = 0.5
 
-
-@dataclass
-class MeasurementSet:
-    """Measurement vector of one update (eqs. eqvmeasure, eqrhomeasure).
-
-    ``z[i]`` is a speed [m/s] (``is_spacing[i]`` False) or a front-to-front spacing
-    [m] (True) in lane ``lane[i]``, interpolated between cells ``cell[i]`` and
-    ``cell[i]+1`` with weight ``lam[i]`` on the second; ``r_var[i]`` is its noise
-    variance. ``idx_a``/``idx_b`` are the matching entries of a state vector laid
-    out as ``[rho(lanes x cells), v(lanes x cells)]`` over ``lanes`` (all lanes by
-    default; :meth:`for_lanes` re-indexes for a lane block).
-    """
-
-    z: np.ndarray
-    r_var: np.ndarray
-    lane: np.ndarray
-    cell: np.ndarray
-    lam: np.ndarray
-    is_spacing: np.ndarray
-    rho_floor: float
-    idx_a: np.ndarray
-    idx_b: np.ndarray
+    def __post_init__(self) -> None:
+        choices = {"long_spacing": ("clip", "drop"), "spacing_form": ("density", "spacing"),
+                   "coverage_mode": ("count", "smooth"), "uncovered_target": ("prior", "share")}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"UKFParams.{name} must be one of {allowed}")
 
     @staticmethod
-    def create(z, r_var, lane, cell, lam, is_spacing, rho_floor: float,
-               lanes: Sequence[int], n_cells: int) -> "MeasurementSet":
-        m = MeasurementSet(np.asarray(z, float), np.asarray(r_var, float),
-                           np.asarray(lane, np.int64), np.asarray(cell, np.int64),
-                           np.asarray(lam, float), np.asarray(is_spacing, bool), rho_floor,
-                           np.zeros(0, np.int64), np.zeros(0, np.int64))
-        return m.for_lanes(lanes, n_cells)
-
-    def for_lanes(self, lanes: Sequence[int], n_cells: int) -> "MeasurementSet":
-        """The measurements of ``lanes``, indexed into that block's state vector."""
-        lanes = list(lanes)
-        pos_of = np.full(max(lanes) + 1 if lanes else 1, -1, np.int64)
-        pos_of[lanes] = np.arange(len(lanes))
-        sel = np.nonzero((self.lane <= max(lanes)) & (pos_of[np.minimum(self.lane, max(lanes))] >= 0))[0] \
-            if lanes else np.zeros(0, np.int64)
-        local = pos_of[self.lane[sel]]
-        n_half = len(lanes) * n_cells
-        base = local * n_cells + self.cell[sel]
-        base = np.where(self.is_spacing[sel], base, base + n_half)
-        return MeasurementSet(self.z[sel], self.r_var[sel], self.lane[sel], self.cell[sel],
-                              self.lam[sel], self.is_spacing[sel], self.rho_floor, base, base + 1)
-
-    def __len__(self) -> int:
-        return int(self.z.shape[0])
-
-    @property
-    def R(self) -> np.ndarray:
-        return np.diag(self.r_var)
-
-    def h(self, states: np.ndarray) -> np.ndarray:
-        """Predicted measurements for states ``(S, n)`` (or ``(n,)``) -> ``(S, m)`` / ``(m,)``."""
-        x = np.atleast_2d(states)
-        a = x[:, self.idx_a]
-        b = x[:, self.idx_b]
-        lam = self.lam
-        out = (1.0 - lam) * a + lam * b
-        if self.is_spacing.any():
-            sp = self.is_spacing
-            ra = np.maximum(a[:, sp], self.rho_floor)
-            rb = np.maximum(b[:, sp], self.rho_floor)
-            out[:, sp] = (1.0 - lam[sp]) / ra + lam[sp] / rb
-        return out if np.ndim(states) == 2 else out[0]
+    def paper(**changes) -> "UKFParams":
+        """The paper's measurement equations verbatim (eqs. eqvmeasure, eqrhomeasure at
+        the midpoint of two fronts, spacings above max_spacing_m unused), no coverage
+        rows, the 0.02 veh/m prior, zero-gradient inflow, clipped sigma points and
+        the noise of the first version - for synthetic (macroscopic) truths and as
+        the reference of the SUMO calibration."""
+        base = dict(q_density_per_s=0.004 ** 2, sigma_speed_mps=1.0, long_spacing="drop",
+                    spacing_form="spacing", coverage_std_veh=0.0, uncovered_std_veh=0.0,
+                    rho_prior_veh_per_m=0.02, inflow_rho_veh_per_m=None, clip_sigma_points=True)
+        base.update(changes)
+        return UKFParams(**base)
 
 
 class _RobustSqrt:
@@ -301,10 +303,29 @@ class _TrafficFilter(UnscentedKalmanFilter):
         self.x_prior = np.copy(self.x)
         self.P_prior = np.copy(self.P)
 
-    def update(self, z, R=None, UT=None, hx=None, **hx_args):
+    def update(self, z, R=None, UT=None, hx=None, H=None, **hx_args):
         """filterpy's update; in vectorised mode ``hx`` is applied to all sigma points
-        at once. Posterior clipped to bounds."""
-        if z is None or not self._vectorised:
+        at once. Posterior clipped to bounds.
+
+        ``H`` (vectorised mode): the measurement function is linear, ``h(x) = H x``.
+        The unscented transform of a linear function is exact - its mean is ``H x``,
+        its covariance ``H P H^T`` and the cross covariance ``P H^T`` (the sigma
+        points are symmetric about x and reproduce P) - so these are computed
+        directly instead of from the 2n+1 points; the gain and the update are
+        filterpy's equations unchanged."""
+        if z is not None and self._vectorised and H is not None:
+            R = self.R if R is None else R
+            PHt = self.P @ H.T
+            zp = H @ self.x
+            self.S = H @ PHt + R
+            self.SI = self.inv(self.S)
+            self.K = PHt @ self.SI
+            self.y = self.residual_z(z, zp)
+            self.x = self.state_add(self.x, self.K @ self.y)
+            self.P = self.P - self.K @ self.S @ self.K.T
+            self.z = np.array(z, copy=True)
+            self._log_likelihood = self._likelihood = self._mahalanobis = None
+        elif z is None or not self._vectorised:
             super().update(z, R=R, UT=UT, hx=hx, **hx_args)
         else:
             hx = self.hx if hx is None else hx
@@ -381,6 +402,7 @@ class TrafficUKF:
         for lanes in self.blocks:
             r = np.concatenate([lane * self.n_cells + cells for lane in lanes])
             self._gidx.append(np.concatenate((r, r + n_half)))
+        self.grid = Grid(self.n_lanes, self.n_cells, cell_params.cell_length_m, self.origin_m)
         self.last_measurements: Optional[MeasurementSet] = None
         self.reset(rho_init, v_init)
 
@@ -408,7 +430,7 @@ class TrafficUKF:
             s = sigmas.shape[0]
             rho = sigmas[:, :n_half].reshape((s,) + shape)
             v = sigmas[:, n_half:].reshape((s,) + shape)
-            rho, v = cm.step(rho, v, dt, self.cell_params, **kw)
+            rho, v = cm.step(rho, v, dt, self.cell_params, clip=self.params.clip_sigma_points, **kw)
             return np.concatenate((rho.reshape(s, n_half), v.reshape(s, n_half)), axis=1)
 
         def fx_single(x, dt, **kw):
@@ -488,7 +510,7 @@ class TrafficUKF:
         """Set the mean (arrays (n_lanes, n_cells) or scalars) and the covariance
         (full matrix in the layout of :attr:`x`; blocks are taken from it)."""
         shape = (self.n_lanes, self.n_cells)
-        rho0 = np.broadcast_to(np.asarray(0.02 if rho_init is None else rho_init, float), shape)
+        rho0 = np.broadcast_to(np.asarray(self.params.rho_prior_veh_per_m if rho_init is None else rho_init, float), shape)
         v0 = np.broadcast_to(np.asarray(self.cell_params.v0_mps if v_init is None else v_init, float), shape)
         x = np.concatenate((rho0.ravel(), v0.ravel())).astype(float)
         n_half = self.n_state // 2
@@ -521,6 +543,8 @@ class TrafficUKF:
         (default none); boundary values (scalar or per lane) as in
         :func:`ecolc_model.cell_model.step`.
         """
+        if inflow_rho is None and self.params.inflow_rho_veh_per_m is not None:
+            inflow_rho = self.params.inflow_rho_veh_per_m
         kw = dict(signal=signal, t_s=t_s, rho_lc=rho_lc, v_lc=v_lc, inflow_rho=inflow_rho,
                   inflow_v=inflow_v, outflow_rho=outflow_rho)
         for f, lanes in zip(self._filters, self.blocks):
@@ -552,7 +576,7 @@ class TrafficUKF:
         v = np.concatenate(v_parts, axis=1) if len(v_parts) > 1 else v_parts[0]
         if order != list(range(self.n_lanes)):
             raise RuntimeError("lane blocks must cover the lanes in order")
-        rho, v = cm.step(rho, v, dt_s, self.cell_params, **kw)
+        rho, v = cm.step(rho, v, dt_s, self.cell_params, clip=self.params.clip_sigma_points, **kw)
         lane0 = 0
         for f, lanes in zip(self._filters, self.blocks):
             nl = len(lanes)
@@ -563,59 +587,9 @@ class TrafficUKF:
             f.finish_predict()
 
     def build_measurements(self, reports: Sequence[VehicleReport]) -> MeasurementSet:
-        """Measurement vector, noise and interpolation of eqs. (eqvmeasure), (eqrhomeasure)
-        for this step's reports, indexed into :attr:`x`. Reports outside the grid or
-        with non-finite values contribute nothing (the node validates them first;
-        this is a last guard)."""
-        p = self.params
-        dx = self.cell_params.cell_length_m
-        lo, hi = self.origin_m, self.origin_m + self.n_cells * dx
-        v_max = self.cell_params.v0_mps
-        if len(reports):
-            lane = np.fromiter((r.lane for r in reports), np.int64, len(reports))
-            pos = np.fromiter((r.position_m for r in reports), float, len(reports))
-            spd = np.fromiter((r.speed_mps for r in reports), float, len(reports))
-            has = np.fromiter((r.leader_usable for r in reports), bool, len(reports))
-            gap = np.fromiter((r.gap_m for r in reports), float, len(reports))
-            lspd = np.fromiter((r.leader_speed_mps for r in reports), float, len(reports))
-        else:
-            lane = np.zeros(0, np.int64)
-            pos = spd = gap = lspd = np.zeros(0)
-            has = np.zeros(0, bool)
-        ok = (lane >= 0) & (lane < self.n_lanes) & np.isfinite(pos) & np.isfinite(spd) \
-            & (pos >= lo) & (pos < hi)
-        lane, pos, spd, has, gap, lspd = lane[ok], pos[ok], spd[ok], has[ok] & ok[ok], gap[ok], lspd[ok]
-        # eq. (eqvmeasure): the CVs' own speeds
-        m_lane, m_pos = [lane], [pos]
-        m_z, m_var = [np.clip(spd, 0.0, v_max)], [np.full(lane.shape, p.sigma_speed_mps ** 2)]
-        m_sp = [np.zeros(lane.shape, bool)]
-        spacing = np.where(has, gap + p.vehicle_length_m, np.inf)
-        lead_pos = pos + spacing
-        # ... and the leaders' speeds, unless the leader is a reporting CV
-        if lane.size:
-            same = (lane[:, None] == lane[None, :]) & (np.abs(pos[None, :] - lead_pos[:, None])
-                                                      <= p.leader_dedupe_m)
-            dup = same.any(axis=1)
-        else:
-            dup = np.zeros(0, bool)
-        use_l = has & (lead_pos < hi) & ~dup
-        m_lane.append(lane[use_l]); m_pos.append(lead_pos[use_l])
-        m_z.append(np.minimum(lspd[use_l], v_max))
-        m_var.append(np.full(int(use_l.sum()), p.sigma_speed_mps ** 2))
-        m_sp.append(np.zeros(int(use_l.sum()), bool))
-        # eq. (eqrhomeasure): spacing at the midpoint of the two fronts
-        use_s = has & (spacing <= p.max_spacing_m) & (pos + 0.5 * spacing < hi)
-        y_sp = spacing[use_s]
-        m_lane.append(lane[use_s]); m_pos.append(pos[use_s] + 0.5 * y_sp)
-        m_z.append(y_sp)
-        m_var.append(np.maximum(p.sigma_spacing_min_m, p.sigma_spacing_rel * y_sp) ** 2)
-        m_sp.append(np.ones(y_sp.shape, bool))
-        lanes = np.concatenate(m_lane)
-        j, lam = interp_weights(np.concatenate(m_pos), self.origin_m, dx, self.n_cells,
-                                p.cell_value_offset)
-        return MeasurementSet.create(np.concatenate(m_z), np.concatenate(m_var), lanes, j, lam,
-                                     np.concatenate(m_sp), 1.0 / p.max_spacing_m,
-                                     range(self.n_lanes), self.n_cells)
+        """Measurement rows of this step's reports, indexed into :attr:`x` (see
+        :mod:`ecolc_estimator.measurements`)."""
+        return build_measurements(reports, self.params, self.grid, self.cell_params.v0_mps)
 
     def update(self, reports: Sequence[VehicleReport]) -> int:
         """Correct the state with this step's V2V reports; returns the number of
@@ -628,7 +602,7 @@ class TrafficUKF:
                 f.update(None)
                 continue
             hx = mb.h if self.vectorised else (lambda x, mb=mb: mb.h(x[None, :])[0])
-            f.update(mb.z, R=mb.R, hx=hx)
+            f.update(mb.z, R=mb.R, hx=hx, H=mb.linear_H(f._dim_x) if self.vectorised else None)
         return len(meas)
 
     def step(self, dt_s: float, reports: Sequence[VehicleReport], **predict_kw) -> int:

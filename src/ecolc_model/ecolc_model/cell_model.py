@@ -44,6 +44,9 @@ Stability: every step of length dt is split into ``n`` equal sub-steps with
 after every sub-step (the only place where vehicles can be lost or created;
 conservation is exact while no clip is active).
 
+With ``step(..., clip=False)`` (UKF sigma points) densities are not clipped, see
+:func:`step`; vehicles are then conserved exactly except for the receiving limit.
+
 Receiving limit (``params.flux_limiter``, default on): the explicit PW flux
 ``rho_{j-1} V_{j-1}`` can push a cell beyond ``rho_jam`` (the upstream cell's
 V_e does not know the cell ahead is full), and clipping would then delete
@@ -168,8 +171,9 @@ def _broadcast_boundary(value, like: np.ndarray) -> np.ndarray:
 def _substep(rho: np.ndarray, v: np.ndarray, h_s: float, p: CellModelParams,
              q_lc: Optional[np.ndarray], v_lc: Optional[np.ndarray],
              red_cell: Optional[int], speed_cap: Optional[np.ndarray],
-             inflow_rho, inflow_v, outflow_rho) -> Tuple[np.ndarray, np.ndarray]:
-    """One explicit sub-step of eqs. (eqmodifyrho), (eqmodifyv); inputs are in bounds.
+             inflow_rho, inflow_v, outflow_rho, clip: bool = True) -> Tuple[np.ndarray, np.ndarray]:
+    """One explicit sub-step of eqs. (eqmodifyrho), (eqmodifyv); inputs are in bounds
+    (``clip=True``) or anywhere (``clip=False``, see :func:`step`).
 
     Written with in-place operations (it runs on all UKF sigma points at once).
     """
@@ -189,6 +193,8 @@ def _substep(rho: np.ndarray, v: np.ndarray, h_s: float, p: CellModelParams,
         # receiving limit: never push a cell beyond rho_jam; the same limited value
         # is the sending cell's outflow, so vehicles are conserved
         room = np.subtract(p.rho_jam_veh_per_m, rho)
+        if not clip:
+            np.maximum(room, 0.0, out=room)
         room *= 1.0 / k
         np.minimum(net, room, out=net)
         flux[..., :-1] = net[..., 1:]
@@ -200,7 +206,7 @@ def _substep(rho: np.ndarray, v: np.ndarray, h_s: float, p: CellModelParams,
     rho_new = net
 
     # ---- eq. (eqmodifyv)
-    inv_rho = rho + p.epsilon_veh_per_m
+    inv_rho = rho + p.epsilon_veh_per_m if clip else np.maximum(rho, 0.0) + p.epsilon_veh_per_m
     np.reciprocal(inv_rho, out=inv_rho)       # 1 / (rho_j + eps)
     # equilibrium speed eq. (eqVe): min(v0, c (rho_jam / max(rho, rho_c) - 1)), capped if red
     ve = np.maximum(rho, p.rho_c_veh_per_m)
@@ -235,7 +241,8 @@ def _substep(rho: np.ndarray, v: np.ndarray, h_s: float, p: CellModelParams,
     if q_lc is not None:
         v_new += k * q_lc * (v_lc - v) * inv_rho  # LC term: dt/dx rho_LC V_LC (V_LC - V_j)/(rho_j+eps)
 
-    _clamp(rho_new, 0.0, p.rho_jam_veh_per_m)
+    if clip:
+        _clamp(rho_new, 0.0, p.rho_jam_veh_per_m)
     _clamp(v_new, 0.0, p.v0_mps)
     return rho_new, v_new
 
@@ -261,7 +268,7 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
          *, rho_lc: Optional[np.ndarray] = None, v_lc: Optional[np.ndarray] = None,
          signal: Optional[SignalTiming] = None, t_s: float = 0.0,
          inflow_rho=None, inflow_v=None, outflow_rho=None,
-         n_substeps: Optional[int] = None) -> Tuple[np.ndarray, np.ndarray]:
+         n_substeps: Optional[int] = None, clip: bool = True) -> Tuple[np.ndarray, np.ndarray]:
     """Advance the cell states by ``dt_s`` seconds (eqs. eqmodifyrho, eqmodifyv).
 
     Parameters
@@ -279,13 +286,29 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
     inflow_rho, inflow_v: upstream ghost cell [veh/m], [m/s], scalar or per lane;
         None = zero-gradient (copy of cell 0).
     outflow_rho: downstream ghost-cell density [veh/m]; None = copy of last cell.
+    clip: keep states in [0, rho_jam] x [0, v0] (inputs and every sub-step; the
+        model proper). ``False`` leaves densities unclipped - the equations are
+        extended linearly beyond [0, rho_jam] (the 1/(rho+eps) denominators use
+        max(rho, 0), the receiving limit never goes negative) - while speeds stay
+        in [0, v0] (negative speeds would make the upwind scheme unstable). For
+        UKF sigma points, which are quadrature nodes rather than states: clipping
+        them biases the propagated mean (E[max(rho, 0)] > max(E[rho], 0) creates
+        vehicles in empty cells).
 
     Returns
     -------
-    (rho, v) after dt_s, same shape, inside physical bounds.
+    (rho, v) after dt_s, same shape, inside physical bounds (unless ``clip=False``).
     """
     p = params
-    rho, v = clip_state(rho, v, p)
+    if clip:
+        rho, v = clip_state(rho, v, p)
+    else:
+        rho = np.array(rho, dtype=float)
+        v = np.array(v, dtype=float)
+        if not (np.isfinite(rho.sum()) and np.isfinite(v.sum())):
+            np.nan_to_num(rho, copy=False, nan=0.0)
+            np.nan_to_num(v, copy=False, nan=0.0)
+        _clamp(v, 0.0, p.v0_mps)
     n = substeps_for(dt_s, p) if n_substeps is None else int(n_substeps)
     if n < 1:
         raise ValueError("n_substeps must be >= 1")
@@ -306,7 +329,7 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
         if signal is not None and signal.is_red(t_s + i * h) and 0 <= signal.stop_line_cell < n_cells:
             red_cell = signal.stop_line_cell
             cap = red_speed_cap_mps(n_cells, red_cell, p)
-        rho, v = _substep(rho, v, h, p, q_lc, v_lc, red_cell, cap, inflow_rho, inflow_v, outflow_rho)
+        rho, v = _substep(rho, v, h, p, q_lc, v_lc, red_cell, cap, inflow_rho, inflow_v, outflow_rho, clip)
     if signal is not None and signal.is_red(t_s + dt_s) and 0 <= signal.stop_line_cell < n_cells:
         v[..., signal.stop_line_cell] = 0.0
     return rho, v

@@ -16,7 +16,8 @@ reason                 rule
 ``stale``              stamp older than now - ``max_age_s``
 ``duplicate``          same vehicle and same stamp as a report already accepted
 ``out_of_order``       stamp older than the newest accepted report of that vehicle
-``implausible_jump``   position moved further than the reported speeds allow
+``implausible_jump``   position moved further than the reported speeds allow, or
+                       speed changed faster than ``accel_abs_max_mps2`` allows
 =====================  ==========================================================
 
 A report whose own state is good but whose leader part (gap, leader speed) is not
@@ -64,6 +65,7 @@ class ReportLimits:
     max_age_s: float = 1.5              # three estimator periods of 0.5 s
     future_tolerance_s: float = 0.05    # clock skew allowed
     jump_margin_m: float = 5.0          # slack over the speed-bound displacement
+    speed_jump_margin_mps: float = 1.0  # slack over the acceleration-bound speed change
     forget_after_s: float = 30.0        # per-vehicle history kept this long
 
 
@@ -103,7 +105,8 @@ class ReportFilter:
                 position_m=float(report.position_m), speed_mps=float(report.speed_mps),
                 has_leader=leader_ok,
                 gap_m=float(report.gap_m) if leader_ok else math.nan,
-                leader_speed_mps=float(report.leader_speed_mps) if leader_ok else math.nan))
+                leader_speed_mps=float(report.leader_speed_mps) if leader_ok else math.nan,
+                leader_dropped=bool(report.has_leader) and not leader_ok))
         self._forget(now_s)
         self.rejected.update(batch)
         return accepted, batch
@@ -135,6 +138,8 @@ class ReportFilter:
             v_bound = max(track.speed_mps, r.speed_mps) + lim.accel_abs_max_mps2 * dt_s
             moved_m = r.position_m - track.position_m
             if moved_m > v_bound * dt_s + lim.jump_margin_m or moved_m < -lim.jump_margin_m:
+                return "implausible_jump"
+            if abs(r.speed_mps - track.speed_mps) > lim.accel_abs_max_mps2 * dt_s + lim.speed_jump_margin_mps:
                 return "implausible_jump"
         return None
 

@@ -25,6 +25,8 @@ class VehicleReport:
     has_leader: the vehicle's sensors see a leader in its lane.
     gap_m: bumper-to-bumper gap to that leader [m] (NaN if none).
     leader_speed_mps: leader speed [m/s] (NaN if none).
+    leader_dropped: the report had a leader part that validation rejected; then
+        ``has_leader`` is False without meaning "no leader within sensor range".
     """
 
     vehicle_id: str
@@ -34,6 +36,7 @@ class VehicleReport:
     has_leader: bool = False
     gap_m: float = math.nan
     leader_speed_mps: float = math.nan
+    leader_dropped: bool = False
 
     @property
     def leader_usable(self) -> bool:
