@@ -39,7 +39,9 @@ class SpatIntervals:
 
 def spat_intervals(msg, stamp_s: float) -> SpatIntervals | None:
     """Plain intervals of the first movement; None when the message is unusable
-    (no movement, non-finite stop line or times, intervals out of order)."""
+    (no movement, non-finite stop line or times, intervals out of order or
+    overlapping, or the current ``event_state`` contradicting the interval that
+    covers ``stamp_s``)."""
     if not msg.movements or not math.isfinite(msg.stop_line_position_m):
         return None
     movement = msg.movements[0]
@@ -52,6 +54,9 @@ def spat_intervals(msg, stamp_s: float) -> SpatIntervals | None:
             return None   # overlapping intervals: the message contradicts itself
         intervals.append((state_name(p.event_state), float(p.start_time_s), float(p.end_time_s)))
         prev_end = p.end_time_s
+    current = state_name(movement.event_state)
+    if any(a - 1e-6 <= stamp_s < b - 1e-6 and state != current for state, a, b in intervals):
+        return None   # the current state says otherwise: which one is right is unknown
     if not intervals:
         # Only the current state is known: it lasts until its likely end.
         end = movement.likely_end_time_s

@@ -99,7 +99,8 @@ def _idm(v: float, gap: float, v_lead: float, p: SafeLawParams, s0: float) -> fl
         return p.accel_min_mps2
     ab = math.sqrt(p.accel_max_mps2 * p.comfort_decel_mps2)
     s_star = s0 + max(0.0, v * p.time_headway_s + v * (v - v_lead) / (2.0 * ab))
-    return -p.accel_max_mps2 * (s_star / gap) ** 2
+    ratio = s_star / gap
+    return -p.accel_max_mps2 * ratio * ratio   # (not ** 2: it raises OverflowError)
 
 
 def safe_acceleration(speed_mps: float, leader_gap_m: Optional[float] = None,
@@ -113,7 +114,9 @@ def safe_acceleration(speed_mps: float, leader_gap_m: Optional[float] = None,
     v = speed_mps if math.isfinite(speed_mps) else 0.0
     v = max(v, 0.0)
     dt = p.dt_s
-    terms = [(p.accel_max_mps2 * (1.0 - (v / p.speed_max_mps) ** p.accel_exponent), "free")]
+    # v/v0 capped at 10: beyond it the term is far below a_min anyway, and a float
+    # power of a corrupt speed (1e300 m/s) would raise OverflowError
+    terms = [(p.accel_max_mps2 * (1.0 - min(v / p.speed_max_mps, 10.0) ** p.accel_exponent), "free")]
     if leader_gap_m is not None:
         gap = leader_gap_m if math.isfinite(leader_gap_m) else 0.0
         vl = leader_speed_mps if (leader_speed_mps is not None
@@ -130,7 +133,8 @@ def safe_acceleration(speed_mps: float, leader_gap_m: Optional[float] = None,
     a, limiter = min(terms, key=lambda t: t[0])
     a = min(max(a, p.accel_min_mps2), p.accel_max_mps2)
     if v + a * dt > p.speed_max_mps:
-        a, limiter = (p.speed_max_mps - v) / dt, "speed_limit"
+        # never below a_min: far above v0 (a corrupt speed) the limit wins over v0
+        a, limiter = max((p.speed_max_mps - v) / dt, p.accel_min_mps2), "speed_limit"
     if v + a * dt < 0.0:
         a = -v / dt
     return SafeLawOutput(float(a), limiter)

@@ -52,7 +52,10 @@ class InputAges:
 
 @dataclass(frozen=True)
 class SupervisorParams:
-    max_prediction_age_s: float = 2.5  # prediction comes every 1 s
+    # The prediction comes every 1 s, on the re-plan grid: the one of the current control
+    # period is 0 s (re-plan) or 0.5 s (held step) old; once one is missed (predictor or
+    # estimator gone) it is 1 s old and the safe law takes over within that control period.
+    max_prediction_age_s: float = 0.75
     max_ego_age_s: float = 1.0  # ego state comes every 0.5 s step
     max_spat_age_s: float = 2.5
     hold_max_age_s: float = 1.0  # how long an accepted plan may be held
@@ -149,7 +152,11 @@ class ControlSupervisor:
         try:
             return self._decide(now_s, ego, ages, result, spat)
         except Exception as exc:  # last line of defence
-            return self._fallback(now_s, ego, spat, False, f"supervisor error: {exc}")
+            try:
+                return self._fallback(now_s, ego, spat, False, f"supervisor error: {exc}")
+            except Exception:  # the safe law failed on these inputs too: brake
+                return self._fallback(now_s, ego, spat, False, f"supervisor error: {exc}",
+                                      ego_usable=False)
 
     def _decide(self, now_s, ego, ages, result, spat) -> ControlDecision:
         p = self.params

@@ -112,10 +112,14 @@ class PredictorNode(Node):
         sizes = {len(msg.density_veh_per_m), len(msg.speed_mps), len(msg.speed_var)}
         return (msg.n_lanes >= 2 and msg.n_cells >= 2 and sizes == {n}
                 and all(map(math.isfinite, msg.density_veh_per_m)) and all(map(math.isfinite, msg.speed_mps))
+                and all(math.isfinite(x) and x >= 0.0 for x in msg.speed_var) and math.isfinite(msg.origin_m)
                 and abs(msg.cell_length_m - self.cell.cell_length_m) < 1e-9)
 
     def _on_estimate(self, msg: TrafficState) -> None:
         t_s = to_seconds(msg.header.stamp)
+        if t_s < 0.0:   # int32 seconds can be negative; no time of ours is
+            self.diagnostics.count("estimates_rejected_negative_stamp")
+            return
         if not (on_grid(t_s, self.period_s) or self._last_t_s is None) or not is_due(t_s, self._last_t_s, self.period_s):
             return   # predictions run at t = n * period_s (what the controller waits for)
         if not self._grid_ok(msg):
@@ -130,8 +134,10 @@ class PredictorNode(Node):
             self._filter = ReportFilter(ReportLimits(corridor_length_m=msg.origin_m + msg.n_cells * msg.cell_length_m,
                                                      n_lanes=msg.n_lanes))
         shape = (msg.n_lanes, msg.n_cells)
-        rho = np.asarray(msg.density_veh_per_m).reshape(shape)
-        v = np.asarray(msg.speed_mps).reshape(shape)
+        # Physical bounds (the estimator's output is within them; a corrupt density of
+        # 1e3 veh/m would make the lane-change model place millions of vehicles).
+        rho, v = cm.clip_state(np.asarray(msg.density_veh_per_m).reshape(shape),
+                               np.asarray(msg.speed_mps).reshape(shape), self.cell)
         v_var = np.asarray(msg.speed_var).reshape(shape)
         received = []
         if self._v2v is not None and to_seconds(self._v2v.header.stamp) <= t_s:

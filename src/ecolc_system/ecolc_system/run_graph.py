@@ -104,9 +104,12 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
             # The recorder subscribes when it sees a topic; give it the bridge's topics first.
             bridge_params.setdefault("start_delay_s", 1.0)
         bridge = graph.add(SumoBridge, parameter_overrides=_params(bridge_params))
-        graph.spin_until(lambda: bridge.finished, timeout_s=timeout_s, poll_s=0.05)
+        # ``finished`` is set as the bridge starts to wind down (in an executor thread);
+        # its summary exists only once SUMO is closed and summary.json written.
+        graph.spin_until(lambda: bridge.summary is not None, timeout_s=timeout_s, poll_s=0.05)
         if not bridge.finished:
             bridge.interrupt()
+        graph.spin_until(lambda: bridge.summary is not None, timeout_s=30.0, poll_s=0.05)
         counts = {}
         if recorder is not None:
             time.sleep(1.0)   # the executor keeps spinning: let the last samples arrive

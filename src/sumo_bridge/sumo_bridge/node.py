@@ -42,6 +42,13 @@ from sumo_bridge.sim import SimulationError, SumoSession
 CAV_MODES = ("external", "krauss", "glosa")
 CLOCK_MODES = ("lockstep", "realtime")
 
+#: Period of the stepping timer [s]: 1 ms while the timer paces the steps (real time;
+#: lockstep steps that wait for nobody), 50 ms while a lockstep step waits for its
+#: answers - the answer's callback advances at once, the timer only checks the
+#: timeout then (polling at 1 kHz cost a third of a core while waiting).
+STEP_TIMER_S = 0.001
+WAIT_TIMER_S = 0.05
+
 
 def _ns(t_s: float) -> int:
     return int(round(t_s * 1e9))
@@ -119,7 +126,8 @@ class SumoBridge(Node):
         if self.wait_for_prediction:
             self.create_subscription(TrafficPrediction, "/traffic/prediction", self._on_prediction, DATA_QOS,
                                      callback_group=group)
-        self._timer = self.create_timer(0.001, self._tick, callback_group=group)
+        self._timer = self.create_timer(STEP_TIMER_S, self._tick, callback_group=group)
+        self._timer_s = STEP_TIMER_S
         self.get_logger().info(
             f"scenario '{self.scenario.name}' (seed {self.scenario.seed}), cav_mode={self.cav_mode}, "
             f"clock_mode={self.clock_mode}, run_dir={self.run_dir}")
@@ -241,8 +249,15 @@ class SumoBridge(Node):
             self.pub_truth.publish(conversions.ground_truth_msg(result.truth, t_s))
         if t_s - self._last_diag_t >= 1.0:
             self._publish_diagnostics(stamp)
+        self._pace_timer(WAIT_TIMER_S if self._awaiting_ns is not None else STEP_TIMER_S)
         if session.done:
             self._finish()
+
+    def _pace_timer(self, period_s: float) -> None:
+        """Change the stepping timer's period (takes effect after its next call)."""
+        if period_s != self._timer_s:
+            self._timer.timer_period_ns = int(period_s * 1e9)
+            self._timer_s = period_s
 
     def _publish_diagnostics(self, stamp) -> None:
         self._last_diag_t = self._t_s

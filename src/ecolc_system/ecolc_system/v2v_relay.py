@@ -1,0 +1,120 @@
+"""V2V relay node: an impaired radio channel between the bridge and the vehicle nodes.
+
+The bridge is started with its ``/v2v`` remapped to ``/v2v_raw``
+(``cli_args=["--ros-args", "-r", "/v2v:=/v2v_raw"]``); the relay subscribes there,
+applies :class:`~ecolc_system.impairments.V2VImpairer` to each array's reports
+(loss, delay and jitter, duplicates, reordering, stale stamps, bad values,
+impossible jumps) and republishes the array, with its header, on ``/v2v``. Every
+array is forwarded (possibly empty), so the estimator's lockstep cycle still runs.
+What it did is counted on ``/diagnostics`` (node ``v2v_relay``) and in
+:attr:`V2VRelay.impairer`.
+
+Parameters: ``seed`` and one per :class:`~ecolc_system.impairments.ImpairmentSpec`
+field (``drop_p``, ``delay_steps``, ``corrupt_kinds`` ...).
+
+:func:`add_eco_graph` builds the closed loop (bridge, optional relay, estimator,
+predictor, controller) in an :class:`~ecolc_system.graph.InProcessGraph`, which is
+how the fault-injection tests run it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ecolc_common.diagnostics import OK, DiagnosticsReporter
+from ecolc_common.qos import DATA_QOS
+from ecolc_msgs.msg import V2VArray
+from ecolc_system.impairments import ImpairmentSpec, V2VImpairer
+
+RAW_TOPIC = "/v2v_raw"
+#: remap the bridge's output so that the relay sits in between
+BRIDGE_REMAP = ["--ros-args", "-r", f"/v2v:={RAW_TOPIC}"]
+
+
+class V2VRelay(Node):
+    """``/v2v_raw`` -> impairments -> ``/v2v``."""
+
+    def __init__(self, **kwargs):
+        super().__init__("v2v_relay", **kwargs)
+        seed = int(self.declare_parameter("seed", 0).value)
+        values = {}
+        for f in dataclasses.fields(ImpairmentSpec):
+            default = f.default
+            value = self.declare_parameter(f.name, list(default) if isinstance(default, tuple) else default).value
+            values[f.name] = tuple(value) if isinstance(default, tuple) else value
+        self.spec = ImpairmentSpec(**values)
+        self.impairer = V2VImpairer(self.spec, seed=seed)
+        self.n_arrays = 0
+        self.pub = self.create_publisher(V2VArray, "/v2v", DATA_QOS)
+        self.diagnostics = DiagnosticsReporter(self)
+        self.create_subscription(V2VArray, RAW_TOPIC, self._on_raw, DATA_QOS)
+        self.get_logger().info(f"relaying {RAW_TOPIC} -> /v2v with {self.spec}")
+
+    def _on_raw(self, msg: V2VArray) -> None:
+        out = V2VArray(header=msg.header, reports=self.impairer.process(list(msg.reports)))
+        self.pub.publish(out)
+        self.n_arrays += 1
+        if self.n_arrays % 2 == 0:
+            for key, n in self.impairer.counts.items():
+                self.diagnostics.set(key, n)
+            self.diagnostics.set_level(OK, "relaying")
+            self.diagnostics.publish(msg.header.stamp)
+
+
+def spec_params(spec: ImpairmentSpec, seed: int = 0) -> list[Parameter]:
+    """ROS parameters of a :class:`V2VRelay` for ``spec``."""
+    params = [Parameter("seed", value=int(seed))]
+    for f in dataclasses.fields(spec):
+        value = getattr(spec, f.name)
+        if isinstance(f.default, float):
+            value = float(value)   # a declared double rejects an int override
+        params.append(Parameter(f.name, value=list(value) if isinstance(value, tuple) else value))
+    return params
+
+
+def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides: dict | None = None,
+                  impairment: ImpairmentSpec | None = None, seed: int = 0,
+                  node_params: dict | None = None) -> dict:
+    """Add the closed loop of ``controller`` (``eco-lc`` or ``eco-nolc``) to ``graph``,
+    with a :class:`V2VRelay` between bridge and vehicle nodes if ``impairment`` is given.
+
+    The bridge runs in lockstep, waiting for each step's command and estimate, and
+    starts after 1 s (``start_delay_s``), so nodes added right after this call (a
+    collector) see every step. ``node_params`` maps a node class name (``SumoBridge``,
+    ``EstimatorNode`` ...) to extra ROS parameters. Returns the nodes by role:
+    ``estimator``, ``predictor``, ``controller``, ``relay`` (if any), ``bridge``.
+    """
+    from ecolc_system.run_graph import _VEHICLE_NODES
+    from sumo_bridge.node import SumoBridge
+
+    node_params = node_params or {}
+    nodes = {}
+    if impairment is not None:
+        nodes["relay"] = graph.add(V2VRelay, parameter_overrides=spec_params(impairment, seed))
+    for (module_name, class_name, extra), role in zip(_VEHICLE_NODES[controller],
+                                                      ("estimator", "predictor", "controller")):
+        cls = getattr(importlib.import_module(module_name), class_name)
+        params = {"use_sim_time": True, **extra, **node_params.get(class_name, {})}
+        nodes[role] = graph.add(cls, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    bridge = {"run_dir": str(run_dir), "cav_mode": "external", "clock_mode": "lockstep",
+              "wait_for_estimate": True, "start_delay_s": 1.0, **node_params.get("SumoBridge", {})}
+    items = [f"{k}={v}" for k, v in (overrides or {}).items()]
+    if items:
+        bridge["overrides"] = items
+    nodes["bridge"] = graph.add(SumoBridge, parameter_overrides=[Parameter(k, value=v) for k, v in bridge.items()],
+                                cli_args=BRIDGE_REMAP if impairment is not None else None)
+    return nodes
+
+
+def vehicle_node_factory(controller: str, role: str):
+    """(class, default extra params) of the vehicle node ``role`` of ``controller``,
+    to re-add a peer after it was removed."""
+    from ecolc_system.run_graph import _VEHICLE_NODES
+
+    index = ("estimator", "predictor", "controller").index(role)
+    module_name, class_name, extra = _VEHICLE_NODES[controller][index]
+    return getattr(importlib.import_module(module_name), class_name), dict(extra)
