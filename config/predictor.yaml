@@ -1,0 +1,25 @@
+# Parameters of the ecolc_predictor node; defaults are the code's (the paper's values).
+#   tools/run ecolc_predictor predictor --ros-args --params-file config/predictor.yaml
+# Regenerate after changing a default: python tools/gen_config.py
+ecolc_predictor:
+  ros__parameters:
+    cell.c0_sq_m2_per_s2: 100.0
+    cell.c_mps: 10.14
+    cell.cell_length_m: 15.0
+    cell.epsilon_veh_per_m: 0.005
+    cell.red_light_cells: 6
+    cell.rho_jam_veh_per_m: 0.13
+    cell.tau_s: 1.0
+    cell.v0_mps: 15.0
+    dt_s: 1.0
+    horizon_s: 10.0
+    lane_change.decel_mps2: 4.5
+    lane_change.horizon_s: 6.0
+    lane_change.leader_range_m: 100.0
+    lane_change.min_gap_m: 2.5
+    lane_change.reaction_time_s: 0.9
+    lane_change.threshold: 2.5
+    lane_change.vehicle_length_m: 5.0
+    lane_change_model: true
+    period_s: 1.0
+    use_sim_time: true
