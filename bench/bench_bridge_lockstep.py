@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -28,6 +29,9 @@ from sumo_bridge.node import SumoBridge
 from sumo_bridge.scenario import default_scenario_path
 from sumo_bridge.scenario import load_scenario
 from sumo_bridge.sim import SumoSession
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _util import machine, write_section  # noqa: E402
 
 
 class Responder(Node):
@@ -53,7 +57,8 @@ def run_bridge(overrides: dict, run_dir: Path) -> dict:
             Parameter("run_dir", value=str(run_dir)), Parameter("cav_mode", value="external"),
             Parameter("clock_mode", value="lockstep"), Parameter("start_delay_s", value=0.5),
             Parameter("overrides", value=[f"{k}={v}" for k, v in overrides.items()])])
-        graph.spin_until(lambda: bridge.finished, timeout_s=600.0, poll_s=0.05)
+        # the summary, not ``finished``: that is set before the summary is written
+        graph.spin_until(lambda: bridge.summary is not None, timeout_s=600.0, poll_s=0.05)
         stats = dict(bridge.summary["bridge"])
         stats["responder_answers"] = responder.n_answers
     return stats
@@ -86,7 +91,9 @@ def main() -> None:
           f"({bridge['steps']} steps, {bridge['lockstep_timeouts']} lockstep timeouts)")
     print(f"SumoSession alone (reference):        {reference['sim_seconds_per_wall_second']:.1f} sim s / wall s")
     print(f"ratio bridge / reference:              {ratio:.2f}")
-    print(json.dumps({"bridge": bridge, "reference": reference, "ratio": ratio}, default=float))
+    res = {"bridge": bridge, "reference": reference, "ratio": ratio, "sim_time_s": args.sim_time, "machine": machine()}
+    print(json.dumps(res, default=float))
+    write_section("bench_bridge_lockstep", res)
 
 
 if __name__ == "__main__":

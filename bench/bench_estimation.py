@@ -32,7 +32,6 @@ import argparse
 import json
 import os
 import sys
-import time
 
 
 def _parse() -> argparse.Namespace:
@@ -59,6 +58,9 @@ for _pkg in ("ecolc_model", "ecolc_estimator"):
         sys.path.insert(0, _path)
 
 import numpy as np  # noqa: E402
+
+sys.path.insert(0, _HERE)
+from _util import machine, stats, timed, write_section  # noqa: E402
 
 from ecolc_estimator.ukf_core import TrafficUKF  # noqa: E402
 from ecolc_model import cell_model as cm  # noqa: E402
@@ -99,22 +101,6 @@ def _reports(rng, rho, v, n_cv):
     return reps
 
 
-def _stats(samples_s, cpu_s=None):
-    a = np.asarray(samples_s) * 1e3
-    out = {"median_ms": float(np.median(a)), "p99_ms": float(np.percentile(a, 99)),
-           "mean_ms": float(a.mean()), "n": int(a.size)}
-    if cpu_s is not None:
-        out["cpu_median_ms"] = float(np.median(np.asarray(cpu_s) * 1e3))
-    return out
-
-
-def _timed(fn):
-    """(result, wall seconds, CPU seconds of this process) of fn()."""
-    c0, t0 = time.process_time(), time.perf_counter()
-    res = fn()
-    return res, time.perf_counter() - t0, time.process_time() - c0
-
-
 def main() -> int:
     args = ARGS
     rng = np.random.default_rng(2024)
@@ -146,7 +132,7 @@ def main() -> int:
         for name, ukf in modes.items():
             if name.startswith("reference") and s >= args.ref_steps:
                 continue
-            m, wall, used = _timed(lambda: ukf.step(DT_EST, reports[i], **kw))
+            m, wall, used = timed(lambda: ukf.step(DT_EST, reports[i], **kw))
             times[name].append(wall)
             cpu[name].append(used)
             if name == "default":
@@ -163,18 +149,18 @@ def main() -> int:
     predictor = LaneChangePredictor(P, LaneChangeParams())
     pred_t, pred_c, base_t, base_c, n_events = [], [], [], [], []
     for k in range(args.pred_runs + 3):
-        out, w1, c1 = _timed(lambda: predictor.predict(rho0, v0, t_now + k, reports=last_reports,
+        out, w1, c1 = timed(lambda: predictor.predict(rho0, v0, t_now + k, reports=last_reports,
                                                        signal=SIGNAL, horizon_s=10.0, dt_s=1.0))
-        _, w2, c2 = _timed(lambda: cm.rollout(rho0, v0, P, horizon_s=10.0, dt_s=1.0,
+        _, w2, c2 = timed(lambda: cm.rollout(rho0, v0, P, horizon_s=10.0, dt_s=1.0,
                                               t0_s=t_now + k, signal=SIGNAL))
         if k >= 3:
             pred_t.append(w1); pred_c.append(c1)
             base_t.append(w2); base_c.append(c2)
             n_events.append(len(out.events))
 
-    res = {name: _stats(ts, cpu[name]) for name, ts in times.items()}
-    res["prediction_lc"] = _stats(pred_t, pred_c)
-    res["prediction_standard_pw"] = _stats(base_t, base_c)
+    res = {name: stats(ts, cpu[name]) for name, ts in times.items()}
+    res["prediction_lc"] = stats(pred_t, pred_c)
+    res["prediction_standard_pw"] = stats(base_t, base_c)
     d = res["default"]["median_ms"]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"ecolc estimation benchmark: {N_LANES} lanes x {N_CELLS} cells, dt {DT_EST} s, "
@@ -206,11 +192,14 @@ def main() -> int:
     ok_p = r["median_ms"] <= 5.0
     print(f"targets (wall-clock median <= 5 ms): UKF update {'met' if ok_u else 'NOT met'}, "
           f"prediction {'met' if ok_p else 'NOT met'}")
+    res["config"] = {"n_lanes": N_LANES, "n_cells": N_CELLS, "dt_s": DT_EST, "cvs": args.cvs,
+                     "blas_threads": args.blas_threads, "load_average": load}
+    res["machine"] = machine()
+    res["targets_met"] = {"ukf_update_median_5ms": ok_u, "prediction_median_5ms": ok_p}
     if args.json:
-        res["config"] = {"n_lanes": N_LANES, "n_cells": N_CELLS, "dt_s": DT_EST, "cvs": args.cvs,
-                         "blas_threads": args.blas_threads, "load_average": load}
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(res, fh, indent=2)
+    write_section("bench_estimation", res)
     return 0
 
 

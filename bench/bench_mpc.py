@@ -38,6 +38,9 @@ from ecolc_controller.mpc import (GREEN, RED, YELLOW, EcoMpc, MpcInput,  # noqa:
                                   PhaseInterval, PrecedingTrajectory, SpatInfo)
 from ecolc_controller.mpc_params import MpcParams  # noqa: E402
 
+sys.path.insert(0, _HERE)
+from _util import machine, stats, write_section  # noqa: E402
+
 DT = 0.5
 STOP_LINE_M = 500.0
 LEADER_LENGTH_M = 5.0
@@ -192,6 +195,13 @@ def main(argv=None):
               f"{1e3 * np.median(t_fd[m]):7.2f} ms p99 {1e3 * np.percentile(t_fd[m], 99):7.2f} ms")
     p99 = 1e3 * np.percentile(t_an, 99)
     print(f"target p99 <= 20 ms (analytic): {'met' if p99 <= 20.0 else 'NOT met'} ({p99:.2f} ms)")
+    res = {"instances": len(instances), "seed": args.seed, "machine": machine(),
+           "analytic": {**stats(t_an, c_an), "iterations_mean": float(it_an.mean()), "usable": ok_an},
+           "finite_differences": {**stats(t_fd, c_fd), "iterations_mean": float(it_fd.mean()), "usable": ok_fd},
+           "per_kind": {kind: {"analytic": stats(t_an[labels == kind]), "finite_differences": stats(t_fd[labels == kind])}
+                        for kind in kinds},
+           "target_p99_ms": 20.0, "target_met": bool(p99 <= 20.0)}
+    write_section("bench_mpc", res)
     return 0
 
 

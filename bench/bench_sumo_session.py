@@ -21,6 +21,9 @@ from pathlib import Path
 from sumo_bridge.scenario import load_scenario
 from sumo_bridge.sim import SumoSession
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _util import machine, write_section  # noqa: E402
+
 
 def trivial_responder(ego) -> float:
     """Keep a 1.5 s time gap to the leader, else cruise at 14 m/s."""
@@ -56,6 +59,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5, help="runs per mode (seeds 1..N)")
     args = ap.parse_args(argv)
+    res = {"seeds": args.seeds, "machine": machine()}
     with tempfile.TemporaryDirectory(prefix="bench-sumo-") as tmp:
         for mode in ("krauss", "external"):
             runs = [run_once(mode, seed, Path(tmp)) for seed in range(1, args.seeds + 1)]
@@ -70,6 +74,10 @@ def main(argv=None) -> int:
                   f"start-up {statistics.mean(r['startup_s'] for r in runs):.2f} s/run"
                   + (f"; overrides/run {statistics.mean(r['overrides'] for r in runs):.1f}"
                      if mode == "external" else ""))
+            res[mode] = {"sim_seconds_per_wall_second": total_sim / total_wall, "min": min(rates), "max": max(rates),
+                         "ms_per_step": 1e3 * total_wall / sum(r["steps"] for r in runs),
+                         "startup_s": statistics.mean(r["startup_s"] for r in runs), "runs": runs}
+    write_section("bench_sumo_session", res)
     return 0
 
 
