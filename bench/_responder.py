@@ -13,20 +13,10 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def main() -> int:
-    import rclpy
-
     from bench_bridge_lockstep import Responder
+    from ecolc_common.node_util import spin_node
 
-    rclpy.init()
-    node = Responder()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(Responder)
 
 
 if __name__ == "__main__":
