@@ -59,6 +59,7 @@ def main(argv=None) -> int:
 
     steps = record_steps(args.seed)
     episode_s = steps[-1].time_s
+    step_s = steps[1].time_s - steps[0].time_s
     with lease_domain(hint=13) as lease, tempfile.TemporaryDirectory(prefix="estimator-rss-") as tmp, \
             NodeProcesses(lease.domain_id, Path(tmp)) as procs:
         proc = procs.start("estimator", vehicle_params()["estimator"])
@@ -99,7 +100,7 @@ def main(argv=None) -> int:
                     timeouts += 1
                     break
             k += 1
-            sim_s += 0.5   # the scenario step
+            sim_s += step_s
             if sim_s >= next_report:
                 print(f"{args.clock}: {sim_s / 3600:5.2f} simulated h, estimator RSS "
                       f"{ps.memory_info().rss / 2**20:6.1f} MB", flush=True)
