@@ -66,7 +66,11 @@ def outage_run(tmp_path_factory):
                 Parameter(k, value=v) for k, v in {"use_sim_time": True, **extra,
                                                    **WAITS.get(cls.__name__, {})}.items()])
         assert g.spin_until(lambda: bridge.finished, 120.0, poll_s=0.05)
-        g.spin_until(lambda: recorder.counts.get("/ego/accel_cmd", 0) >= len(col.msgs["/ego/accel_cmd"]), 3.0)
+        # the controller answers the last ego state too: wait for that answer in both
+        # the collector and the recorder before the bag is closed
+        t_end = bridge._t_s
+        g.spin_until(lambda: any(to_seconds(c.header.stamp) >= t_end - 1e-6 for c in col.msgs["/ego/accel_cmd"])
+                     and recorder.counts.get("/ego/accel_cmd", 0) >= len(col.msgs["/ego/accel_cmd"]), 5.0)
         g.remove(recorder)   # closes the bag
     return {"events": events, "summary": bridge.summary, "exit_code": bridge.exit_code,
             "commands": sorted(col.msgs["/ego/accel_cmd"], key=lambda c: to_seconds(c.header.stamp)),
@@ -119,7 +123,8 @@ def test_recorder_keeps_recording_through_the_outages(outage_run):
     assert info.complete
     stamps = [to_seconds(deserialize_message(m.data, AccelCommand).header.stamp)
               for m in reader.messages(topics=["/ego/accel_cmd"])]
-    assert len(stamps) == len(outage_run["commands"])
+    collected = [to_seconds(c.header.stamp) for c in outage_run["commands"]]
+    assert sorted(stamps) == collected, sorted(set(collected) ^ set(stamps))
     for t_kill, t_back in OUTAGES.values():
         assert any(t_kill < t < t_back for t in stamps)   # commands of the outage are in the bag
     # no prediction was published while a peer was down

@@ -2,8 +2,15 @@
 
 This is what the test harness, ``make demo`` and the evaluation runner use to spin
 the real node graph in-process: one ``rclpy.Context`` with its own domain id, one
-multi-threaded executor spinning in a background thread. Nodes must accept a
-``context`` keyword argument and pass it on to ``rclpy.node.Node``.
+executor spinning in a background thread. Nodes must accept a ``context`` keyword
+argument and pass it on to ``rclpy.node.Node``.
+
+The executor is single-threaded by default: a lockstep graph runs its callbacks one
+after the other anyway, and rclpy 7.1's ``MultiThreadedExecutor`` re-queues a
+callback's task while it still waits in the thread pool (fixed upstream in
+ros2/rclpy#1547), so its spin thread can loop holding the GIL and queue thousands of
+copies: measured on the default eco-lc run, 1-2x real time and 70-140 s CPU instead
+of 45-50x and 3-4.5 s with the single-threaded executor (same results).
 
 This module imports rclpy lazily so that ``ecolc_model``'s algorithm modules stay
 usable without ROS.
@@ -33,14 +40,17 @@ class InProcessGraph:
     ...     graph.spin_until(lambda: node.done, timeout_s=5.0)
     """
 
-    def __init__(self, domain_id: int | None = None, n_threads: int = 4):
+    def __init__(self, domain_id: int | None = None, n_threads: int = 1):
+        """``n_threads`` > 1: a ``MultiThreadedExecutor`` with that many threads (see the
+        module docstring for why that is not the default)."""
         import rclpy
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
         self.domain_id = pick_domain_id() if domain_id is None else int(domain_id)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)
-        self.executor = MultiThreadedExecutor(num_threads=n_threads, context=self.context)
+        self.executor = (MultiThreadedExecutor(num_threads=n_threads, context=self.context) if n_threads > 1
+                         else SingleThreadedExecutor(context=self.context))
         self.nodes = []
         self._thread: threading.Thread | None = None
 

@@ -82,13 +82,15 @@ def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides
     """Add the closed loop of ``controller`` (``eco-lc`` or ``eco-nolc``) to ``graph``,
     with a :class:`V2VRelay` between bridge and vehicle nodes if ``impairment`` is given.
 
-    The bridge runs in lockstep, waiting for each step's command and estimate, and
+    The bridge runs in lockstep, waiting for each step's command, estimate and (on its
+    1 s grid) prediction, with the machine-independent wall limits of
+    ``run_graph.LOCKSTEP_NODE_PARAMS`` unless ``node_params`` says otherwise, and
     starts after 1 s (``start_delay_s``), so nodes added right after this call (a
     collector) see every step. ``node_params`` maps a node class name (``SumoBridge``,
     ``EstimatorNode`` ...) to extra ROS parameters. Returns the nodes by role:
     ``estimator``, ``predictor``, ``controller``, ``relay`` (if any), ``bridge``.
     """
-    from ecolc_system.run_graph import _VEHICLE_NODES
+    from ecolc_system.run_graph import _VEHICLE_NODES, LOCKSTEP_NODE_PARAMS
     from sumo_bridge.node import SumoBridge
 
     node_params = node_params or {}
@@ -98,10 +100,12 @@ def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides
     for (module_name, class_name, extra), role in zip(_VEHICLE_NODES[controller],
                                                       ("estimator", "predictor", "controller")):
         cls = getattr(importlib.import_module(module_name), class_name)
-        params = {"use_sim_time": True, **extra, **node_params.get(class_name, {})}
+        params = {"use_sim_time": True, **LOCKSTEP_NODE_PARAMS.get(class_name, {}), **extra,
+                  **node_params.get(class_name, {})}
         nodes[role] = graph.add(cls, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     bridge = {"run_dir": str(run_dir), "cav_mode": "external", "clock_mode": "lockstep",
-              "wait_for_estimate": True, "start_delay_s": 1.0, **node_params.get("SumoBridge", {})}
+              "wait_for_estimate": True, "wait_for_prediction": True, "start_delay_s": 1.0,
+              **LOCKSTEP_NODE_PARAMS["SumoBridge"], **node_params.get("SumoBridge", {})}
     items = [f"{k}={v}" for k, v in (overrides or {}).items()]
     if items:
         bridge["overrides"] = items
