@@ -60,7 +60,7 @@ def run_graph(domain_id: int, run_dir: Path, overrides: dict, responder: bool = 
     from ecolc_system.graph import InProcessGraph
 
     cpu0 = _children_cpu_s()
-    with InProcessGraph(domain_id=domain_id, n_threads=2) as graph, \
+    with InProcessGraph(domain_id=domain_id) as graph, \
             NodeProcesses(domain_id, run_dir / "logs") as procs:
         probe = graph.add(Probe.create, hops=True)
         t0 = time.monotonic()

@@ -83,8 +83,8 @@ def _summ(rows: list[dict], key: str = "rate") -> dict:
 
 
 def profile_in_process(run_dir: Path, domain_id: int, top: int = 30) -> str:
-    """cProfile of one in-process run, all threads (the executor runs callbacks in
-    worker threads: each new thread starts its own profiler on its first event)."""
+    """cProfile of one in-process run, all threads (the graph spins in a thread of its
+    own: each new thread starts its own profiler on its first event)."""
     import threading
 
     profiles = []

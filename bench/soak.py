@@ -96,7 +96,7 @@ def run_soak(sim_s: float, volume_vphpl: float, work: Path, *, domain_id: int, s
     episodes, crashes = [], []
     done = {"sim_s": 0.0}
     t_start = time.monotonic()
-    with InProcessGraph(domain_id=domain_id, n_threads=2) as graph, \
+    with InProcessGraph(domain_id=domain_id) as graph, \
             NodeProcesses(domain_id, work / "logs") as procs:
         probe = graph.add(Probe.create)
         for name, params in vehicle_params().items():
