@@ -74,3 +74,12 @@ def test_no_red_light_violation_and_commands_answer_every_step(eco_lc_run):
 def test_eco_lc_uses_less_energy_than_krauss_on_the_default_seed(eco_lc_run, tmp_path):
     krauss = run_scenario(None, "krauss", tmp_path / "krauss", record=False)
     assert eco_lc_run.summary["energy_road_load_J"] < krauss.summary["energy_road_load_J"]
+
+
+def test_run_stopped_by_its_wall_time_limit_is_not_a_success(tmp_path):
+    """An interrupted run is incomplete: exit code 3, summary says interrupted."""
+    from ecolc_system.run_graph import EXIT_TIMED_OUT
+
+    result = run_scenario(None, "eco-lc", tmp_path, record=False, timeout_s=2.0)   # takes ~5 s
+    assert result.exit_code == EXIT_TIMED_OUT == 3
+    assert result.summary["interrupted"] and result.summary["sim_time_s"] < 135.0

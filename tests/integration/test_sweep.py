@@ -136,7 +136,7 @@ def test_failed_runs_are_reported_and_the_sweep_goes_on(first_sweep, cache_dir, 
 
 
 def test_timed_out_run_is_a_failure(tmp_path):
-    slow = tiny(1, volume_vphpl=None, overrides={})    # the full default scenario: several s
+    slow = tiny(1, controller="eco-lc", volume_vphpl=None, overrides={})   # the default scenario: ~5 s
     outcome, = run_sweep([slow], tmp_path / "cache", progress=False, timeout_s=0.5,
                          stream=io.StringIO())
     assert outcome.status == "failed" and "timed out" in outcome.error

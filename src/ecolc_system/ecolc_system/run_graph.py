@@ -15,6 +15,7 @@ Controllers (DESIGN §5):
 from __future__ import annotations
 
 import importlib
+import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +25,10 @@ from rclpy.parameter import Parameter
 from ecolc_system.graph import InProcessGraph
 
 CONTROLLERS = ("krauss", "glosa", "eco-nolc", "eco-lc")
+
+#: Exit code of a run stopped by ``run_scenario``'s wall-time limit (the bridge's own
+#: failures exit 2; an interrupted run is incomplete, so it is never 0).
+EXIT_TIMED_OUT = 3
 
 #: Nodes that make up the vehicle side of each controller: (module, class, extra params).
 _VEHICLE_NODES = {
@@ -107,7 +112,10 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
         # ``finished`` is set as the bridge starts to wind down (in an executor thread);
         # its summary exists only once SUMO is closed and summary.json written.
         graph.spin_until(lambda: bridge.summary is not None, timeout_s=timeout_s, poll_s=0.05)
-        if not bridge.finished:
+        timed_out = not bridge.finished
+        if timed_out:
+            logging.getLogger(__name__).error(
+                "run did not finish within %.0f s wall time: interrupted (exit code %d)", timeout_s, EXIT_TIMED_OUT)
             bridge.interrupt()
         graph.spin_until(lambda: bridge.summary is not None, timeout_s=30.0, poll_s=0.05)
         counts = {}
@@ -116,5 +124,5 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
             counts = dict(recorder.counts)
             graph.remove(recorder)   # closes the bag
     return GraphRun(run_dir=run_dir, summary=bridge.summary or {}, bag_path=bag_path,
-                    exit_code=bridge.exit_code, wall_time_s=time.monotonic() - wall_start,
+                    exit_code=bridge.exit_code or (EXIT_TIMED_OUT if timed_out else 0), wall_time_s=time.monotonic() - wall_start,
                     topic_counts=counts)
