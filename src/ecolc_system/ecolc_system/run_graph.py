@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,6 +63,29 @@ LOCKSTEP_NODE_PARAMS = {
 }
 
 
+def map_stop_line_m(scenario, overrides: dict | None = None) -> float:
+    """The stop line's corridor position [m] from the scenario, as a vehicle's map
+    would give it (the controller's ``map_stop_line_m``: with a signal known to exist,
+    a SPaT that never arrives counts as red instead of as "no signal"). NaN when the
+    scenario does not load; the bridge then reports why."""
+    from sumo_bridge.scenario import ScenarioError, load_scenario
+
+    try:
+        return float(load_scenario(scenario or None, overrides).geometry.signal_m)
+    except (ScenarioError, OSError):
+        return math.nan
+
+
+def vehicle_node_params(class_name: str, extra: dict, node_params: dict, stop_line_m: float) -> dict:
+    """ROS parameters of a vehicle node in a lockstep run: sim time, the lockstep wall
+    limits, the controller's map stop line, the controller's own ``extra``, then the
+    caller's ``node_params`` (which win)."""
+    params = {"use_sim_time": True, **LOCKSTEP_NODE_PARAMS.get(class_name, {})}
+    if class_name == "ControllerNode" and math.isfinite(stop_line_m):
+        params["map_stop_line_m"] = stop_line_m
+    return {**params, **extra, **node_params.get(class_name, {})}
+
+
 def _params(values: dict) -> list[Parameter]:
     return [Parameter(k, value=v) for k, v in values.items()]
 
@@ -92,10 +116,10 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
             from ecolc_bag.recorder_node import Recorder
 
             recorder = graph.add(Recorder, parameter_overrides=_params({"output": str(bag_path)}))
+        stop_line_m = map_stop_line_m(scenario, overrides) if controller in _VEHICLE_NODES else math.nan
         for module_name, class_name, extra in _VEHICLE_NODES.get(controller, []):
             node_class = getattr(importlib.import_module(module_name), class_name)
-            params = {"use_sim_time": True, **LOCKSTEP_NODE_PARAMS.get(class_name, {}), **extra,
-                      **node_params.get(class_name, {})}
+            params = vehicle_node_params(class_name, extra, node_params, stop_line_m)
             graph.add(node_class, parameter_overrides=_params(params))
         bridge_params = {"scenario": str(scenario) if scenario else "", "run_dir": str(run_dir), "cav_mode": cav_mode,
                          "clock_mode": "lockstep",

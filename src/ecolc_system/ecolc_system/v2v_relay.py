@@ -90,18 +90,18 @@ def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides
     ``EstimatorNode`` ...) to extra ROS parameters. Returns the nodes by role:
     ``estimator``, ``predictor``, ``controller``, ``relay`` (if any), ``bridge``.
     """
-    from ecolc_system.run_graph import _VEHICLE_NODES, LOCKSTEP_NODE_PARAMS
+    from ecolc_system.run_graph import _VEHICLE_NODES, LOCKSTEP_NODE_PARAMS, map_stop_line_m, vehicle_node_params
     from sumo_bridge.node import SumoBridge
 
     node_params = node_params or {}
+    stop_line_m = map_stop_line_m(None, overrides)
     nodes = {}
     if impairment is not None:
         nodes["relay"] = graph.add(V2VRelay, parameter_overrides=spec_params(impairment, seed))
     for (module_name, class_name, extra), role in zip(_VEHICLE_NODES[controller],
                                                       ("estimator", "predictor", "controller")):
         cls = getattr(importlib.import_module(module_name), class_name)
-        params = {"use_sim_time": True, **LOCKSTEP_NODE_PARAMS.get(class_name, {}), **extra,
-                  **node_params.get(class_name, {})}
+        params = vehicle_node_params(class_name, extra, node_params, stop_line_m)
         nodes[role] = graph.add(cls, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     bridge = {"run_dir": str(run_dir), "cav_mode": "external", "clock_mode": "lockstep",
               "wait_for_estimate": True, "wait_for_prediction": True, "start_delay_s": 1.0,
