@@ -14,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from ecolc_common.qos import CLOCK_QOS, LOSSLESS_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator.node import EstimatorNode
-from ecolc_msgs.msg import GroundTruth, TrafficState, V2VArray, V2VReport
+from ecolc_msgs.msg import EgoState, GroundTruth, TrafficState, V2VArray, V2VReport
 from sumo_bridge.node import SumoBridge
 
 pytestmark = [pytest.mark.dds]
@@ -142,3 +142,54 @@ def test_without_reports_it_keeps_predicting_and_says_so(ros_graph):
     ros_graph.spin_until(lambda: collector.diag_values().get("_message", "").startswith("no usable"), 3.0)
     assert collector.diag_values()["_message"] == "no usable V2V reports: predicting only"
     assert all(m.n_measurements == 0 for m in collector.msgs["/traffic/estimate"])
+
+
+class FakeBridgeWithEgo(FakeBridge):
+    """FakeBridge that also publishes the CAV's /ego/state."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.ego = self.create_publisher(EgoState, "/ego/state", LOSSLESS_QOS)
+
+    def send_ego(self, t_s):
+        msg = EgoState(vehicle_id="cav", lane=1, position_m=100.0 + 10.0 * (t_s - 10.0), speed_mps=10.0,
+                       accel_mps2=0.0, has_leader=False, gap_m=math.nan, leader_speed_mps=math.nan)
+        msg.header.stamp = to_time_msg(t_s)
+        self.ego.publish(msg)
+
+
+def test_v2v_arriving_before_its_ego_state_waits_for_it_boundedly(ros_graph):
+    """Across processes /ego/state may arrive after the /v2v array of the same step:
+    the cycle waits (ego_wait_s of wall time) for it, and runs without it if it never comes."""
+    collector = ros_graph.add(Collector)
+    node = ros_graph.add(EstimatorNode, parameter_overrides=[Parameter("use_sim_time", value=True),
+                                                             Parameter("ego_wait_s", value=2.0)])
+    fake = ros_graph.add(FakeBridgeWithEgo)
+    assert ros_graph.spin_until(lambda: fake.v2v.get_subscription_count() >= 1
+                                and fake.ego.get_subscription_count() >= 1, 5.0)
+    cv = lambda t: [report("cv1", t, x=300.0 + 10.0 * (t - 10.0), lane=0)]   # noqa: E731
+
+    def n_meas(k):
+        assert ros_graph.spin_until(lambda: len(collector.msgs["/traffic/estimate"]) >= k, 5.0)
+        return collector.msgs["/traffic/estimate"][k - 1].n_measurements
+
+    fake.send_ego(10.5)                       # the usual order: ego state first
+    ros_graph.spin_until(lambda: node._ego is not None, 2.0)
+    fake.send(10.5, cv(10.5))
+    with_ego = n_meas(1)
+    assert node.n_ego_waits == 0
+
+    fake.send(11.0, cv(11.0))                 # /v2v first: held until its ego state comes
+    assert ros_graph.spin_until(lambda: node.n_ego_waits == 1, 2.0)
+    assert node.n_cycles == 1
+    fake.send_ego(11.0)
+    assert n_meas(2) == with_ego and to_seconds(collector.msgs["/traffic/estimate"][1].header.stamp) == 11.0
+
+    fake.send(11.5, cv(11.5))                 # the ego state never comes: cycle without it
+    assert n_meas(3) < with_ego
+    assert ros_graph.spin_until(lambda: collector.diag_values().get("ego_state_late") == "1", 3.0)
+    for k, t in enumerate((12.0, 12.5, 13.0), start=4):   # ego states stopped: waits stop too
+        fake.send(t, cv(t))
+        n_meas(k)
+    assert node.n_ego_waits == 3              # 11.0, 11.5 and 12.0 (last ego 11.0 is 2 periods old)
+    assert node.n_cycles == 6

@@ -10,6 +10,13 @@ state of the same stamp and the latest SPaT. If no ``/v2v`` arrives for
 ``3 × period_s`` of ROS time, a timer runs predict-only cycles and says so on
 ``/diagnostics`` (level WARN) until reports come back.
 
+Ego state of the same stamp: across processes DDS does not order ``/ego/state``
+against ``/v2v``, so while ego states are coming (one within the last
+``2 × period_s``) a ``/v2v`` array that arrives first is held for at most
+``ego_wait_s`` of wall time (default 0.05 s) until the ego state of its stamp comes;
+if it does not, the cycle runs without the CAV's own report (``ego_state_late`` on
+``/diagnostics``). In-process the subscription order makes the wait never happen.
+
 Bad input: every report goes through :class:`~ecolc_estimator.report_filter.ReportFilter`;
 dropped reports are counted per reason on ``/diagnostics`` and never reach the filter.
 """
@@ -19,6 +26,7 @@ import math
 import sys
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ecolc_common.node_util import declare_dataclass_params, spin_node
@@ -67,6 +75,7 @@ class EstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("ecolc_estimator", **kwargs)
         self.period_s = float(self.declare_parameter("period_s", 0.5).value)
+        self.ego_wait_s = max(0.0, float(self.declare_parameter("ego_wait_s", 0.05).value))
         grid = GridSpec(n_lanes=int(self.declare_parameter("n_lanes", 2).value),
                         corridor_length_m=float(self.declare_parameter("corridor_length_m", 850.0).value),
                         origin_m=float(self.declare_parameter("origin_m", 0.0).value))
@@ -85,8 +94,12 @@ class EstimatorNode(Node):
         self._first_clock_s: float | None = None   # ROS time the timer first saw
         self.n_cycles = 0
         self.n_predict_only = 0
+        self.n_ego_waits = 0
+        self._held: tuple[float, list] | None = None   # (stamp, reports) waiting for its ego state
+        self._held_timer = None
 
         group = MutuallyExclusiveCallbackGroup()
+        self._group = group
         self.pub = self.create_publisher(TrafficState, "/traffic/estimate", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
         # Inputs before the trigger: when samples of several topics wait at once, rclpy's
@@ -101,6 +114,48 @@ class EstimatorNode(Node):
 
     def _on_ego(self, msg: EgoState) -> None:
         self._ego = msg
+        if self._held is not None and to_seconds(msg.header.stamp) >= self._held[0]:
+            self._release_held()
+
+    def _ego_expected(self, t_s: float) -> bool:
+        """An ego state of stamp ``t_s`` is still to come: ego states are flowing (one
+        within the last two periods) but the latest is older than ``t_s``."""
+        if self._ego is None or self.ego_wait_s <= 0.0:
+            return False
+        ego_s = to_seconds(self._ego.header.stamp)
+        return t_s - 2.0 * self.period_s <= ego_s < t_s
+
+    def _hold(self, t_s: float, reports: list) -> None:
+        self._held = (t_s, reports)
+        self.n_ego_waits += 1
+        # Wall-clock one-shot: under use_sim_time the ROS clock stands still in lockstep.
+        self._held_timer = self.create_timer(self.ego_wait_s, self._on_held_timeout, callback_group=self._group,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_held_timeout(self) -> None:
+        if self._held is not None:
+            self.diagnostics.count("ego_state_late")
+            self.get_logger().warning(
+                f"no /ego/state for t={self._held[0]:.2f} s within {self.ego_wait_s} s: cycle without it",
+                throttle_duration_sec=5.0)
+            self._release_held()
+        self._cancel_held_timer()
+
+    def _cancel_held_timer(self) -> None:
+        if self._held_timer is not None:
+            self._held_timer.cancel()
+            self.destroy_timer(self._held_timer)
+            self._held_timer = None
+
+    def _release_held(self) -> None:
+        """Run the held cycle, with the ego state if it is the one of its stamp."""
+        t_s, reports = self._held
+        self._held = None
+        self._cancel_held_timer()
+        ego = self._ego
+        if ego is not None and to_seconds(ego.header.stamp) == t_s:
+            reports = reports + [ReceivedReport.from_msg(ego, t_s)]
+        self._run_cycle(t_s, reports)
 
     def _on_spat(self, msg: SPaT) -> None:
         spat = spat_intervals(msg, to_seconds(msg.header.stamp))
@@ -119,6 +174,8 @@ class EstimatorNode(Node):
             self.diagnostics.count("v2v_arrays_negative_stamp")
             return
         self._last_v2v_rx_s = self._now_s()
+        if self._held is not None:
+            self._release_held()   # a newer array came first: the held one will not get its ego state
         last = self._last_cycle_s
         if last is not None and t_s < last - RESTART_JUMP_S:
             pass     # clock restarted: the core starts the filter afresh
@@ -128,10 +185,11 @@ class EstimatorNode(Node):
         elif not is_due(t_s, last, self.period_s):
             return   # within the current period: skipped
         reports = [ReceivedReport.from_msg(r, to_seconds(r.stamp)) for r in msg.reports]
-        ego = self._ego
-        if ego is not None and to_seconds(ego.header.stamp) == t_s:
-            reports.append(ReceivedReport.from_msg(ego, t_s))
-        self._run_cycle(t_s, reports)
+        if self._ego_expected(t_s):
+            self._hold(t_s, reports)
+            return
+        self._held = (t_s, reports)
+        self._release_held()
 
     def _on_timer(self) -> None:
         now_s = self._now_s()
