@@ -10,6 +10,12 @@
   <exec_depend>ecolc_system</exec_depend>
   <exec_depend>sumo_bridge</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ecolc_bag</exec_depend>
+  <exec_depend>ecolc_common</exec_depend>
+  <exec_depend>ecolc_estimator</exec_depend>
+  <exec_depend>ecolc_model</exec_depend>
+  <exec_depend>ecolc_msgs</exec_depend>
+  <exec_depend>ecolc_predictor</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -9,6 +9,10 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>ecolc_bag</exec_depend>
+  <exec_depend>ecolc_common</exec_depend>
+  <exec_depend>ecolc_msgs</exec_depend>
+  <exec_depend>sumo_bridge</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -13,15 +13,15 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
 from hypothesis import given, settings, strategies as st
 from rclpy.parameter import Parameter
 
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_time_msg
 from ecolc_controller.node import ControllerNode
-from ecolc_eval.domain_lease import lease_domain
 from ecolc_msgs.msg import AccelCommand, EgoState, MovementState, PhaseInterval, SPaT, TrafficPrediction
+
+from helpers.nodes import Captured, leased_context
 
 STOP_LINE_M = 500.0
 GREEN_S, YELLOW_S, RED_S = 20.0, 2.0, 20.0
@@ -112,23 +112,8 @@ def only_current_state(t):
 
 @pytest.fixture(scope="module")
 def context():
-    with lease_domain(hint=83) as lease:
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=lease.domain_id)
-        try:
-            yield ctx
-        finally:
-            ctx.try_shutdown()
-
-
-class Captured:
-    """Stands in for the command publisher."""
-
-    def __init__(self):
-        self.msgs = []
-
-    def publish(self, msg):
-        self.msgs.append(msg)
+    with leased_context(hint=83) as ctx:
+        yield ctx
 
 
 def make_controller(context, **params) -> ControllerNode:

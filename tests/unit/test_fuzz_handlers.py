@@ -15,7 +15,6 @@ import re
 
 import numpy as np
 import pytest
-import rclpy
 from builtin_interfaces.msg import Time
 from hypothesis import HealthCheck, given, settings, strategies as st
 from rclpy.parameter import Parameter
@@ -23,12 +22,13 @@ from rclpy.parameter import Parameter
 from ecolc_common.timeconv import to_time_msg
 from ecolc_controller.node import ControllerNode
 from ecolc_estimator.node import EstimatorNode
-from ecolc_eval.domain_lease import lease_domain
 from ecolc_msgs.msg import (AccelCommand, EgoState, MovementState, PhaseInterval, PrecedingTrajectory, SPaT,
                             TrafficPrediction, TrafficState, V2VArray, V2VReport)
 from ecolc_predictor.node import PredictorNode
 from ecolc_system.v2v_relay import V2VRelay
 from sumo_bridge.node import SumoBridge
+
+from helpers.nodes import Captured, captured_node, leased_context
 
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")   # numpy overflow on 1e308 inputs
 
@@ -138,23 +138,8 @@ STRATEGIES = {V2VArray: message_strategy(V2VArray), EgoState: message_strategy(E
 # ------------------------------------------------------------------ nodes under test
 @pytest.fixture(scope="module")
 def context():
-    with lease_domain(hint=89) as lease:
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx, domain_id=lease.domain_id)
-        try:
-            yield ctx
-        finally:
-            ctx.try_shutdown()
-
-
-class Captured:
-    """Stands in for a node's data publisher."""
-
-    def __init__(self):
-        self.msgs = []
-
-    def publish(self, msg):
-        self.msgs.append(msg)
+    with leased_context(hint=89) as ctx:
+        yield ctx
 
 
 def callbacks(node) -> dict:
@@ -225,26 +210,17 @@ def finite_array(values) -> bool:
 
 @pytest.fixture(scope="module")
 def estimator(context):
-    node = EstimatorNode(context=context)
-    node.pub = Captured()
-    yield node
-    node.destroy_node()
+    yield from captured_node(EstimatorNode, context)
 
 
 @pytest.fixture(scope="module")
 def predictor(context):
-    node = PredictorNode(context=context)
-    node.pub = Captured()
-    yield node
-    node.destroy_node()
+    yield from captured_node(PredictorNode, context)
 
 
 @pytest.fixture(scope="module")
 def controller(context):
-    node = ControllerNode(context=context)
-    node.pub = Captured()
-    yield node
-    node.destroy_node()
+    yield from captured_node(ControllerNode, context)
 
 
 @pytest.fixture(scope="module")
@@ -258,11 +234,8 @@ def bridge(context, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def relay(context):
-    node = V2VRelay(context=context, parameter_overrides=[Parameter("drop_p", value=0.1),
-                                                          Parameter("corrupt_p", value=0.1)])
-    node.pub = Captured()
-    yield node
-    node.destroy_node()
+    yield from captured_node(V2VRelay, context, parameter_overrides=[Parameter("drop_p", value=0.1),
+                                                                     Parameter("corrupt_p", value=0.1)])
 
 
 # ------------------------------------------------------------------ the tests
@@ -279,14 +252,19 @@ def sane_command(cmd) -> bool:
             and all(-4.5 - 1e-9 <= a <= 2.6 + 1e-9 for a in cmd.planned_accel_mps2))
 
 
-def check_estimator(node, clock, fuzzed, start):
-    assert all(sane_estimate(e) for e in node.pub.msgs[start:])   # also what the fuzzed input produced
-    t = clock.after(fuzzed)
-    before = len(node.pub.msgs)
+def feed_good_measurements(node, t):
+    """Good /spat, /ego/state and /v2v messages stamped t, in that order."""
     cb = callbacks(node)
     cb["/spat"][1](good_spat(t))
     cb["/ego/state"][1](good_ego(t))
     cb["/v2v"][1](stamped(V2VArray(reports=good_reports(t)), t))
+
+
+def check_estimator(node, clock, fuzzed, start):
+    assert all(sane_estimate(e) for e in node.pub.msgs[start:])   # also what the fuzzed input produced
+    t = clock.after(fuzzed)
+    before = len(node.pub.msgs)
+    feed_good_measurements(node, t)
     assert len(node.pub.msgs) == before + 1, "a good /v2v array was not processed"
     est = node.pub.msgs[-1]
     assert est.n_measurements > 0 and est.n_lanes * est.n_cells > 0 and sane_estimate(est)
@@ -296,11 +274,8 @@ def check_predictor(node, clock, fuzzed, start):
     assert all(finite_array(p.density_veh_per_m) and finite_array(p.speed_mps) for p in node.pub.msgs[start:])
     t = clock.after(fuzzed)
     before = len(node.pub.msgs)
-    cb = callbacks(node)
-    cb["/spat"][1](good_spat(t))
-    cb["/ego/state"][1](good_ego(t))
-    cb["/v2v"][1](stamped(V2VArray(reports=good_reports(t)), t))
-    cb["/traffic/estimate"][1](good_estimate(t))
+    feed_good_measurements(node, t)
+    callbacks(node)["/traffic/estimate"][1](good_estimate(t))
     assert len(node.pub.msgs) == before + 1, "a good estimate was not processed"
     pred = node.pub.msgs[-1]
     assert finite_array(pred.density_veh_per_m) and finite_array(pred.speed_mps)

@@ -38,18 +38,18 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import signal
 import sys
 import threading
 from functools import partial
 from typing import Sequence
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
+
+from ecolc_common.node_util import run_until_signal
 
 from .bag_writer import BagWriter, resolve_output
 from .msgdefs import DefinitionNotFoundError
@@ -59,6 +59,24 @@ from .ros_types import import_message_type, profile_to_dict, request_qos_for_off
 def _absolute(name: str) -> str:
     name = name.strip()
     return name if name.startswith("/") else "/" + name
+
+
+def init_node(node: Node, node_name: str, given: dict, node_kwargs: dict) -> None:
+    """``Node.__init__`` of ``node`` with the ``given`` values that are not None as
+    parameter overrides (replacing those of the same name in
+    ``node_kwargs["parameter_overrides"]``), then ``node._setup()``; if that fails, the
+    half-built node is destroyed and the error raised."""
+    overrides = list(node_kwargs.pop("parameter_overrides", None) or [])
+    for name, value in given.items():
+        if value is not None:
+            overrides = [p for p in overrides if p.name != name]
+            overrides.append(Parameter(name, value=value))
+    Node.__init__(node, node_name, parameter_overrides=overrides, **node_kwargs)
+    try:
+        node._setup()
+    except BaseException:
+        Node.destroy_node(node)  # e.g. bad parameters: leave no half node
+        raise
 
 
 def topic_selected(name: str, include: Sequence[str], exclude: Sequence[str]) -> bool:
@@ -89,18 +107,10 @@ class Recorder(Node):
     def __init__(self, *, output: str | None = None, topics: Sequence[str] | None = None,
                  exclude: Sequence[str] | None = None, node_name: str = "ecolc_recorder",
                  **node_kwargs):
-        overrides = list(node_kwargs.pop("parameter_overrides", None) or [])
-        for name, value in (("output", output), ("topics", topics), ("exclude", exclude)):
-            if value is not None:
-                value = str(value) if name == "output" else list(value)
-                overrides = [p for p in overrides if p.name != name]
-                overrides.append(Parameter(name, value=value))
-        super().__init__(node_name, parameter_overrides=overrides, **node_kwargs)
-        try:
-            self._setup()
-        except BaseException:
-            Node.destroy_node(self)  # e.g. bad parameters: leave no half node
-            raise
+        given = {"output": None if output is None else str(output),
+                 "topics": None if topics is None else list(topics),
+                 "exclude": None if exclude is None else list(exclude)}
+        init_node(self, node_name, given, node_kwargs)
 
     def _setup(self) -> None:
         lists = ParameterDescriptor(dynamic_typing=True)
@@ -253,33 +263,22 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Executable: record until SIGINT/SIGTERM, then close the bag and print counts."""
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if argv is None else argv)
     args = parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    node = None
-    try:
-        node = Recorder(output=args.output, topics=args.topics, exclude=args.exclude)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
+
+    def spin(executor, node, running):
+        while running():
             executor.spin_once(timeout_sec=0.1)
-    except Exception as exc:  # noqa: BLE001 - report, close what was written, fail
-        print(f"record: error: {exc}", file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            counts = node.close()
-            print(format_counts(node.bag_dir, counts), flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    def close(node):
+        counts = node.close()
+        print(format_counts(node.bag_dir, counts), flush=True)
+
+    return run_until_signal(
+        "record", argv, lambda: Recorder(output=args.output, topics=args.topics, exclude=args.exclude),
+        spin, close)
 
 
 if __name__ == "__main__":

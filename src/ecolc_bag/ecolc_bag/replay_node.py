@@ -34,20 +34,20 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import signal
 import sys
 import threading
 import time
 from typing import Sequence
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from ecolc_common.node_util import run_until_signal
+
 from .bag_reader import BagReader
-from .recorder_node import _absolute, string_list
+from .recorder_node import _absolute, init_node, string_list
 from .ros_types import import_message_type, offer_qos_for_recorded
 
 CLOCK_TOPIC = "/clock"
@@ -65,21 +65,11 @@ class Replay(Node):
                  topics: Sequence[str] | None = None, clock: bool | None = None,
                  start_paused: bool | None = None, loop: bool | None = None,
                  node_name: str = "ecolc_replay", **node_kwargs):
-        overrides = list(node_kwargs.pop("parameter_overrides", None) or [])
         given = {"bag": None if bag is None else str(bag),
                  "rate": None if rate is None else float(rate),
                  "topics": None if topics is None else list(topics),
                  "clock": clock, "start_paused": start_paused, "loop": loop}
-        for name, value in given.items():
-            if value is not None:
-                overrides = [p for p in overrides if p.name != name]
-                overrides.append(Parameter(name, value=value))
-        super().__init__(node_name, parameter_overrides=overrides, **node_kwargs)
-        try:
-            self._setup()
-        except BaseException:
-            Node.destroy_node(self)  # e.g. bad parameters: leave no half node
-            raise
+        init_node(self, node_name, given, node_kwargs)
 
     def _setup(self) -> None:
         self.declare_parameter("bag", "")
@@ -286,44 +276,34 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Executable: replay until the bag is done or SIGINT/SIGTERM, print counts."""
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     argv = list(sys.argv if argv is None else argv)
     args = parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
-    node = None
-    try:
+
+    def make_node():
         overrides = []
         if args.delay is not None:
             overrides.append(Parameter("start_delay_s", value=float(args.delay)))
-        node = Replay(bag=args.bag, rate=args.rate, topics=args.topics,
+        return Replay(bag=args.bag, rate=args.rate, topics=args.topics,
                       clock=True if args.clock else None, loop=True if args.loop else None,
                       parameter_overrides=overrides)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok() and not node.done:
+
+    def spin(executor, node, running):
+        while running() and not node.done:
             executor.spin_once(timeout_sec=0.1)
         linger_until = time.monotonic() + 0.5  # let reliable readers acknowledge the tail
-        while not stop.is_set() and rclpy.ok() and time.monotonic() < linger_until:
+        while running() and time.monotonic() < linger_until:
             executor.spin_once(timeout_sec=0.05)
-    except Exception as exc:  # noqa: BLE001 - a bad bag or argument: one clear line
-        print(f"replay: error: {exc}", file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.stop()
-            counts = node.counts
-            print(f"replayed {sum(counts.values())} messages", flush=True)
-            for topic, count in sorted(counts.items()):
-                print(f"  {topic}  {count}", flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    def close(node):
+        node.stop()
+        counts = node.counts
+        print(f"replayed {sum(counts.values())} messages", flush=True)
+        for topic, count in sorted(counts.items()):
+            print(f"  {topic}  {count}", flush=True)
+
+    return run_until_signal("replay", argv, make_node, spin, close)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,11 @@
-"""Small rclpy helpers shared by the vehicle-side nodes: parameters from dataclass
-defaults, and the standard ``main()`` spin loop."""
+"""Small rclpy helpers shared by the nodes: parameters from dataclass defaults, the
+standard ``main()`` spin loop, and the signal-stopped loop of the bag executables."""
 from __future__ import annotations
+
+import signal
+import sys
+import threading
+from typing import Callable, Sequence
 
 import rclpy
 
@@ -23,5 +28,43 @@ def spin_node(node_class, args=None) -> int:
         pass
     finally:
         node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def run_until_signal(prog: str, argv: Sequence[str], make_node: Callable[[], object],
+                     spin: Callable, close: Callable[[object], None]) -> int:
+    """The ``main()`` of an executable whose node must be closed cleanly on SIGINT/SIGTERM.
+
+    ``rclpy.init(args=argv)`` without rclpy's own signal handlers: SIGINT and SIGTERM
+    only set a stop flag, so the spin loop ends between callbacks and ``close`` can
+    still finish the node's output (a bag's footer, the printed counts). Then
+    ``make_node()`` builds the node, which is added to a single-threaded executor, and
+    ``spin(executor, node, running)`` spins it, where ``running()`` is false once a
+    signal came or rclpy was shut down. An exception from ``make_node`` or ``spin`` is
+    printed as ``<prog>: error: <exc>`` and gives exit code 1, otherwise 0. In any case
+    ``close(node)`` and ``node.destroy_node()`` run if the node was built, and last
+    ``rclpy.try_shutdown()``.
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    node = None
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin(executor, node, lambda: not stop.is_set() and rclpy.ok())
+    except Exception as exc:  # noqa: BLE001 - report, close what was written, fail
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        if node is not None:
+            close(node)
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -1,0 +1,1 @@
+"""Helpers shared by test modules (importable as ``helpers``: pytest.ini puts tests/ on sys.path)."""
