@@ -278,7 +278,8 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     in that lane), benefit (eq. eqbenefit), memory update (add if > 0, else
     halve). A vehicle changes towards the direction whose memory exceeds the
     threshold (the larger one if both) when its footprint ``[x - L - g_min,
-    x + g_min]`` in that lane is free; otherwise it waits (postponement). At most one
+    x + g_min]`` in that lane is free (with ``lc.gap_check == "safe_speed"`` also safe
+    at the current speeds, see LaneChangeParams); otherwise it waits (postponement). At most one
     change per (target lane, cell) and per (source lane, cell) in a step: the larger
     memory wins.
     """
@@ -316,7 +317,18 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     if not want.any():
         return empty
     lead_ok = (leader[1:] < 0) | (gap[1:] >= g)
-    foll_ok = (follower[1:] < 0) | (pos[None, :] - L - pos[np.maximum(follower[1:], 0)] >= g)
+    fsafe = np.maximum(follower[1:], 0)
+    foll_gap = pos[None, :] - L - pos[fsafe]
+    foll_ok = (follower[1:] < 0) | (foll_gap >= g)
+    if lc.gap_check == "safe_speed":
+        # eq. (eqsafespeed) as a gap-acceptance test: behind the target-lane leader the
+        # changer must keep its speed safely, and the target-lane follower must be able
+        # to keep its speed safely behind the changer
+        spd = veh.speed_mps
+        lead_ok &= (leader[1:] < 0) | (safe_speed_mps(spd[lsafe[1:]], gap[1:], lc, np.inf)
+                                       >= spd[None, :] - 1e-9)
+        foll_ok &= (follower[1:] < 0) | (safe_speed_mps(spd[None, :], foll_gap, lc, np.inf)
+                                         >= spd[fsafe] - 1e-9)
     ok_dir = want & (lead_ok & foll_ok).T
     any_ok = ok_dir.any(axis=1)
     if not any_ok.any():
@@ -469,7 +481,11 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
                       if frozen_set else None)
             dec = lane_change_step(veh, n_lanes, cell_params, lc_params, frozen, origin_m=origin_m)
             if k == 0:
-                vehicles_t0 = replace(veh, memory=veh.memory.copy())
+                mem0 = veh.memory.copy()
+                if lc_params.reset_carried_memory_on_change:
+                    mem0[dec.changer] = 0.0      # the decision "change now" was taken
+                # own lane array: the changes applied below must not move the t0 vehicles
+                vehicles_t0 = replace(veh, lane=veh.lane.copy(), memory=mem0)
             if dec.changer.size:
                 new_events = [LaneChangeEvent(t_k, float(veh.position_m[i]), int(veh.lane[i]),
                                               int(tl), float(veh.speed_mps[i]), str(veh.vehicle_id[i]))
@@ -512,7 +528,9 @@ class LaneChangePredictor:
     within ``max(match_radius_m, 0.25 spacing)``. The memory carried is the one
     after the first step's update of the previous call (before any predicted lane
     change reset it: if that change really happened the vehicle is found in the
-    other lane and starts from zero).
+    other lane and starts from zero). With
+    ``LaneChangeParams.reset_carried_memory_on_change`` the memory of a vehicle whose
+    change the previous call predicted at its first step is carried as zero instead.
     """
 
     def __init__(self, cell_params: CellModelParams = CellModelParams(),

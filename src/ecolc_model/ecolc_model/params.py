@@ -150,6 +150,30 @@ class LaneChangeParams:
         vehicle when dt = lc_duration = 1 s and V_LC = dx/dt = 15 m/s).
         "one_vehicle": rho_LC = I alpha / (V_LC dt), so every event moves exactly
         one vehicle whatever its speed (a documented alternative, not the paper).
+    reset_carried_memory_on_change:
+        Memory carried from one prediction call to the next (by
+        :class:`ecolc_model.lane_change.LaneChangePredictor`) for a vehicle whose lane
+        change the call predicted at its first step, i.e. "now". False (the original
+        behaviour): the memory after the first step's update, still above the
+        threshold, so if the vehicle is observed in its old lane at the next call the
+        same change is predicted again at once, every call, while the memory keeps
+        growing (diagnosis at threshold 2.5, 3 quick seeds: CVs whose memory rose to
+        4-8 predicted "now" in 10-15 successive calls without changing). True: the
+        memory is carried as reset to zero, as after an executed change in
+        Krajzewicz's model - the model's decision was taken; a vehicle that did not
+        act on it must build up its motivation again before it is predicted to
+        change again. Eqs. (eqsafespeed), (eqbenefit), the memory update and the
+        threshold are unchanged; only the state handed to the next call differs.
+    gap_check:
+        "paper" (default): the gap check of the paper, the footprint ``[x - L - g_min,
+        x + g_min]`` in the target lane must be free (space L + 2 g_min).
+        "safe_speed": in addition, the gaps must be safe at the current speeds by eq.
+        (eqsafespeed) itself - the changer's safe speed behind the target-lane leader
+        is at least its own speed, and the target-lane follower's safe speed behind
+        the changer (leader speed = the changer's) is at least the follower's speed
+        (the secure-gap condition of Krajzewicz's / SUMO's lane-change models; a fast
+        follower closing in on a short gap blocks the change). A blocked change is
+        postponed as with the paper's check.
     """
 
     threshold: float = 2.5
@@ -162,6 +186,8 @@ class LaneChangeParams:
     leader_range_m: float = 100.0
     match_radius_m: float = 3.5
     transfer: Literal["paper", "one_vehicle"] = "paper"
+    reset_carried_memory_on_change: bool = False
+    gap_check: Literal["paper", "safe_speed"] = "paper"
 
     def __post_init__(self) -> None:
         for name in ("reaction_time_s", "decel_mps2", "vehicle_length_m", "leader_range_m",
@@ -172,6 +198,8 @@ class LaneChangeParams:
             raise ValueError("LaneChangeParams: min_gap_m, horizon_s, threshold must be >= 0")
         if self.transfer not in ("paper", "one_vehicle"):
             raise ValueError("LaneChangeParams.transfer must be 'paper' or 'one_vehicle'")
+        if self.gap_check not in ("paper", "safe_speed"):
+            raise ValueError("LaneChangeParams.gap_check must be 'paper' or 'safe_speed'")
 
     @property
     def required_space_m(self) -> float:
