@@ -24,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
-import time
 from collections import Counter
 
 import numpy as np
@@ -90,7 +89,7 @@ class ControllerNode(Node):
         self._spat: SpatInfo | None = None
         self._spat_stamp_s: float | None = None
         self._pending: EgoState | None = None       # ego state waiting for its prediction
-        self._pending_since = 0.0
+        self._wait_timer = None                      # one-shot wall-clock limit of that wait
         self._last_replan_s: float | None = None
         self.modes: Counter[str] = Counter()
         self.n_commands = 0
@@ -104,9 +103,7 @@ class ControllerNode(Node):
         self.create_subscription(EgoState, "/ego/state", self._on_ego, DATA_QOS, callback_group=group)
         self.create_subscription(TrafficPrediction, "/traffic/prediction", self._on_prediction, DATA_QOS,
                                  callback_group=group)
-        # Wall-clock timer: under use_sim_time the ROS clock stands still while we wait.
-        self.create_timer(0.01, self._on_wait_timer, callback_group=group,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._group = group
         self.get_logger().info(f"MPC {self.core.mpc.params.horizon_steps} x {self.core.mpc.params.dt_s} s, "
                                f"re-plan every {self.replan_period_s} s")
 
@@ -130,14 +127,12 @@ class ControllerNode(Node):
         self._prediction = msg
         pending = self._pending
         if pending is not None and msg.header.stamp == pending.header.stamp:
-            self._pending = None
-            self._answer(pending, replan=True)
+            self._answer(self._take_pending(), replan=True)
 
     def _on_ego(self, msg: EgoState) -> None:
         t_s = to_seconds(msg.header.stamp)
         if self._pending is not None:      # its prediction never came: plan with what we have
-            self._answer(self._pending, replan=True)
-            self._pending = None
+            self._answer(self._take_pending(), replan=True)
         # Plans are made on the 1 s grid only, where the predictor publishes; before the
         # first one (the CAV appeared at t = n + 0.5) the supervisor's safe law answers.
         due = on_grid(t_s, self.replan_period_s) and is_due(t_s, self._last_replan_s, self.replan_period_s)
@@ -146,13 +141,26 @@ class ControllerNode(Node):
         elif self._prediction is not None and self._prediction.header.stamp == msg.header.stamp:
             self._answer(msg, replan=True)
         else:
-            self._pending, self._pending_since = msg, time.monotonic()
+            self._pending = msg
+            # Wall-clock one-shot: under use_sim_time the ROS clock stands still while we
+            # wait (a 10 ms polling timer cost ~4 % of a core while idle).
+            self._wait_timer = self.create_timer(self.prediction_wait_s, self._on_wait_timeout,
+                                                 callback_group=self._group,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _on_wait_timer(self) -> None:
-        if self._pending is not None and time.monotonic() - self._pending_since > self.prediction_wait_s:
-            pending, self._pending = self._pending, None
+    def _take_pending(self) -> EgoState:
+        """The waiting ego state; the wait and its timer end."""
+        pending, self._pending = self._pending, None
+        if self._wait_timer is not None:
+            self._wait_timer.cancel()
+            self.destroy_timer(self._wait_timer)
+            self._wait_timer = None
+        return pending
+
+    def _on_wait_timeout(self) -> None:
+        if self._pending is not None:   # the timer is destroyed with the wait it limits
             self.diagnostics.count("prediction_wait_timeouts")
-            self._answer(pending, replan=True)
+            self._answer(self._take_pending(), replan=True)
 
     # -- control step ------------------------------------------------------------------
     def _answer(self, ego_msg: EgoState, replan: bool) -> None:

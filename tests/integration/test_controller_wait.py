@@ -1,0 +1,70 @@
+"""The controller node over DDS: an ego state on the re-plan grid waits for the
+prediction of its stamp, at most ``prediction_wait_s`` of wall time."""
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+
+from diagnostic_msgs.msg import DiagnosticArray
+from ecolc_common.qos import CLOCK_QOS, LOSSLESS_QOS
+from ecolc_common.timeconv import to_seconds, to_time_msg
+from ecolc_controller.node import ControllerNode
+from ecolc_msgs.msg import AccelCommand, EgoState
+
+pytestmark = [pytest.mark.dds]
+
+
+class Peer(Node):
+    """Publishes /clock and /ego/state; keeps the commands and /diagnostics."""
+
+    def __init__(self, **kwargs):
+        super().__init__("controller_peer", **kwargs)
+        self.clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.ego = self.create_publisher(EgoState, "/ego/state", LOSSLESS_QOS)
+        self.msgs = defaultdict(list)
+        for topic, t in (("/ego/accel_cmd", AccelCommand), ("/diagnostics", DiagnosticArray)):
+            self.create_subscription(t, topic, lambda m, k=topic: self.msgs[k].append((time.monotonic(), m)),
+                                     LOSSLESS_QOS)
+
+    def send(self, t_s: float) -> float:
+        self.clock.publish(Clock(clock=to_time_msg(t_s)))
+        msg = EgoState(vehicle_id="cav", lane=1, position_m=100.0 + 10.0 * t_s, speed_mps=10.0, accel_mps2=0.0,
+                       has_leader=False, gap_m=math.nan, leader_speed_mps=math.nan)
+        msg.header.stamp = to_time_msg(t_s)
+        self.ego.publish(msg)
+        return time.monotonic()
+
+    def diag(self) -> dict:
+        values = {}
+        for _, array in self.msgs["/diagnostics"]:
+            for status in array.status:
+                if status.name == "ecolc_controller":
+                    values = {kv.key: kv.value for kv in status.values}
+        return values
+
+
+def test_missing_prediction_is_waited_for_then_the_safe_law_answers(ros_graph):
+    wait_s = 0.4
+    node = ros_graph.add(ControllerNode, parameter_overrides=[Parameter("use_sim_time", value=True),
+                                                              Parameter("prediction_wait_s", value=wait_s)])
+    peer = ros_graph.add(Peer)
+    assert ros_graph.spin_until(lambda: peer.ego.get_subscription_count() >= 1
+                                and node.count_publishers("/ego/accel_cmd") >= 1, 5.0)
+    sent = peer.send(10.0)                     # on the 1 s grid: waits for /traffic/prediction
+    assert ros_graph.spin_until(lambda: len(peer.msgs["/ego/accel_cmd"]) >= 1, 5.0)
+    received, cmd = peer.msgs["/ego/accel_cmd"][0]
+    assert wait_s - 0.05 <= received - sent < wait_s + 1.0, received - sent
+    assert to_seconds(cmd.header.stamp) == 10.0 and cmd.mode == AccelCommand.MODE_FALLBACK
+    assert "prediction stale or missing" in cmd.reason and math.isfinite(cmd.accel_mps2)
+    assert ros_graph.spin_until(lambda: peer.diag().get("prediction_wait_timeouts") == "1", 3.0)
+
+    sent = peer.send(10.5)                     # off the grid: answered at once, nothing waits
+    assert ros_graph.spin_until(lambda: len(peer.msgs["/ego/accel_cmd"]) >= 2, 5.0)
+    assert peer.msgs["/ego/accel_cmd"][1][0] - sent < wait_s
+    assert node._pending is None and node._wait_timer is None
