@@ -234,3 +234,24 @@ def test_unclipped_sigma_points_do_not_create_vehicles_on_an_empty_road():
         totals[clip] = ukf.rho.sum() * DX
         assert ukf.rho.min() >= 0.0
     assert totals[False] < 0.2 and totals[True] > 1.0, totals
+
+
+def test_a_replaced_filter_is_freed_at_once_without_the_cycle_collector():
+    """A clock restart replaces the filter; with no reference cycle through the filter's
+    process-model closures it is freed when dropped (before: only by a full gc pass,
+    which let a long-lived estimator grow ~20 MB per simulated hour of short episodes)."""
+    import gc
+    import weakref
+
+    from ecolc_estimator.estimator_core import EstimatorCore
+
+    core = EstimatorCore()
+    core.cycle(10.0, [])
+    old_filter = weakref.ref(core.ukf)
+    gc.disable()
+    try:
+        est = core.cycle(1.0, [])            # time went backwards: a new filter
+        assert est.reset and core.ukf is not None
+        assert old_filter() is None
+    finally:
+        gc.enable()

@@ -417,6 +417,11 @@ class TrafficUKF:
         hi = np.concatenate((np.full(n_half, self.cell_params.rho_jam_veh_per_m),
                              np.full(n_half, self.cell_params.v0_mps)))
         shape = (len(lanes), self.n_cells)
+        # The closures take what they need as locals, not ``self``: a filter that refers
+        # back to this object makes a reference cycle, and then a replaced filter (clock
+        # restart) is only freed by a full garbage collection - measured +20 MB per
+        # simulated hour of 2-minute episodes in a long-lived estimator process.
+        cell_params, clip_sigma_points = self.cell_params, self.params.clip_sigma_points
 
         def bound(f):
             x = np.clip(f.x, lo, hi)
@@ -430,7 +435,7 @@ class TrafficUKF:
             s = sigmas.shape[0]
             rho = sigmas[:, :n_half].reshape((s,) + shape)
             v = sigmas[:, n_half:].reshape((s,) + shape)
-            rho, v = cm.step(rho, v, dt, self.cell_params, clip=self.params.clip_sigma_points, **kw)
+            rho, v = cm.step(rho, v, dt, cell_params, clip=clip_sigma_points, **kw)
             return np.concatenate((rho.reshape(s, n_half), v.reshape(s, n_half)), axis=1)
 
         def fx_single(x, dt, **kw):
