@@ -5,7 +5,7 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source tools/env.sh &&
 SCENARIO ?= scenarios/default.yaml
-CONTROLLER ?= krauss
+CONTROLLER ?= auto
 PYTEST_ARGS ?=
 
 .PHONY: help setup demo test reproduce bench lock clean test-native
