@@ -25,3 +25,10 @@ def test_controller_gets_the_map_stop_line_and_the_caller_wins():
     assert "map_stop_line_m" not in vehicle_node_params("EstimatorNode", {}, {}, 400.0)
     assert "map_stop_line_m" not in vehicle_node_params("ControllerNode", {}, {}, math.nan)
     assert vehicle_node_params("PredictorNode", {"lane_change_model": False}, {}, 400.0)["lane_change_model"] is False
+
+
+def test_the_runner_and_the_sweep_agree_on_the_timed_out_exit_code():
+    from ecolc_eval import single_run
+    from ecolc_system import run_graph
+
+    assert single_run.EXIT_TIMEOUT == run_graph.EXIT_TIMED_OUT == 3

@@ -29,6 +29,8 @@ from pathlib import Path
 from ecolc_eval.metrics import LOG_FILE, METRICS_FILE, metrics_document, write_json_atomic
 from ecolc_eval.run_config import RunConfig
 
+#: EXIT_TIMEOUT is ``ecolc_system.run_graph.EXIT_TIMED_OUT`` (not imported: this module
+#: loads without ROS; tests/unit/test_run_graph_params.py checks they agree).
 EXIT_OK, EXIT_EXCEPTION, EXIT_BRIDGE_ERROR, EXIT_TIMEOUT = 0, 1, 2, 3
 
 
