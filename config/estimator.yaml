@@ -12,6 +12,7 @@ ecolc_estimator:
     cell.tau_s: 1.0
     cell.v0_mps: 15.0
     corridor_length_m: 850.0
+    ego_tolerance_s: 0.25
     ego_wait_s: 0.05
     limits.accel_abs_max_mps2: 10.0
     limits.future_tolerance_s: 0.05

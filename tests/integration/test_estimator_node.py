@@ -193,3 +193,9 @@ def test_v2v_arriving_before_its_ego_state_waits_for_it_boundedly(ros_graph):
         n_meas(k)
     assert node.n_ego_waits == 3              # 11.0, 11.5 and 12.0 (last ego 11.0 is 2 periods old)
     assert node.n_cycles == 6
+
+    # a vehicle's own clock: the ego state of 13.4 s joins the array of 13.5 s at once
+    fake.send_ego(13.4)
+    assert ros_graph.spin_until(lambda: to_seconds(node._ego.header.stamp) == 13.4, 2.0)
+    fake.send(13.5, cv(13.5))
+    assert n_meas(7) == with_ego and node.n_ego_waits == 3 and node._ego_used_s == 13.4

@@ -10,12 +10,15 @@ state of the same stamp and the latest SPaT. If no ``/v2v`` arrives for
 ``3 × period_s`` of ROS time, a timer runs predict-only cycles and says so on
 ``/diagnostics`` (level WARN) until reports come back.
 
-Ego state of the same stamp: across processes DDS does not order ``/ego/state``
-against ``/v2v``, so while ego states are coming (one within the last
-``2 × period_s``) a ``/v2v`` array that arrives first is held for at most
-``ego_wait_s`` of wall time (default 0.05 s) until the ego state of its stamp comes;
-if it does not, the cycle runs without the CAV's own report (``ego_state_late`` on
-``/diagnostics``). In-process the subscription order makes the wait never happen.
+The CAV's own report: the latest ``/ego/state`` stamped at most ``ego_tolerance_s``
+(default 0.25 s) before the array, and not used in an earlier cycle, is added as a
+report with its own stamp (in simulation the stamps are equal; on a vehicle the ego
+state comes from another clock tick). Across processes DDS does not order
+``/ego/state`` against ``/v2v``, so while ego states are coming (one within the last
+``2 × period_s``) but none is that recent yet, the array is held for at most
+``ego_wait_s`` of wall time (default 0.05 s) until one comes; if none does, the cycle
+runs without it (``ego_state_late`` on ``/diagnostics``). In-process the subscription
+order makes the wait never happen.
 
 Bad input: every report goes through :class:`~ecolc_estimator.report_filter.ReportFilter`;
 dropped reports are counted per reason on ``/diagnostics`` and never reach the filter.
@@ -76,6 +79,8 @@ class EstimatorNode(Node):
         super().__init__("ecolc_estimator", **kwargs)
         self.period_s = float(self.declare_parameter("period_s", 0.5).value)
         self.ego_wait_s = max(0.0, float(self.declare_parameter("ego_wait_s", 0.05).value))
+        self.ego_tolerance_s = max(0.0, float(self.declare_parameter("ego_tolerance_s", 0.25).value))
+        self._ego_used_s: float | None = None    # stamp of the ego state the last cycle used
         grid = GridSpec(n_lanes=int(self.declare_parameter("n_lanes", 2).value),
                         corridor_length_m=float(self.declare_parameter("corridor_length_m", 850.0).value),
                         origin_m=float(self.declare_parameter("origin_m", 0.0).value))
@@ -114,16 +119,25 @@ class EstimatorNode(Node):
 
     def _on_ego(self, msg: EgoState) -> None:
         self._ego = msg
-        if self._held is not None and to_seconds(msg.header.stamp) >= self._held[0]:
+        if self._held is not None and to_seconds(msg.header.stamp) >= self._held[0] - self.ego_tolerance_s:
             self._release_held()
 
+    def _usable_ego_s(self, t_s: float) -> float | None:
+        """Stamp of the latest ego state if it may join the cycle at ``t_s``: at most
+        ``ego_tolerance_s`` older, not newer, and not used by an earlier cycle."""
+        if self._ego is None:
+            return None
+        ego_s = to_seconds(self._ego.header.stamp)
+        fresh = t_s - self.ego_tolerance_s - 1e-9 <= ego_s <= t_s + 1e-9
+        return ego_s if fresh and ego_s != self._ego_used_s else None
+
     def _ego_expected(self, t_s: float) -> bool:
-        """An ego state of stamp ``t_s`` is still to come: ego states are flowing (one
-        within the last two periods) but the latest is older than ``t_s``."""
+        """An ego state for ``t_s`` is still to come: ego states are flowing (one
+        within the last two periods) but the latest is too old to be used."""
         if self._ego is None or self.ego_wait_s <= 0.0:
             return False
         ego_s = to_seconds(self._ego.header.stamp)
-        return t_s - 2.0 * self.period_s <= ego_s < t_s
+        return t_s - 2.0 * self.period_s <= ego_s < t_s - self.ego_tolerance_s - 1e-9
 
     def _hold(self, t_s: float, reports: list) -> None:
         self._held = (t_s, reports)
@@ -148,13 +162,14 @@ class EstimatorNode(Node):
             self._held_timer = None
 
     def _release_held(self) -> None:
-        """Run the held cycle, with the ego state if it is the one of its stamp."""
+        """Run the held cycle, with the ego state if one is usable for it."""
         t_s, reports = self._held
         self._held = None
         self._cancel_held_timer()
-        ego = self._ego
-        if ego is not None and to_seconds(ego.header.stamp) == t_s:
-            reports = reports + [ReceivedReport.from_msg(ego, t_s)]
+        ego_s = self._usable_ego_s(t_s)
+        if ego_s is not None:
+            reports = reports + [ReceivedReport.from_msg(self._ego, ego_s)]
+            self._ego_used_s = ego_s
         self._run_cycle(t_s, reports)
 
     def _on_spat(self, msg: SPaT) -> None:
