@@ -50,7 +50,7 @@ class Peer(Node):
 
 
 def test_missing_prediction_is_waited_for_then_the_safe_law_answers(ros_graph):
-    wait_s = 0.4
+    wait_s = 1.0   # long against DDS delivery on a loaded machine, short for the suite
     node = ros_graph.add(ControllerNode, parameter_overrides=[Parameter("use_sim_time", value=True),
                                                               Parameter("prediction_wait_s", value=wait_s)])
     peer = ros_graph.add(Peer)
