@@ -190,7 +190,7 @@ class EstimatorNode(Node):
             return
         self._last_v2v_rx_s = self._now_s()
         if self._held is not None:
-            self._release_held()   # a newer array came first: the held one will not get its ego state
+            self._release_held()   # another array came first: the held one runs now, with what it has
         last = self._last_cycle_s
         if last is not None and t_s < last - RESTART_JUMP_S:
             pass     # clock restarted: the core starts the filter afresh
