@@ -54,7 +54,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from ecolc_model.grid import cell_index, interp_weights
-from ecolc_model.reports import VehicleReport
+from ecolc_model.reports import VehicleReport, report_columns
 
 
 @dataclass
@@ -200,17 +200,9 @@ def build_measurements(reports: Sequence[VehicleReport], p, grid: Grid, v_max_mp
     :class:`~ecolc_estimator.ukf_core.UKFParams`. Reports outside the grid or with
     non-finite values contribute nothing (the node validates them first)."""
     dx = grid.cell_length_m
-    n = len(reports)
-    lane = np.fromiter((r.lane for r in reports), np.int64, n)
-    pos = np.fromiter((r.position_m for r in reports), float, n)
-    spd = np.fromiter((r.speed_mps for r in reports), float, n)
-    has = np.fromiter((r.leader_usable for r in reports), bool, n)
-    gap = np.fromiter((r.gap_m for r in reports), float, n)
-    lspd = np.fromiter((r.leader_speed_mps for r in reports), float, n)
-    free = np.fromiter((not r.has_leader and not r.leader_dropped for r in reports), bool, n)
-    ok = (lane >= 0) & (lane < grid.n_lanes) & np.isfinite(pos) & np.isfinite(spd) \
-        & (pos >= grid.origin_m) & (pos < grid.end_m)
-    lane, pos, spd, has, gap, lspd, free = (a[ok] for a in (lane, pos, spd, has, gap, lspd, free))
+    cols = report_columns(reports, grid.n_lanes)
+    inside = (cols.position_m >= grid.origin_m) & (cols.position_m < grid.end_m)
+    lane, pos, spd, has, gap, lspd, free, _ = (a[inside] for a in cols)
     spacing = np.where(has, gap + p.vehicle_length_m, np.inf)
     lead_pos = pos + spacing
     rows = _Rows()

@@ -52,7 +52,7 @@ import numpy as np
 from . import cell_model as cm
 from .grid import cell_index, interp_field
 from .params import CellModelParams, LaneChangeParams
-from .reports import VehicleReport
+from .reports import VehicleReport, report_columns
 
 _KEY_STRIDE_M = 1.0e6      # sort key = lane * stride + position (corridors < 1000 km)
 _DIRECTIONS = (-1, +1)     # column 0: towards lane-1 (right), column 1: towards lane+1 (left)
@@ -236,18 +236,9 @@ def _known_from_reports(reports: Sequence[VehicleReport], n_lanes: int,
                         lc_params: LaneChangeParams) -> Vehicles:
     """CVs and the leaders they report; a reported leader that is itself a reporting
     CV (same lane, within match_radius_m) is not added twice."""
-    n = len(reports)
-    if n == 0:
+    if len(reports) == 0:
         return Vehicles.empty()
-    lane = np.fromiter((r.lane for r in reports), np.int64, n)
-    pos = np.fromiter((r.position_m for r in reports), float, n)
-    spd = np.fromiter((r.speed_mps for r in reports), float, n)
-    has = np.fromiter((r.leader_usable for r in reports), bool, n)
-    gap = np.fromiter((r.gap_m for r in reports), float, n)
-    lspd = np.fromiter((r.leader_speed_mps for r in reports), float, n)
-    ids = np.array([r.vehicle_id for r in reports], dtype=object)
-    ok = (lane >= 0) & (lane < n_lanes) & np.isfinite(pos) & np.isfinite(spd)
-    lane, pos, spd, has, gap, lspd, ids = (a[ok] for a in (lane, pos, spd, has, gap, lspd, ids))
+    lane, pos, spd, has, gap, lspd, _, ids = report_columns(reports, n_lanes)
     lead_pos = pos + np.where(has, gap, 0.0) + lc_params.vehicle_length_m
     dup = ((lane[:, None] == lane[None, :])
            & (np.abs(pos[None, :] - lead_pos[:, None]) <= lc_params.match_radius_m)).any(axis=1)

@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple, Sequence
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -43,3 +46,34 @@ class VehicleReport:
         """True when the leader gap and speed are finite and physically possible."""
         return (self.has_leader and math.isfinite(self.gap_m) and self.gap_m >= 0.0
                 and math.isfinite(self.leader_speed_mps) and self.leader_speed_mps >= 0.0)
+
+
+class ReportColumns(NamedTuple):
+    """:class:`VehicleReport` fields as arrays, one entry per usable report."""
+
+    lane: np.ndarray              # int64
+    position_m: np.ndarray
+    speed_mps: np.ndarray
+    leader_usable: np.ndarray     # bool: ``VehicleReport.leader_usable``
+    gap_m: np.ndarray
+    leader_speed_mps: np.ndarray
+    free: np.ndarray              # bool: no leader within sensor range (none reported, none dropped)
+    vehicle_id: np.ndarray        # object array of str
+
+
+def report_columns(reports: Sequence[VehicleReport], n_lanes: int) -> ReportColumns:
+    """The reports as column arrays, keeping those with a lane in ``[0, n_lanes)`` and a
+    finite position and speed (the others carry nothing a model can place)."""
+    n = len(reports)
+    cols = ReportColumns(
+        np.fromiter((r.lane for r in reports), np.int64, n),
+        np.fromiter((r.position_m for r in reports), float, n),
+        np.fromiter((r.speed_mps for r in reports), float, n),
+        np.fromiter((r.leader_usable for r in reports), bool, n),
+        np.fromiter((r.gap_m for r in reports), float, n),
+        np.fromiter((r.leader_speed_mps for r in reports), float, n),
+        np.fromiter((not r.has_leader and not r.leader_dropped for r in reports), bool, n),
+        np.array([r.vehicle_id for r in reports], dtype=object).reshape(n))
+    ok = ((cols.lane >= 0) & (cols.lane < n_lanes) & np.isfinite(cols.position_m)
+          & np.isfinite(cols.speed_mps))
+    return ReportColumns(*(a[ok] for a in cols))
