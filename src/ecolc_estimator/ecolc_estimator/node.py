@@ -162,10 +162,14 @@ class EstimatorNode(Node):
             self._held_timer = None
 
     def _release_held(self) -> None:
-        """Run the held cycle, with the ego state if one is usable for it."""
+        """Run the held cycle now, with what it has."""
         t_s, reports = self._held
         self._held = None
         self._cancel_held_timer()
+        self._cycle_with_ego(t_s, reports)
+
+    def _cycle_with_ego(self, t_s: float, reports: list) -> None:
+        """Run the cycle at ``t_s``, with the ego state if one is usable for it."""
         ego_s = self._usable_ego_s(t_s)
         if ego_s is not None:
             reports = reports + [ReceivedReport.from_msg(self._ego, ego_s)]
@@ -203,8 +207,7 @@ class EstimatorNode(Node):
         if self._ego_expected(t_s):
             self._hold(t_s, reports)
             return
-        self._held = (t_s, reports)
-        self._release_held()
+        self._cycle_with_ego(t_s, reports)
 
     def _on_timer(self) -> None:
         now_s = self._now_s()
