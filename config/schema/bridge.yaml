@@ -114,3 +114,6 @@ sumo_bridge:
     min: 0
     max: 60
     description: 'evaluation only (eco-oracle): publish the true lane changes of the next this many seconds (0 = off)'
+  oracle_events_file:
+    type: string
+    description: 'evaluation only (eco-oracle): answer the oracle from this lane_changes.json of a previous lockstep run instead of rolling SUMO ahead ("" = roll ahead; ecolc_eval.oracle_replay)'

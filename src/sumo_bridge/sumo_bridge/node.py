@@ -95,6 +95,9 @@ class SumoBridge(Node):
         # evaluation only (eco-oracle): publish the true lane changes of the next
         # oracle_horizon_s seconds on /eval/future_lane_changes (0 = off)
         self.declare_parameter("oracle_horizon_s", 0.0)
+        # ... answered from a previous lockstep run's lane_changes.json instead of a SUMO
+        # roll-ahead ("" = roll ahead); see ecolc_eval.oracle_replay
+        self.declare_parameter("oracle_events_file", "")
 
         self.cav_mode = self._choice("cav_mode", CAV_MODES)
         self.clock_mode = self._choice("clock_mode", CLOCK_MODES)
@@ -116,6 +119,7 @@ class SumoBridge(Node):
         self.wait_for_prediction = bool(self.get_parameter("wait_for_prediction").value)
         self.prediction_period_s = float(self.get_parameter("prediction_period_s").value)
         self.oracle_horizon_s = float(self.get_parameter("oracle_horizon_s").value)
+        self.oracle_events_file = str(self.get_parameter("oracle_events_file").value)
 
         scenario_path = self.get_parameter("scenario").value or str(default_scenario_path())
         overrides = _parse_overrides(self.get_parameter("overrides").value)
@@ -284,10 +288,13 @@ class SumoBridge(Node):
 
     def _start_session(self) -> None:
         try:
+            events = None
+            if self.oracle_horizon_s > 0.0 and self.oracle_events_file:
+                events = json.loads(Path(self.oracle_events_file).read_text())
             self._session = SumoSession(self.scenario, self.run_dir, cav_mode=self.cav_mode,
-                                        oracle=self.oracle_horizon_s > 0.0)
+                                        oracle=self.oracle_horizon_s > 0.0, oracle_events=events)
             self._session.start()
-        except (SimulationError, ScenarioError, OSError) as exc:
+        except (SimulationError, ScenarioError, OSError, ValueError) as exc:   # ValueError: a bad events file
             self._fail(f"could not start SUMO: {exc}")
             return
         self._wall_start = self._next_wall = time.monotonic()
@@ -414,6 +421,8 @@ class SumoBridge(Node):
                 summary = self._session.summary()
             except Exception as exc:  # noqa: BLE001 - the summary must still be written
                 summary = {"summary_error": str(exc)}
+            # every lane change on the corridor (truth; what an oracle replay reads)
+            (self.run_dir / "lane_changes.json").write_text(json.dumps(self._session.lane_changes) + "\n")
             try:
                 self._session.close()
             except Exception as exc:  # noqa: BLE001

@@ -131,7 +131,8 @@ class SumoSession:
                  override_tolerance_mps: float = DEFAULT_OVERRIDE_TOLERANCE_MPS,
                  speed_mode: int = DEFAULT_SPEED_MODE,
                  extra_sumo_args: Sequence[str] = (), oracle: bool = False,
-                 record_lc_state: bool = False) -> None:
+                 record_lc_state: bool = False,
+                 oracle_events: Optional[Sequence[Dict[str, Any]]] = None) -> None:
         if cav_mode not in CAV_MODES:
             raise ValueError(f"cav_mode: {cav_mode!r} is not one of {', '.join(CAV_MODES)}")
         if backend not in ("auto", "libsumo", "traci"):
@@ -150,6 +151,15 @@ class SumoSession:
         # evaluation only: future_lane_changes() rolls SUMO ahead and restores it; SUMO
         # saves its random number generators with the state so the restore is exact
         self.oracle = bool(oracle)
+        # evaluation only, the exact alternative: future_lane_changes() answers from these
+        # lane changes (a previous lockstep run's ``lane_changes``) instead of rolling ahead
+        self._replay: Optional[List[Dict[str, Any]]] = None
+        if oracle_events is not None:
+            for e in oracle_events:
+                missing = {"time_s", "vehicle_id", "from_lane", "to_lane", "speed_mps", "position_m"} - set(e)
+                if missing:
+                    raise ValueError(f"oracle_events: an event lacks {', '.join(sorted(missing))}: {e}")
+            self._replay = sorted((dict(e) for e in oracle_events), key=lambda e: float(e["time_s"]))
         # evaluation only: LC2013's own decisions per vehicle and step (sumo_bridge.lc_truth);
         # off by default: four extra libsumo calls per vehicle and step
         self.record_lc_state = bool(record_lc_state)
@@ -182,6 +192,9 @@ class SumoSession:
         self._cav_leader_prev: Optional[str] = None
         self._cav_lane_prev: Optional[int] = None
         self.cut_ins: List[Dict[str, Any]] = []
+        # every lane change on the corridor's edges (truth, same fields as future_lane_changes)
+        self.lane_changes: List[Dict[str, Any]] = []
+        self._edge_lane: Dict[str, int] = {}
         self._wall_s = 0.0
         self._last_ego: Optional[EgoState] = None
         g = self.scenario.geometry
@@ -218,7 +231,7 @@ class SumoSession:
                "--log", str(self.files.run_dir / "sumo.log")]
         if self.cav_mode == "glosa":
             cmd += ["--device.glosa.explicit", self._cav_id]
-        if self.oracle:
+        if self.oracle and self._replay is None:
             cmd += ["--save-state.rng", "true", "--save-state.precision", "17"]
         return cmd + list(self.extra_sumo_args)
 
@@ -340,9 +353,15 @@ class SumoSession:
                     raise SimulationError(f"vehicle {vid!r} has unknown type {vtype!r}")
             lane = v.getLaneIndex(vid)
             lanes_now[vid] = lane
-            truth.append(VehicleTruth(
-                vid, vtype, lane, self._corridor.position_m(v.getRoadID(vid), v.getLanePosition(vid)),
-                v.getSpeed(vid), v.getAcceleration(vid)))
+            road = v.getRoadID(vid)
+            tr = VehicleTruth(vid, vtype, lane, self._corridor.position_m(road, v.getLanePosition(vid)),
+                              v.getSpeed(vid), v.getAcceleration(vid))
+            truth.append(tr)
+            if not road.startswith(":"):    # a junction's internal lane keeps the last edge lane
+                before = self._edge_lane.get(vid)
+                if before is not None and before != lane:
+                    self.lane_changes.append(self._lane_change(t, tr, before))
+                self._edge_lane[vid] = lane
         by_id = {tr.vehicle_id: tr for tr in truth}
         if self.record_lc_state:
             self._record_lc_state(t, truth)
@@ -382,6 +401,12 @@ class SumoSession:
         v2v = self._v2v(truth, t, cav if self.cav_state == CAV_DRIVING else None)
         return StepResult(t, v2v, ego, spat, tuple(truth), self.cav_state)
 
+    def _lane_change(self, t: float, tr: VehicleTruth, from_lane: int) -> Dict[str, Any]:
+        """One lane change seen after the step that ended at ``t`` (dated to the step's middle)."""
+        return {"time_s": t - 0.5 * self.scenario.simulation.step_s, "vehicle_id": tr.vehicle_id,
+                "from_lane": int(from_lane), "to_lane": int(tr.lane), "speed_mps": float(tr.speed_mps),
+                "position_m": float(tr.position_m)}
+
     def _record_lc_state(self, t: float, truth: Sequence[VehicleTruth]) -> None:
         from .lc_truth import LaneChangeStateRecord
 
@@ -409,7 +434,14 @@ class SumoSession:
         in which the lane index changed), ``position_m`` and ``speed_mps`` after it,
         ``from_lane``, ``to_lane``, ``vehicle_id``. Exact for every vehicle as long as the
         CAV's commands over the horizon equal the held one (they are re-planned each
-        second, so a change that depends on the CAV's next commands can differ)."""
+        second, so a change that depends on the CAV's next commands can differ).
+
+        With ``oracle_events`` (replay) the answer is those recorded changes in
+        (now, now + horizon_s] instead: exact for a run whose traffic equals the recorded
+        one (``ecolc_eval.oracle_replay`` iterates runs until it does and reports how far)."""
+        if self._replay is not None:
+            t0 = self.time_s
+            return [dict(e) for e in self._replay if t0 < e["time_s"] <= t0 + horizon_s + 1e-9]
         if not self.oracle:
             raise SimulationError("future_lane_changes needs a session started with oracle=True")
         s = self._sumo
@@ -567,6 +599,7 @@ class SumoSession:
             "max_override_mps": self._max_override_mps,
             "override_tolerance_mps": self.override_tolerance_mps,
             "lane_changes_in_front": len(self.cut_ins),
+            "lane_changes_total": len(self.lane_changes),
             "cut_ins": list(self.cut_ins),
             **({"oracle_wall_s": self.oracle_wall_s} if self.oracle else {}),
         }

@@ -1,0 +1,257 @@
+"""The ceiling of lane-change prediction: an oracle by record and replay (issue 9 §5).
+
+    python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 3] [--workers 2]
+                                       [--runs-dir runs/oracle] [--out results/oracle.json]
+
+``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
+(``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
+same constraints. Rolling SUMO ahead with ``saveState``/``loadState`` is not exact (the
+restore loses per-lane random draws and the junction's approach state: 5 of 20 such runs
+jammed at the signal), so the true future comes from a run that already happened:
+
+1. ``eco-nolc`` and ``eco-lc`` run on each seed (lockstep, the shipped defaults); every
+   run writes ``lane_changes.json`` (each lane change on the corridor: time, vehicle,
+   lanes, position, speed; ``sumo_bridge.sim.SumoSession.lane_changes``).
+2. Pass 1 runs ``eco-oracle`` answering its oracle from eco-lc's ``lane_changes.json``
+   (``SumoBridge.oracle_events_file``); pass k from pass k-1's. The CAV's behaviour changes
+   other drivers' decisions, so a pass's traffic can differ from the one it was told; the
+   passes iterate towards a run whose foresight is its own.
+3. Per pass, how exact the foresight was (:func:`foresight`): of the pass's own lane
+   changes, the share it had been told (recall), of those it had been told, the share that
+   happened (precision), the same for the cut-ins in front of the CAV, and the seeds whose
+   told and lived lane changes are identical (a fixed point: the oracle is exact there).
+
+Two readings of the oracle, both in ``results/oracle.json``: ``last_pass`` (every seed's
+last pass) and ``consistent`` (per seed the first pass whose foresight of the cut-ins in
+front of the CAV was exact: every cut-in it lived had been told and every told cut-in
+happened (:func:`in_front_exact`); seeds without one are left out and counted). The
+choice looks at foresight only, never at energy. Per reading and identical seed pair: the
+change of eco-oracle and of eco-lc against eco-nolc (road-load energy, travel time, SUMO's
+MMPEVEM energy): values, mean, std, 95 % CI, n, and ``capture_ratio`` = eco-lc's energy
+gain / eco-oracle's energy gain. Evaluation seeds only; nothing is fitted here.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+from ecolc_common.cli import entry_point
+from ecolc_eval.analysis import mean_std
+from ecolc_eval.power import half_width
+
+VOLUME_VPHPL, MPR = 1300.0, 0.7
+EVALUATION_SEEDS = tuple(range(1, 21))
+#: a told lane change and a lived one are the same if vehicle and target lane agree and
+#: their times differ by at most this (SUMO steps are 0.5 s; a change is dated to its step)
+MATCH_TOL_S = 0.5
+#: a cut-in is dated to the step in which the CAV's leader changed, up to a step after
+#: the lane change itself
+CUT_IN_TOL_S = 1.0
+COMPARED = ("energy_road_load_J", "travel_time_s", "energy_mmpevem_J")
+EVENTS_FILE = "lane_changes.json"
+
+
+def _same(a: Mapping, b: Mapping, tol_s: float) -> bool:
+    return (a["vehicle_id"] == b["vehicle_id"] and int(a["to_lane"]) == int(b["to_lane"])
+            and abs(float(a["time_s"]) - float(b["time_s"])) <= tol_s + 1e-9)
+
+
+def matched(events: Sequence[Mapping], others: Sequence[Mapping], tol_s: float = MATCH_TOL_S) -> int:
+    """How many of ``events`` have a counterpart in ``others`` (same vehicle, same target
+    lane, time within ``tol_s``)."""
+    return sum(any(_same(e, o, tol_s) for o in others) for e in events)
+
+
+def _share(k: int, n: int) -> float | None:
+    return k / n if n else None
+
+
+def foresight(told: Sequence[Mapping], lived: Sequence[Mapping], told_cut_ins: Sequence[Mapping],
+              lived_cut_ins: Sequence[Mapping]) -> dict:
+    """How exact one oracle run's foresight was.
+
+    ``told``: the lane changes the run was given; ``lived``: the ones that happened in it;
+    ``*_cut_ins``: the run summaries' cut-ins in front of the CAV (the told run's and this
+    one's). A cut-in counts as foreseen if the lane change that made it was told."""
+    n_lived_cut = len(lived_cut_ins)
+    foreseen_cut = sum(any(c["vehicle_id"] == e["vehicle_id"] and int(c["to_lane"]) == int(e["to_lane"])
+                           and -CUT_IN_TOL_S - 1e-9 <= float(c["time_s"]) - float(e["time_s"]) <= CUT_IN_TOL_S + 1e-9
+                           for e in told) for c in lived_cut_ins)
+    return {
+        "told": len(told), "lived": len(lived),
+        "recall": _share(matched(lived, told), len(lived)),
+        "precision": _share(matched(told, lived), len(told)),
+        "identical": len(told) == len(lived) == matched(lived, told) == matched(told, lived),
+        "cut_ins_lived": n_lived_cut, "cut_ins_told": len(told_cut_ins),
+        "cut_ins_foreseen": foreseen_cut,
+        "cut_ins_told_that_happened": matched(told_cut_ins, lived_cut_ins, CUT_IN_TOL_S),
+    }
+
+
+def in_front_exact(f: Mapping) -> bool:
+    """The run lived exactly the cut-ins in front of the CAV it had been told."""
+    return (f["cut_ins_foreseen"] == f["cut_ins_lived"]
+            and f["cut_ins_told_that_happened"] == f["cut_ins_told"])
+
+
+def pass_totals(per_seed: Iterable[Mapping]) -> dict:
+    """Pooled foresight of one pass over its seeds."""
+    rows = list(per_seed)
+    s = {k: sum(r[k] for r in rows) for k in ("cut_ins_lived", "cut_ins_foreseen", "cut_ins_told",
+                                              "cut_ins_told_that_happened")}
+    recall = [r["recall"] for r in rows if r["recall"] is not None]
+    precision = [r["precision"] for r in rows if r["precision"] is not None]
+    return {"n_seeds": len(rows), "identical_seeds": sum(bool(r["identical"]) for r in rows),
+            "lane_change_recall_mean": mean_std(recall)["mean"],
+            "lane_change_precision_mean": mean_std(precision)["mean"],
+            "cut_in_recall": _share(s["cut_ins_foreseen"], s["cut_ins_lived"]),
+            "cut_in_precision": _share(s["cut_ins_told_that_happened"], s["cut_ins_told"]),
+            "in_front_exact_seeds": sum(in_front_exact(r) for r in rows), **s}
+
+
+def paired_change(treatment: Mapping[int, Mapping], baseline: Mapping[int, Mapping], key: str) -> dict:
+    """Per-seed change of ``key`` in % on the seeds both have, with mean, std, 95 % CI, n."""
+    seeds = sorted(s for s in set(treatment) & set(baseline)
+                   if treatment[s].get(key) is not None and baseline[s].get(key))
+    change = [100.0 * (float(treatment[s][key]) / float(baseline[s][key]) - 1.0) for s in seeds]
+    st = mean_std(change)
+    ci = None
+    if st["n"] and st["n"] > 1:
+        h = half_width(st["std"], st["n"])
+        ci = [st["mean"] - h, st["mean"] + h]
+    return {"seeds": seeds, "change_pct": change, **st, "ci95": ci}
+
+
+def capture_ratio(lc: Mapping, oracle: Mapping) -> float | None:
+    """eco-lc's energy gain over eco-oracle's (both against eco-nolc); None unless the
+    oracle gains (a negative mean change)."""
+    if lc["mean"] is None or oracle["mean"] is None or not oracle["mean"] < 0.0:
+        return None
+    return lc["mean"] / oracle["mean"]
+
+
+def first_exact_pass(passes: Sequence[Mapping]) -> dict:
+    """Seed -> the first pass whose in-front foresight was exact (seeds without one absent)."""
+    out: dict = {}
+    for p in passes:
+        for seed, f in p["per_seed"].items():
+            if seed not in out and in_front_exact(f):
+                out[seed] = p["pass"]
+    return dict(sorted(out.items()))
+
+
+def compare(oracle_runs: Mapping[int, Mapping], summaries: Mapping[str, Mapping[int, Mapping]]) -> dict:
+    """eco-oracle and eco-lc against eco-nolc on the seeds all three completed."""
+    seeds = set(oracle_runs) & set(summaries["eco-lc"]) & set(summaries["eco-nolc"])
+    o_runs = {s: oracle_runs[s] for s in seeds}
+    lc_runs = {s: summaries["eco-lc"][s] for s in seeds}
+    nolc = {s: summaries["eco-nolc"][s] for s in seeds}
+    out: dict = {"seeds": sorted(seeds)}
+    for key in COMPARED:
+        o, lc = paired_change(o_runs, nolc, key), paired_change(lc_runs, nolc, key)
+        out[key] = {"eco-oracle_vs_eco-nolc": o, "eco-lc_vs_eco-nolc": lc,
+                    "eco-oracle_vs_eco-lc": paired_change(o_runs, lc_runs, key),
+                    "capture_ratio": capture_ratio(lc, o)}
+    return out
+
+
+def _run_summary(run_dir: Path) -> dict | None:
+    try:
+        m = json.loads((run_dir / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if m.get("status") != "ok":
+        return None
+    s = m.get("summary") or {}
+    if s.get("travel_time_s") is None or s.get("energy_road_load_J") is None:
+        return None          # the CAV did not complete the segment
+    return s
+
+
+def _events(run_dir: Path) -> list:
+    return json.loads((run_dir / EVENTS_FILE).read_text())
+
+
+@entry_point
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ecolc_eval.oracle_replay", description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, nargs="*", default=list(EVALUATION_SEEDS))
+    ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--runs-dir", default="runs/oracle")
+    ap.add_argument("--out", default="results/oracle.json")
+    args = ap.parse_args(argv)
+    if args.passes < 1:
+        ap.error("--passes must be >= 1")
+    from ecolc_eval.lc_runs import RecordedRunSpec, run_all
+
+    root = Path(args.runs_dir)
+    wall0 = time.monotonic()
+    base = [RecordedRunSpec(f"{c}/s{s}", s, c, MPR, VOLUME_VPHPL, {}, False)
+            for s in args.seeds for c in ("eco-nolc", "eco-lc")]
+    print(f"{len(base)} baseline runs into {root}", flush=True)
+    run_all(base, root, workers=args.workers)
+    told_from = {s: root / "eco-lc" / f"s{s}" for s in args.seeds}
+    passes = []
+    for k in range(1, args.passes + 1):
+        seeds = [s for s in args.seeds if (told_from[s] / EVENTS_FILE).is_file()]
+        specs = [RecordedRunSpec(f"oracle_p{k}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
+                                 {"SumoBridge": {"oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())}},
+                                 False) for s in seeds]
+        print(f"pass {k}: {len(specs)} eco-oracle runs", flush=True)
+        run_all(specs, root, workers=args.workers)
+        per_seed = {}
+        for s in seeds:
+            d = root / f"oracle_p{k}" / f"s{s}"
+            lived_summary = _run_summary(d)
+            told_summary = _run_summary(told_from[s]) or {}
+            if lived_summary is None or not (d / EVENTS_FILE).is_file():
+                continue
+            per_seed[s] = foresight(_events(told_from[s]), _events(d), told_summary.get("cut_ins", []),
+                                    lived_summary.get("cut_ins", []))
+            told_from[s] = d
+        passes.append({"pass": k, "told_by": "eco-lc" if k == 1 else f"oracle_p{k - 1}",
+                       **pass_totals(per_seed.values()), "per_seed": per_seed})
+    summaries = {name: {s: v for s in args.seeds if (v := _run_summary(root / name / f"s{s}")) is not None}
+                 for name in ("eco-nolc", "eco-lc")}
+    last = {s: v for s in args.seeds if (v := _run_summary(root / f"oracle_p{args.passes}" / f"s{s}")) is not None}
+    chosen = first_exact_pass(passes)
+    consistent = {s: v for s, k in chosen.items() if (v := _run_summary(root / f"oracle_p{k}" / f"s{s}")) is not None}
+    readings = {"last_pass": compare(last, summaries), "consistent": compare(consistent, summaries)}
+    readings["consistent"]["pass_per_seed"] = chosen
+    cut_ins = {name: mean_std([len(v.get("cut_ins", [])) for v in runs.values()])["mean"]
+               for name, runs in (("eco-nolc", summaries["eco-nolc"]), ("eco-lc", summaries["eco-lc"]),
+                                  ("eco-oracle(last_pass)", last), ("eco-oracle(consistent)", consistent))}
+    doc = {
+        "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
+                  "the previous lockstep run of the same seed (pass 1: eco-lc's run); the last pass is the oracle",
+        "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
+        "lc_horizon_s": 6.0, "passes": passes, "oracle_pass": args.passes,
+        "completed": {"eco-nolc": len(summaries["eco-nolc"]), "eco-lc": len(summaries["eco-lc"]),
+                      "eco-oracle(last_pass)": len(last), "eco-oracle(consistent)": len(consistent)},
+        "readings": readings, "cut_ins_in_front_per_run": cut_ins,
+        "wall_time_s": round(time.monotonic() - wall0, 1),
+    }
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
+    for p in passes:
+        print(f"pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, lane changes recall "
+              f"{p['lane_change_recall_mean']}, precision {p['lane_change_precision_mean']}; cut-ins foreseen "
+              f"{p['cut_ins_foreseen']}/{p['cut_ins_lived']}")
+    for name, reading in readings.items():
+        for key in COMPARED:
+            c = reading[key]
+            o, lc = c["eco-oracle_vs_eco-nolc"], c["eco-lc_vs_eco-nolc"]
+            print(f"{name} {key}: eco-oracle vs eco-nolc {o['mean']} % CI {o['ci95']} n {o['n']}; eco-lc vs "
+                  f"eco-nolc {lc['mean']} % CI {lc['ci95']} n {lc['n']}; capture {c['capture_ratio']}")
+    print(f"wrote {args.out} ({doc['wall_time_s']} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
