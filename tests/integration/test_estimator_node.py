@@ -179,13 +179,13 @@ def test_v2v_arriving_before_its_ego_state_waits_for_it_boundedly(ros_graph):
         return collector.msgs["/traffic/estimate"][k - 1].n_measurements
 
     fake.send_ego(10.5)                       # the usual order: ego state first
-    ros_graph.spin_until(lambda: node._ego is not None, 2.0)
+    ros_graph.spin_until(lambda: node.trigger.ego is not None, 2.0)
     fake.send(10.5, cv(10.5))
     with_ego = n_meas(1)
-    assert node.n_ego_waits == 0
+    assert node.trigger.n_ego_waits == 0
 
     fake.send(11.0, cv(11.0))                 # /v2v first: held until its ego state comes
-    assert ros_graph.spin_until(lambda: node.n_ego_waits == 1, 2.0)
+    assert ros_graph.spin_until(lambda: node.trigger.n_ego_waits == 1, 2.0)
     assert node.n_cycles == 1
     fake.send_ego(11.0)
     assert n_meas(2) == with_ego and to_seconds(collector.msgs["/traffic/estimate"][1].header.stamp) == 11.0
@@ -196,11 +196,11 @@ def test_v2v_arriving_before_its_ego_state_waits_for_it_boundedly(ros_graph):
     for k, t in enumerate((12.0, 12.5, 13.0), start=4):   # ego states stopped: waits stop too
         fake.send(t, cv(t))
         n_meas(k)
-    assert node.n_ego_waits == 3              # 11.0, 11.5 and 12.0 (last ego 11.0 is 2 periods old)
+    assert node.trigger.n_ego_waits == 3              # 11.0, 11.5 and 12.0 (last ego 11.0 is 2 periods old)
     assert node.n_cycles == 6
 
     # a vehicle's own clock: the ego state of 13.4 s joins the array of 13.5 s at once
     fake.send_ego(13.4)
-    assert ros_graph.spin_until(lambda: to_seconds(node._ego.header.stamp) == 13.4, 2.0)
+    assert ros_graph.spin_until(lambda: node.trigger.ego.stamp_s == 13.4, 2.0)
     fake.send(13.5, cv(13.5))
-    assert n_meas(7) == with_ego and node.n_ego_waits == 3 and node._ego_used_s == 13.4
+    assert n_meas(7) == with_ego and node.trigger.n_ego_waits == 3 and node.trigger.ego_used_s == 13.4

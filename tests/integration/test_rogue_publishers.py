@@ -121,7 +121,7 @@ def closed_loop(run_dir: Path, hint: int, rogue_args: tuple[str, ...] | None = N
                 # the last step's messages have been handled by every node before counting
                 t_end, est, pred, ctl = bridge._t_s, nodes["estimator"], nodes["predictor"], nodes["controller"]
                 assert g.spin_until(lambda: len(col.states) == bridge.summary["bridge"]["ego_states"] == ctl.n_commands
-                                    and est._last_cycle_s == t_end and pred.cycle.last_t_s == math.floor(t_end), 30.0)
+                                    and est.trigger.last_cycle_s == t_end and pred.cycle.last_t_s == math.floor(t_end), 30.0)
                 sent = rogue.expect("sent", timeout_s=10.0).split()[1:] if rogue else None
                 result = {
                     "summary": bridge.summary, "exit_code": bridge.exit_code, "ego": ego_rows(col.states),

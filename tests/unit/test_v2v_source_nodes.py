@@ -65,7 +65,6 @@ def test_estimator_merges_into_a_held_array_and_drops_a_replay(context, key_file
 
     def run_cycle(t_s, reports):   # what the cycle got (the core is not under test here)
         cycles.append((t_s, sorted((r.vehicle_id, r.position_m) for r in reports)))
-        est._last_cycle_s = t_s
 
     est._run_cycle = run_cycle
     signer = msg_auth.Signer(msg_auth.load_key(key_file), msg_auth.v2v_array_payload)
@@ -76,7 +75,7 @@ def test_estimator_merges_into_a_held_array_and_drops_a_replay(context, key_file
     on_ego(ego)                                            # ego states flow, the one for 5.0 s is still to come
     first = array(5.0, [report("a", 5.0, 100.0), report("b", 5.0, 200.0)], signer)
     on_v2v(first)
-    assert est._held is not None and cycles == []          # held for the ego state
+    assert est.trigger.held is not None and cycles == []          # held for the ego state
     on_v2v(array(5.0, [report("b", 5.0, 205.0), report("c", 5.0, 300.0)], signer))
     on_v2v(first)                                          # replayed: old sequence number
     ego5 = EgoState(vehicle_id="cav", lane=1, position_m=255.0, speed_mps=10.0, has_leader=False,
