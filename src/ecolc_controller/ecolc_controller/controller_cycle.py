@@ -1,0 +1,121 @@
+"""The controller node's decisions between its messages and :class:`ControllerCore` (no rclpy).
+
+* when to re-plan, as pure functions of stamps (:meth:`ControllerCycle.ego_action`):
+  plans are made on the ``replan_period_s`` grid of ROS time only (where the predictor
+  publishes), once per period; at such a step the ego state waits for the prediction
+  of its own stamp (:meth:`ControllerCycle.prediction_answers`) unless that is in hand;
+  between re-plans the supervisor holds the accepted plan;
+* safety rules of one answer (:meth:`ControllerCycle.answer`):
+
+  - a SPaT that is malformed or contradicts itself leaves the signal there with no known
+    phase, which counts as red, until a valid one comes (:meth:`ControllerCycle.on_spat`);
+  - ``map_stop_line_m`` (finite): the stop line known from the map counts as such a
+    signal while no SPaT has come at all (a SPaT that never comes is "missing", not
+    "no signal");
+  - a cut-in probability outside [0, 1] (NaN) with a cut-in trajectory is taken as 1, a
+    certain cut-in (the paper's reading), and reported (``cut_in_probability_invalid``);
+  - a non-finite command becomes comfort braking, and the published plan carries no NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import List, Optional
+
+import numpy as np
+
+from ecolc_common.schedule import is_due, on_grid
+from ecolc_controller.controller_core import ControllerCore, ControlStep
+from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
+from ecolc_controller.supervisor import EgoMeasurement, InputAges
+
+#: What an ego state asks for (:meth:`ControllerCycle.ego_action`).
+STEP, REPLAN, WAIT = "step", "replan", "wait"
+
+
+@dataclass(frozen=True)
+class PredictionInput:
+    """What the controller uses of one ``/traffic/prediction``."""
+    stamp_s: float
+    leader: Optional[PrecedingTrajectory] = None     # the measured leader's prediction
+    cut_in: Optional[PrecedingTrajectory] = None     # a predicted entrant's, from its entry on
+    cut_in_probability: float = 0.0
+
+
+@dataclass
+class Command:
+    """One answer: what ``/ego/accel_cmd`` carries, and what diagnostics need."""
+    accel_mps2: float
+    planned_accels_mps2: List[float]
+    mode: str
+    reason: str
+    solve_time_s: float
+    step: ControlStep
+    cut_in_probability_invalid: bool = False
+
+
+class ControllerCycle:
+    """Inputs in hand, re-plan schedule and safety rules around one :class:`ControllerCore`."""
+
+    def __init__(self, core: ControllerCore, replan_period_s: float = 1.0, map_stop_line_m: float = math.nan):
+        self.core = core
+        self.replan_period_s = float(replan_period_s)
+        self.map_stop_line_m = float(map_stop_line_m)
+        self.prediction: Optional[PredictionInput] = None
+        self.spat: Optional[SpatInfo] = None
+        self.spat_stamp_s: Optional[float] = None
+        self.last_replan_s: Optional[float] = None
+
+    def on_spat(self, spat: Optional[SpatInfo], stop_line_m: float, stamp_s: float) -> bool:
+        """A parsed SPaT, or None when the message was malformed (then its ``stop_line_m``
+        and ``stamp_s`` as sent). False when rejected."""
+        if spat is not None:
+            self.spat, self.spat_stamp_s = spat, stamp_s
+            return True
+        if math.isfinite(stop_line_m) and math.isfinite(stamp_s):
+            # A signal is there but its plan is unknown: no phase is known, so no
+            # crossing is planned (unknown counts as red) until a valid SPaT comes.
+            self.spat, self.spat_stamp_s = SpatInfo(float(stop_line_m), ()), stamp_s
+        return False
+
+    def on_prediction(self, prediction: PredictionInput) -> None:
+        self.prediction = prediction
+
+    def prediction_answers(self, ego_stamp_s: float) -> bool:
+        """The prediction in hand is the one of this ego state's step."""
+        return self.prediction is not None and self.prediction.stamp_s == ego_stamp_s
+
+    def ego_action(self, t_s: float) -> str:
+        """``STEP`` (no re-plan: hold or safe law), ``REPLAN`` (now) or ``WAIT`` (for the
+        prediction of ``t_s``, at most the node's wall-clock ``prediction_wait_s``)."""
+        # before the first grid step (the CAV appeared at t = n + 0.5) the safe law answers
+        if not (on_grid(t_s, self.replan_period_s) and is_due(t_s, self.last_replan_s, self.replan_period_s)):
+            return STEP
+        return REPLAN if self.prediction_answers(t_s) else WAIT
+
+    def answer(self, ego: EgoMeasurement, replan: bool) -> Command:
+        """The command for the step of ``ego`` (module docstring for the rules)."""
+        now_s = ego.time_s
+        pred = self.prediction
+        ages = InputAges(prediction_s=None if pred is None else now_s - pred.stamp_s, ego_s=0.0,
+                         spat_s=None if self.spat_stamp_s is None else now_s - self.spat_stamp_s)
+        leader = pred.leader if pred is not None else None
+        cut_in = pred.cut_in if pred is not None else None
+        p_cut_in = float(pred.cut_in_probability) if pred is not None else 0.0
+        invalid = cut_in is not None and not (0.0 <= p_cut_in <= 1.0)   # NaN or out of range
+        if invalid:
+            p_cut_in = 1.0
+        if replan:
+            self.last_replan_s = now_s
+        spat = self.spat
+        if spat is None and math.isfinite(self.map_stop_line_m):
+            spat = SpatInfo(self.map_stop_line_m, ())   # no phase known: unknown = red
+        step = self.core.step(now_s, ego, ages, replan=replan, leader=leader, spat=spat,
+                              cut_in=cut_in, cut_in_probability=p_cut_in)
+        d = step.decision
+        comfort = self.core.supervisor.params.safe_law.comfort_decel_mps2
+        return Command(accel_mps2=float(d.accel_mps2) if math.isfinite(d.accel_mps2) else -comfort,
+                       planned_accels_mps2=[float(a) for a in np.nan_to_num(d.planned_accels_mps2)],
+                       mode=d.mode, reason=d.reason,
+                       solve_time_s=float(step.result.solve_time_s) if step.result is not None else 0.0,
+                       step=step, cut_in_probability_invalid=invalid)

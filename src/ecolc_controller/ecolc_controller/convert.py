@@ -1,0 +1,58 @@
+"""Messages <-> the controller's core types: the one place of the controller package
+that reads or builds ``ecolc_msgs`` (no rclpy import)."""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from ecolc_common.spat_conv import spat_intervals
+from ecolc_common.timeconv import to_seconds
+from ecolc_controller.controller_cycle import Command, PredictionInput
+from ecolc_controller.mpc_types import PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, EgoMeasurement
+from ecolc_msgs import msg as m
+
+MODE_CODE = {OPTIMAL: m.AccelCommand.MODE_OPTIMAL, FALLBACK: m.AccelCommand.MODE_FALLBACK,
+             HOLD: m.AccelCommand.MODE_HOLD}
+
+
+def leader_from_msg(p: m.PrecedingTrajectory) -> Optional[PrecedingTrajectory]:
+    """The predicted preceding vehicle (samples with a vehicle), or None."""
+    n = len(p.time_s)
+    if n == 0 or not (len(p.position_m) == len(p.speed_mps) == len(p.sigma_m) == len(p.source) == n):
+        return None
+    present = np.frombuffer(bytes(p.source), dtype=np.uint8) != m.PrecedingTrajectory.SOURCE_NONE
+    if not present.any():
+        return None
+    return PrecedingTrajectory(np.asarray(p.time_s), np.asarray(p.position_m), np.asarray(p.speed_mps),
+                               np.asarray(p.sigma_m), present=present, length_m=0.0)
+
+
+def prediction_from_msg(msg: m.TrafficPrediction) -> PredictionInput:
+    return PredictionInput(to_seconds(msg.header.stamp), leader_from_msg(msg.preceding),
+                           leader_from_msg(msg.cut_in), float(msg.cut_in_probability))
+
+
+def ego_from_msg(msg: m.EgoState) -> EgoMeasurement:
+    return EgoMeasurement(time_s=to_seconds(msg.header.stamp), position_m=float(msg.position_m),
+                          speed_mps=float(msg.speed_mps), accel_mps2=float(msg.accel_mps2),
+                          has_leader=bool(msg.has_leader), gap_m=float(msg.gap_m),
+                          leader_speed_mps=float(msg.leader_speed_mps))
+
+
+def spat_from_msg(msg: m.SPaT) -> tuple[Optional[SpatInfo], float, float]:
+    """(the signal plan or None when malformed, the stop line as sent, the stamp)."""
+    stamp_s = to_seconds(msg.header.stamp)
+    spat = spat_intervals(msg, stamp_s)
+    info = None if spat is None else SpatInfo(spat.stop_line_m, tuple(PhaseInterval(s, a, b)
+                                                                       for s, a, b in spat.intervals))
+    return info, float(msg.stop_line_position_m), stamp_s
+
+
+def command_msg(cmd: Command, header, plan_dt_s: float) -> m.AccelCommand:
+    out = m.AccelCommand(accel_mps2=cmd.accel_mps2, plan_dt_s=float(plan_dt_s),
+                         planned_accel_mps2=cmd.planned_accels_mps2, mode=MODE_CODE[cmd.mode],
+                         reason=cmd.reason, solve_time_s=cmd.solve_time_s)
+    out.header = header
+    return out
