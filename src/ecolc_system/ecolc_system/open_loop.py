@@ -133,7 +133,7 @@ def _replay(steps, out_bag: Path, parameters, step_timeout_s, settle_s, defer_co
             log) -> OpenLoopResult:
     from ecolc_bag.recorder_node import Recorder
     from ecolc_system.graph import InProcessGraph
-    from ecolc_system.open_loop_node import CONTROLLER_EGO_TOPIC, LockstepFeeder, wait_matched
+    from ecolc_system.open_loop_node import CONTROLLER_EGO_TOPIC, LockstepFeeder
 
     result = OpenLoopResult(out_bag=out_bag, steps=len(steps))
     with InProcessGraph(domain_id=domain_id) as graph:
@@ -144,7 +144,7 @@ def _replay(steps, out_bag: Path, parameters, step_timeout_s, settle_s, defer_co
         if not graph.spin_until(lambda: set(OUTPUT_TOPICS) <= recorder.subscribed_topics, timeout_s=10.0):
             log(f"open_loop: warning: recorder subscribed to {sorted(recorder.subscribed_topics)} only")
         topics = {*INPUT_TOPICS, *OUTPUT_TOPICS, CONTROLLER_EGO_TOPIC}
-        short = wait_matched([recorder, feeder, *nodes.values()], topics)
+        short = graph.wait_matched(topics, timeout_s=10.0)
         if short:
             log(f"open_loop: warning: not all subscriptions matched before start: {short}")
         result.parameters = {name: _all_parameters(n) for name, n in nodes.items()}

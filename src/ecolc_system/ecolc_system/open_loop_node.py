@@ -130,20 +130,3 @@ class LockstepFeeder(Node):
             missing |= self.wait_outputs({"command"}, t_ns, command_timeout_s or timeout_s)
         return missing
 
-
-def wait_matched(nodes, topics, timeout_s: float = 10.0) -> dict[str, tuple[int, int]]:
-    """Wait until every publisher of ``nodes`` on ``topics`` is matched with all their subscriptions.
-
-    Returns ``{topic: (matched, expected)}`` for the publishers still short of subscribers.
-    """
-    deadline = time.monotonic() + timeout_s
-    while True:
-        wanted = Counter(s.topic_name for n in nodes for s in n.subscriptions if s.topic_name in topics)
-        short = {}
-        for node in nodes:
-            for pub in node.publishers:
-                if pub.topic_name in topics and pub.get_subscription_count() < wanted[pub.topic_name]:
-                    short[pub.topic_name] = (pub.get_subscription_count(), wanted[pub.topic_name])
-        if not short or time.monotonic() > deadline:
-            return short
-        time.sleep(0.02)
