@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 from ecolc_estimator.cycle_trigger import COUNT, CYCLE, WARN, CycleTrigger
-from ecolc_model.report_filter import ReceivedReport
+from ecolc_model.reports import V2VReport
 
 
 def rep(vid, t_s, x=100.0):
-    return ReceivedReport(vid, 0, x, 10.0, 0.0, t_s, False, math.nan, math.nan)
+    return V2VReport(vid, 0, x, 10.0, 0.0, t_s, False, math.nan, math.nan)
 
 
 def cycles(actions):

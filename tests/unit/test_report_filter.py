@@ -3,13 +3,14 @@ import math
 
 import pytest
 
-from ecolc_model.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_model.report_filter import ReportFilter, ReportLimits
+from ecolc_model.reports import V2VReport
 
 LIMITS = ReportLimits(corridor_length_m=850.0, n_lanes=2)
 
 
 def rep(vid="cv1", lane=1, x=100.0, v=10.0, a=0.0, t=10.0, leader=True, gap=20.0, vl=9.0):
-    return ReceivedReport(vid, lane, x, v, a, t, leader, gap, vl)
+    return V2VReport(vid, lane, x, v, a, t, leader, gap, vl)
 
 
 @pytest.mark.parametrize("report, reason", [

@@ -16,49 +16,12 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo   # the one signal-plan type
+
 __all__ = [
     "GREEN", "YELLOW", "RED", "PhaseInterval", "SpatInfo", "PrecedingTrajectory",
     "MpcInput", "MpcResult", "compose_cut_in",
 ]
-
-GREEN, YELLOW, RED = "green", "yellow", "red"
-_STATES = (GREEN, YELLOW, RED)
-
-
-@dataclass(frozen=True)
-class PhaseInterval:
-    """One known interval of the signal plan: state over [start_s, end_s)."""
-
-    state: str
-    start_s: float
-    end_s: float
-
-    def __post_init__(self) -> None:
-        if self.state not in _STATES:
-            raise ValueError(f"phase state must be one of {_STATES}, got {self.state!r}")
-
-
-@dataclass(frozen=True)
-class SpatInfo:
-    """SPaT of the corridor's signal: stop line and the known phase intervals."""
-
-    stop_line_m: float
-    phases: Tuple[PhaseInterval, ...] = ()
-
-    def state_at(self, t_s: float) -> Optional[str]:
-        """Phase state at time ``t_s``; None when no known interval covers it."""
-        for ph in self.phases:
-            if ph.start_s <= t_s < ph.end_s:
-                return ph.state
-        return None
-
-    def is_valid(self) -> bool:
-        """Finite stop line and finite, ordered intervals."""
-        if not math.isfinite(self.stop_line_m):
-            return False
-        return all(math.isfinite(p.start_s) and math.isfinite(p.end_s)
-                   and p.end_s >= p.start_s for p in self.phases)
-
 
 @dataclass(frozen=True)
 class PrecedingTrajectory:

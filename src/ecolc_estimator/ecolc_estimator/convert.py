@@ -7,18 +7,18 @@ from typing import List
 from ecolc_common.spat_conv import SpatIntervals, spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator.estimator_core import Estimate, GridSpec
-from ecolc_model.report_filter import ReceivedReport
+from ecolc_model.reports import V2VReport
 from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
 
 
-def reports_from_msg(msg: V2VArray) -> List[ReceivedReport]:
+def reports_from_msg(msg: V2VArray) -> List[V2VReport]:
     """The reports of a ``/v2v`` array, each with its own stamp."""
-    return [ReceivedReport.from_msg(r, to_seconds(r.stamp)) for r in msg.reports]
+    return [V2VReport.from_msg(r, to_seconds(r.stamp)) for r in msg.reports]
 
 
-def ego_report_from_msg(msg: EgoState) -> ReceivedReport:
+def ego_report_from_msg(msg: EgoState) -> V2VReport:
     """The CAV's ``/ego/state`` as one more report, stamped with its header."""
-    return ReceivedReport.from_msg(msg, to_seconds(msg.header.stamp))
+    return V2VReport.from_msg(msg, to_seconds(msg.header.stamp))
 
 
 def spat_from_msg(msg: SPaT) -> SpatIntervals | None:

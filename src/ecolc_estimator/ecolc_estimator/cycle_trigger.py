@@ -32,7 +32,7 @@ from typing import List, Optional, Sequence, Tuple
 
 from ecolc_common.schedule import is_due
 from ecolc_common.source_gate import merge_by_key
-from ecolc_model.report_filter import ReceivedReport
+from ecolc_model.reports import V2VReport
 
 #: A /v2v stamp this much older than the last cycle means the clock restarted
 #: (a bag replayed again): the filter starts afresh. Smaller steps back are dropped.
@@ -48,7 +48,7 @@ class Action:
     ``text``; ``WARN``: log warning ``text``."""
     kind: str
     t_s: float = math.nan
-    reports: Tuple[ReceivedReport, ...] = ()
+    reports: Tuple[V2VReport, ...] = ()
     text: str = ""
 
 
@@ -63,9 +63,9 @@ class CycleTrigger:
         self.period_s = float(period_s)
         self.ego_wait_s = max(0.0, float(ego_wait_s))
         self.ego_tolerance_s = max(0.0, float(ego_tolerance_s))
-        self.ego: Optional[ReceivedReport] = None     # latest ego state, as a report
+        self.ego: Optional[V2VReport] = None     # latest ego state, as a report
         self.ego_used_s: Optional[float] = None       # stamp of the ego state the last cycle used
-        self.held: Optional[Tuple[float, List[ReceivedReport]]] = None   # (stamp, reports) waiting for the ego
+        self.held: Optional[Tuple[float, List[V2VReport]]] = None   # (stamp, reports) waiting for the ego
         self.last_cycle_s: Optional[float] = None
         self.last_v2v_rx_s = -math.inf                # ROS time the last admitted array arrived
         self.first_clock_s: Optional[float] = None    # ROS time of the first tick
@@ -77,14 +77,14 @@ class CycleTrigger:
         return None if self.held is None else self.held[0]
 
     # -- events ----------------------------------------------------------------------
-    def on_ego(self, ego: ReceivedReport) -> List[Action]:
+    def on_ego(self, ego: V2VReport) -> List[Action]:
         """A new ``/ego/state`` (as a report with its stamp): releases a held array it is recent enough for."""
         self.ego = ego
         if self.held is not None and ego.stamp_s >= self.held[0] - self.ego_tolerance_s:
             return self._release()
         return []
 
-    def on_v2v(self, t_s: float, reports: Sequence[ReceivedReport], rx_s: float) -> List[Action]:
+    def on_v2v(self, t_s: float, reports: Sequence[V2VReport], rx_s: float) -> List[Action]:
         """An admitted ``/v2v`` array stamped ``t_s``, received at ROS time ``rx_s``."""
         if t_s < 0.0:   # int32 seconds can be negative; no time of ours is
             return [_count("v2v_arrays_negative_stamp")]
@@ -154,13 +154,13 @@ class CycleTrigger:
         self.held = None
         return [self._cycle_with_ego(t_s, reports)]
 
-    def _cycle_with_ego(self, t_s: float, reports: Sequence[ReceivedReport]) -> Action:
+    def _cycle_with_ego(self, t_s: float, reports: Sequence[V2VReport]) -> Action:
         ego_s = self.usable_ego_s(t_s)
         if ego_s is not None:
             reports = list(reports) + [self.ego]
             self.ego_used_s = ego_s
         return self._cycle(t_s, reports)
 
-    def _cycle(self, t_s: float, reports: Sequence[ReceivedReport]) -> Action:
+    def _cycle(self, t_s: float, reports: Sequence[V2VReport]) -> Action:
         self.last_cycle_s = t_s
         return Action(CYCLE, t_s=t_s, reports=tuple(reports))

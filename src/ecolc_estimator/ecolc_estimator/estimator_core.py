@@ -14,7 +14,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ecolc_model.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_model.report_filter import ReportFilter, ReportLimits
+from ecolc_model.reports import V2VReport
 from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
@@ -75,7 +76,7 @@ class EstimatorCore:
         cell = cm.stop_line_cell_index(stop_line_m, self.grid.origin_m, self.cell_params.cell_length_m)
         return cm.SignalTiming(cell, tuple(red_intervals))
 
-    def cycle(self, t_s: float, reports: Sequence[ReceivedReport],
+    def cycle(self, t_s: float, reports: Sequence[V2VReport],
               signal: Optional[cm.SignalTiming] = None) -> Estimate:
         """Estimate at ``t_s`` from the reports received since the last cycle.
 

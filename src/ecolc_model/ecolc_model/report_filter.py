@@ -30,28 +30,11 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
-from ecolc_model.reports import VehicleReport
+from ecolc_model.reports import V2VReport, VehicleReport
 
 
-@dataclass(frozen=True)
-class ReceivedReport:
-    """A V2V report as received, before validation (fields as in ``ecolc_msgs/V2VReport``)."""
-    vehicle_id: str
-    lane: int
-    position_m: float
-    speed_mps: float
-    accel_mps2: float
-    stamp_s: float
-    has_leader: bool
-    gap_m: float
-    leader_speed_mps: float
-
-    @classmethod
-    def from_msg(cls, r, stamp_s: float) -> "ReceivedReport":
-        """From an ``ecolc_msgs/V2VReport`` or ``EgoState`` (any object with those fields)."""
-        return cls(str(r.vehicle_id), int(r.lane), float(r.position_m), float(r.speed_mps),
-                   float(r.accel_mps2), float(stamp_s), bool(r.has_leader), float(r.gap_m),
-                   float(r.leader_speed_mps))
+#: Former name of :class:`~ecolc_model.reports.V2VReport` (the same type).
+ReceivedReport = V2VReport
 
 
 @dataclass(frozen=True)
@@ -85,7 +68,7 @@ class ReportFilter:
         self._tracks: dict[str, _Track] = {}
 
     def filter(self, reports, now_s: float) -> tuple[list[VehicleReport], Counter]:
-        """Validate ``reports`` (``ReceivedReport``-like) received at ``now_s``.
+        """Validate ``reports`` (:class:`~ecolc_model.reports.V2VReport`) received at ``now_s``.
 
         Returns the accepted reports and this call's rejection counts.
         """

@@ -1,9 +1,14 @@
-"""Plain input records shared by the estimator, the lane-change model and evaluation.
+"""V2V reports: the one type of a received report, shared by the bridge's SUMO side, the
+estimator, the predictor and the evaluation, and the validated form the models use.
 
 A V2V report describes two vehicles (paper, "Framework"): the connected vehicle
-itself and, through its own sensors, its leader (gap and leader speed). The ROS
-adapter converts ``ecolc_msgs/V2VReport`` (and the CAV's ``EgoState``) into
-these records after validation; the core modules never see ROS types.
+itself and, through its own sensors, its leader (gap and leader speed).
+:class:`V2VReport` is what a vehicle broadcasts (fields as in ``ecolc_msgs/V2VReport``;
+the CAV's own ``EgoState`` is one more such report); each node package's ``convert``
+module builds it from messages, the SUMO session builds it from the simulation.
+:class:`~ecolc_model.report_filter.ReportFilter` turns the good ones into
+:class:`VehicleReport` (the leader part dropped where it failed validation); the core
+modules never see ROS types.
 """
 
 from __future__ import annotations
@@ -13,6 +18,29 @@ from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class V2VReport:
+    """One V2V report as sent, before validation (SI units; ``stamp_s`` in ROS seconds).
+    When ``has_leader`` is false, ``gap_m`` and ``leader_speed_mps`` carry no meaning
+    (the SUMO session sends ``inf`` and ``nan``)."""
+    vehicle_id: str
+    lane: int
+    position_m: float
+    speed_mps: float
+    accel_mps2: float
+    stamp_s: float
+    has_leader: bool
+    gap_m: float
+    leader_speed_mps: float
+
+    @classmethod
+    def from_msg(cls, r, stamp_s: float) -> "V2VReport":
+        """From an ``ecolc_msgs/V2VReport`` or ``EgoState`` (any object with those fields)."""
+        return cls(str(r.vehicle_id), int(r.lane), float(r.position_m), float(r.speed_mps),
+                   float(r.accel_mps2), float(stamp_s), bool(r.has_leader), float(r.gap_m),
+                   float(r.leader_speed_mps))
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,8 @@ from ecolc_common.schedule import is_due, on_grid
 from ecolc_model import cell_model as cm
 from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_model.params import CellModelParams, LaneChangeParams
-from ecolc_model.report_filter import ReceivedReport, ReportFilter, ReportLimits
+from ecolc_model.report_filter import ReportFilter, ReportLimits
+from ecolc_model.reports import V2VReport
 from ecolc_predictor.prediction import EgoInfo, Prediction, PredictorSettings, TrafficPredictorCore
 
 STATUS_OK = "ok"
@@ -60,9 +61,9 @@ class EgoInput:
     stamp_s: float
     accel_mps2: float = 0.0
 
-    def report(self) -> ReceivedReport:
+    def report(self) -> V2VReport:
         e = self.info
-        return ReceivedReport(e.vehicle_id, int(e.lane), float(e.position_m), float(e.speed_mps),
+        return V2VReport(e.vehicle_id, int(e.lane), float(e.position_m), float(e.speed_mps),
                               float(self.accel_mps2), float(self.stamp_s), bool(e.has_leader),
                               float(e.gap_m), float(e.leader_speed_mps))
 
@@ -110,7 +111,7 @@ class PredictorCycle:
     def due(self, t_s: float) -> bool:
         return (on_grid(t_s, self.period_s) or self.last_t_s is None) and is_due(t_s, self.last_t_s, self.period_s)
 
-    def run(self, est: EstimateInput, v2v: Sequence[ReceivedReport] = (), v2v_stamp_s: Optional[float] = None,
+    def run(self, est: EstimateInput, v2v: Sequence[V2VReport] = (), v2v_stamp_s: Optional[float] = None,
             ego: Optional[EgoInput] = None, spat=None, signal: Optional[cm.SignalTiming] = None,
             lane_change_override: Optional[Sequence[LaneChangeEvent]] = None) -> CycleOutput:
         """One cycle (module docstring). ``signal`` is used when ``spat`` is None;

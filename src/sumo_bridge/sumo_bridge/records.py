@@ -11,28 +11,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
+from ecolc_model.reports import V2VReport   # what one connected vehicle broadcasts (one type)
+from ecolc_model.signal import PhaseInterval   # one interval of the signal plan (one type)
+
 __all__ = ["V2VReport", "EgoState", "PhaseInterval", "Spat", "VehicleTruth", "StepResult",
            "CAV_WAITING", "CAV_DRIVING", "CAV_DONE"]
 
 CAV_WAITING = "waiting"
 CAV_DRIVING = "driving"
 CAV_DONE = "done"
-
-
-@dataclass(frozen=True)
-class V2VReport:
-    """What one connected vehicle broadcasts: its own state and what its sensor sees of
-    its leader (bumper-to-bumper gap, leader speed)."""
-
-    vehicle_id: str
-    lane: int
-    position_m: float
-    speed_mps: float
-    accel_mps2: float
-    stamp_s: float
-    has_leader: bool
-    gap_m: float
-    leader_speed_mps: float
 
 
 @dataclass(frozen=True)
@@ -47,15 +34,6 @@ class EgoState:
     gap_m: float
     leader_speed_mps: float
     leader_id: str  # "" when there is no leader
-
-
-@dataclass(frozen=True)
-class PhaseInterval:
-    """One interval of the fixed-time plan for the CAV's signal group."""
-
-    state: str  # 'green' | 'yellow' | 'red'
-    start_s: float
-    end_s: float
 
 
 @dataclass(frozen=True)
