@@ -16,81 +16,13 @@ from typing import Optional, Tuple
 
 import numpy as np
 
+from ecolc_model.preceding import PrecedingTrajectory   # the one preceding-trajectory type
 from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo   # the one signal-plan type
 
 __all__ = [
     "GREEN", "YELLOW", "RED", "PhaseInterval", "SpatInfo", "PrecedingTrajectory",
     "MpcInput", "MpcResult", "compose_cut_in",
 ]
-
-@dataclass(frozen=True)
-class PrecedingTrajectory:
-    """Predicted trajectory of the vehicle to follow (measured leader or cut-in).
-
-    Arrays of equal length, ``t_s`` increasing.  ``present`` (optional, bool per
-    sample) marks samples where there is a preceding vehicle at all; outside the
-    sampled times the trajectory is extrapolated at its end speed (sigma held).
-    """
-
-    t_s: np.ndarray
-    position_m: np.ndarray
-    speed_mps: np.ndarray
-    sigma_m: np.ndarray
-    present: Optional[np.ndarray] = None
-    length_m: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("t_s", "position_m", "speed_mps", "sigma_m"):
-            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float).ravel())
-        n = self.t_s.size
-        if n == 0:
-            raise ValueError("empty preceding trajectory")
-        for name in ("position_m", "speed_mps", "sigma_m"):
-            if getattr(self, name).size != n:
-                raise ValueError(f"{name} has {getattr(self, name).size} samples, t_s has {n}")
-        if self.present is not None:
-            pres = np.asarray(self.present, dtype=bool).ravel()
-            if pres.size != n:
-                raise ValueError("present has the wrong length")
-            object.__setattr__(self, "present", pres)
-
-    def is_finite(self) -> bool:
-        mask = self.present if self.present is not None else slice(None)
-        return bool(np.all(np.isfinite(self.t_s))
-                    and np.all(np.isfinite(self.position_m[mask]))
-                    and np.all(np.isfinite(self.speed_mps[mask]))
-                    and np.all(np.isfinite(self.sigma_m[mask]))
-                    and math.isfinite(self.length_m))
-
-    def sample(self, t_s: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(rear position, speed, sigma, present) at times ``t_s``.
-
-        Linear interpolation inside the samples; before the first sample the first
-        state is moved back at its speed, after the last one forward at the last
-        speed; sigma is held at the nearest end.  A step where the nearest-earlier
-        sample is not ``present`` has no leader.
-        """
-        t = np.asarray(t_s, dtype=float)
-        ts, pos, spd, sig = self.t_s, self.position_m - self.length_m, self.speed_mps, self.sigma_m
-        if self.present is not None and not np.all(self.present):
-            keep = self.present
-            idx = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, ts.size - 1)
-            present = keep[idx]
-            if not np.any(keep):
-                nan = np.full(t.shape, np.nan)
-                return nan, nan, nan, present
-            ts, pos, spd, sig = ts[keep], pos[keep], spd[keep], sig[keep]
-        else:
-            present = np.ones(t.shape, dtype=bool)
-        x = np.interp(t, ts, pos)
-        v = np.interp(t, ts, spd)
-        s = np.interp(t, ts, sig)
-        after = t > ts[-1]
-        x = np.where(after, pos[-1] + spd[-1] * (t - ts[-1]), x)
-        before = t < ts[0]
-        x = np.where(before, pos[0] + spd[0] * (t - ts[0]), x)
-        return x, v, s, present
-
 
 def compose_cut_in(leader: Optional[PrecedingTrajectory],
                    cut_in: Optional[PrecedingTrajectory]) -> Optional[PrecedingTrajectory]:

@@ -62,7 +62,7 @@ def prediction_msg(pred: Prediction, est_msg: m.TrafficState, lc_enabled: bool) 
     for field, p in (("preceding", pred.preceding), ("cut_in", pred.cut_in)):
         if p is not None:
             setattr(msg, field, m.PrecedingTrajectory(
-                time_s=p.time_s.tolist(), position_m=p.position_m.tolist(), speed_mps=p.speed_mps.tolist(),
+                time_s=p.t_s.tolist(), position_m=p.position_m.tolist(), speed_mps=p.speed_mps.tolist(),
                 sigma_m=p.sigma_m.tolist(), source=bytes(p.source.astype(np.uint8).tolist())))
     msg.cut_in_probability = float(pred.cut_in_probability)
     msg.lane_change_model_enabled = bool(lc_enabled)

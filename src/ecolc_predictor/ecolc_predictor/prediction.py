@@ -37,9 +37,11 @@ from ecolc_model import cell_model as cm
 from ecolc_model.grid import interp_field
 from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor, events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
+from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
 from ecolc_model.reports import VehicleReport
 
-SOURCE_NONE, SOURCE_MEASURED_LEADER, SOURCE_PREDICTED_CUT_IN = 0, 1, 2
+#: The one preceding-trajectory type, built from samples with a SOURCE_* each.
+PrecedingPrediction = PrecedingTrajectory.from_sources
 
 
 @dataclass(frozen=True)
@@ -66,16 +68,6 @@ class PredictorSettings:
 
 
 @dataclass
-class PrecedingPrediction:
-    """Trajectory samples at ``t0, t0+dt, ..., t0+K dt`` (K+1 samples)."""
-    time_s: np.ndarray
-    position_m: np.ndarray    # rear bumper (where the CAV's gap ends) [m]
-    speed_mps: np.ndarray
-    sigma_m: np.ndarray
-    source: np.ndarray        # SOURCE_* per sample
-
-
-@dataclass
 class Prediction:
     t0_s: float
     times_s: np.ndarray             # (K,)
@@ -83,8 +75,8 @@ class Prediction:
     v: np.ndarray
     events: list = field(default_factory=list)          # LaneChangeEvent
     in_front_of_ego: list = field(default_factory=list)  # bool per event
-    preceding: Optional[PrecedingPrediction] = None     # the measured leader
-    cut_in: Optional[PrecedingPrediction] = None        # the first predicted entrant
+    preceding: Optional[PrecedingTrajectory] = None     # the measured leader
+    cut_in: Optional[PrecedingTrajectory] = None        # the first predicted entrant
     cut_in_probability: float = 0.0                     # its event's probability
 
 
