@@ -1,4 +1,4 @@
-"""Road-load power and energy (eqobjective2's P terms) against hand-computed values."""
+"""ecolc_model.vehicle (through the controller's names in ecolc_controller.road_load): road-load power and energy (eqobjective2's P terms) against hand-computed values."""
 import dataclasses
 
 import numpy as np
