@@ -1,4 +1,4 @@
-"""ecolc_model.signal: the one signal-plan type (phase intervals, state at a time, validity)."""
+"""ecolc_model.signal: the one signal-plan type (phase intervals, state at a time, validity, red periods)."""
 from __future__ import annotations
 
 import math
@@ -31,3 +31,17 @@ def test_the_bridge_and_the_controller_share_the_type():
 
     assert records.PhaseInterval is mpc_types.PhaseInterval is PhaseInterval
     assert mpc_types.SpatInfo is SpatInfo
+
+
+def test_intervals_and_red_periods_for_the_traffic_model():
+    spat = SpatInfo(400.0, (PhaseInterval(GREEN, 0.0, 10.0), PhaseInterval(YELLOW, 10.0, 13.0),
+                            PhaseInterval(RED, 13.0, 40.0)), stamp_s=2.0)
+    assert spat.intervals == ((GREEN, 0.0, 10.0), (YELLOW, 10.0, 13.0), (RED, 13.0, 40.0))
+    assert spat.red_intervals() == ((10.0, 13.0), (13.0, 40.0))   # yellow counts as red there
+    assert spat.stamp_s == 2.0 and math.isnan(SpatInfo(400.0).stamp_s)
+
+
+def test_the_spat_reader_gives_the_same_type():
+    from ecolc_common import spat_conv
+
+    assert spat_conv.SpatIntervals is SpatInfo

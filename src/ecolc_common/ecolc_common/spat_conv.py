@@ -1,4 +1,5 @@
-"""Read the corridor movement of an ``ecolc_msgs/SPaT`` as plain intervals (no rclpy).
+"""Read the corridor movement of an ``ecolc_msgs/SPaT`` as the one signal-plan type,
+:class:`ecolc_model.signal.SpatInfo` (no rclpy).
 
 Both the traffic model (red periods of the stop-line cell) and the controller
 (earliest reachable green, red to avoid) need the signal plan as time intervals.
@@ -6,8 +7,8 @@ Both the traffic model (red periods of the stop-line cell) and the controller
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
+from ecolc_model.signal import PhaseInterval, SpatInfo
 from ecolc_msgs.msg import MovementState
 
 #: J2735 event states that allow entering the intersection.
@@ -25,20 +26,12 @@ def state_name(event_state: int) -> str:
     return "red"
 
 
-@dataclass(frozen=True)
-class SpatIntervals:
-    """The corridor movement of one SPaT message."""
-    stamp_s: float
-    stop_line_m: float
-    intervals: tuple[tuple[str, float, float], ...]   # (state, start_s, end_s), time-ordered
-
-    def red_intervals(self) -> tuple[tuple[float, float], ...]:
-        """[start, end) of red and yellow (yellow counts as red in the traffic model, docs/method.md)."""
-        return tuple((a, b) for s, a, b in self.intervals if s != "green")
+#: Former name of :class:`ecolc_model.signal.SpatInfo` (the same type).
+SpatIntervals = SpatInfo
 
 
-def spat_intervals(msg, stamp_s: float) -> SpatIntervals | None:
-    """Plain intervals of the first movement; None when the message is unusable
+def spat_intervals(msg, stamp_s: float) -> SpatInfo | None:
+    """The signal plan of the first movement, stamped ``stamp_s``; None when the message is unusable
     (no movement, non-finite stop line or times, intervals out of order or
     overlapping, or the current ``event_state`` contradicting the interval that
     covers ``stamp_s``)."""
@@ -63,4 +56,4 @@ def spat_intervals(msg, stamp_s: float) -> SpatIntervals | None:
         if not math.isfinite(end):
             return None
         intervals.append((state_name(movement.event_state), stamp_s, float(end)))
-    return SpatIntervals(stamp_s, float(msg.stop_line_position_m), tuple(intervals))
+    return SpatInfo(float(msg.stop_line_position_m), tuple(PhaseInterval(*iv) for iv in intervals), stamp_s)

@@ -9,7 +9,7 @@ import numpy as np
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds
 from ecolc_controller.controller_cycle import Command, PredictionInput
-from ecolc_controller.mpc_types import PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
 from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, EgoMeasurement
 from ecolc_msgs import msg as m
 
@@ -44,10 +44,7 @@ def ego_from_msg(msg: m.EgoState) -> EgoMeasurement:
 def spat_from_msg(msg: m.SPaT) -> tuple[Optional[SpatInfo], float, float]:
     """(the signal plan or None when malformed, the stop line as sent, the stamp)."""
     stamp_s = to_seconds(msg.header.stamp)
-    spat = spat_intervals(msg, stamp_s)
-    info = None if spat is None else SpatInfo(spat.stop_line_m, tuple(PhaseInterval(s, a, b)
-                                                                       for s, a, b in spat.intervals))
-    return info, float(msg.stop_line_position_m), stamp_s
+    return spat_intervals(msg, stamp_s), float(msg.stop_line_position_m), stamp_s
 
 
 def command_msg(cmd: Command, header, plan_dt_s: float) -> m.AccelCommand:

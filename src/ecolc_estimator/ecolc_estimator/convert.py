@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import List
 
-from ecolc_common.spat_conv import SpatIntervals, spat_intervals
+from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator.estimator_core import Estimate, GridSpec
 from ecolc_model.reports import V2VReport
+from ecolc_model.signal import SpatInfo
 from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
 
 
@@ -21,7 +22,7 @@ def ego_report_from_msg(msg: EgoState) -> V2VReport:
     return V2VReport.from_msg(msg, to_seconds(msg.header.stamp))
 
 
-def spat_from_msg(msg: SPaT) -> SpatIntervals | None:
+def spat_from_msg(msg: SPaT) -> SpatInfo | None:
     """The corridor movement's intervals; None for a malformed message."""
     return spat_intervals(msg, to_seconds(msg.header.stamp))
 

@@ -1,6 +1,7 @@
 """The signal plan of the corridor's signal as the cores see it (no rclpy): one type for
-the bridge's SUMO side (:mod:`sumo_bridge.records`), the controller (its MPC, plan check
-and supervisor) and the evaluation.
+the bridge's SUMO side (:mod:`sumo_bridge.records`), the SPaT message reader
+(:func:`ecolc_common.spat_conv.spat_intervals`), the estimator's and predictor's red
+periods, the controller (its MPC, plan check and supervisor) and the evaluation.
 
 Times are absolute ROS seconds; the stop line is metres along the corridor.
 """
@@ -31,10 +32,22 @@ class PhaseInterval:
 
 @dataclass(frozen=True)
 class SpatInfo:
-    """SPaT of the corridor's signal: stop line and the known phase intervals."""
+    """SPaT of the corridor's signal: stop line, the known phase intervals (time-ordered)
+    and the time the plan was sent (``stamp_s``, NaN when not known). No phase known
+    counts as red where it matters (the controller's reading of a malformed SPaT)."""
 
     stop_line_m: float
     phases: Tuple[PhaseInterval, ...] = ()
+    stamp_s: float = math.nan
+
+    @property
+    def intervals(self) -> Tuple[Tuple[str, float, float], ...]:
+        """The phases as ``(state, start_s, end_s)``."""
+        return tuple((p.state, p.start_s, p.end_s) for p in self.phases)
+
+    def red_intervals(self) -> Tuple[Tuple[float, float], ...]:
+        """[start, end) of red and yellow (yellow counts as red in the traffic model, docs/method.md)."""
+        return tuple((p.start_s, p.end_s) for p in self.phases if p.state != GREEN)
 
     def state_at(self, t_s: float) -> Optional[str]:
         """Phase state at time ``t_s``; None when no known interval covers it."""

@@ -6,10 +6,11 @@ from typing import List, Optional
 
 import numpy as np
 
-from ecolc_common.spat_conv import SpatIntervals, spat_intervals
+from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds
 from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_model.reports import V2VReport
+from ecolc_model.signal import SpatInfo
 from ecolc_msgs import msg as m
 from ecolc_predictor.cycle import EgoInput, EstimateInput
 from ecolc_predictor.prediction import EgoInfo, Prediction
@@ -33,7 +34,7 @@ def ego_from_msg(e: m.EgoState) -> EgoInput:
                     to_seconds(e.header.stamp), float(e.accel_mps2))
 
 
-def spat_from_msg(msg: m.SPaT) -> Optional[SpatIntervals]:
+def spat_from_msg(msg: m.SPaT) -> Optional[SpatInfo]:
     """The corridor movement's intervals; None for a malformed message."""
     return spat_intervals(msg, to_seconds(msg.header.stamp))
 
