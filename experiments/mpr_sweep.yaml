@@ -9,7 +9,12 @@ controllers: [eco-lc, eco-nolc, glosa, krauss]
 seeds: 20
 mprs: [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
 volumes_vphpl: [1300]
-node_params: {PredictorNode: {lane_change.variant: paper, lane_change.threshold: 2.5}}   # the paper's LC model
+# Controller: the paper's MPC, stated explicitly (signed road-load power objective, a predicted
+# cut-in replaces the leader, no pace term); the shipped defaults differ (traction objective,
+# probabilistic cut-in, pace weight 10): experiments/energy_objective.yaml and
+# experiments/combined_default.yaml.
+node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: replace, mpc.pace_weight: 0.0},
+              PredictorNode: {lane_change.variant: paper, lane_change.threshold: 2.5}}   # the paper's LC model
 quick:
   seeds: 3
   mprs: [0.3, 0.7, 1.0]

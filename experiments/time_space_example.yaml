@@ -1,13 +1,16 @@
-# One recorded run for the time-space figure in results/REPORT.md (experiment (vi)'s seed 1):
-# eco-lc with the controller's defaults (traction objective, probabilistic cut-in, pace 10).
-#   python -m ecolc_eval.sweep experiments/time_space_example.yaml --workers 1
+# Recorded runs for the time-space figures in results/REPORT.md (experiment (vi)'s seed 1,
+# not picked for its result): eco-lc and eco-nolc with the shipped controller, stated
+# explicitly (traction objective, probabilistic cut-in, pace weight 10) and the shipped
+# lane-change model.
+#   python -m ecolc_eval.sweep experiments/time_space_example.yaml --workers 2 --output /tmp/time_space_runs.json
 #   python -m ecolc_eval.plot_run results/cache/<hash> --out results/time_space_eco_lc_seed1.png
 name: time_space_example
-description: "eco-lc seed 1, recorded, for the time-space diagram"
+description: "eco-lc and eco-nolc seed 1, shipped controller, recorded, for the time-space diagram"
 scenario: default
-controllers: [eco-lc]
+controllers: [eco-lc, eco-nolc]
 seeds: [1]
 mprs: [0.7]
 volumes_vphpl: [1300]
-node_params: {PredictorNode: {lane_change.threshold: 2.5}}
+node_params: {ControllerNode: {mpc.energy_objective: traction, mpc.cut_in_mode: probabilistic,
+                               mpc.pace_weight: 10.0}}
 record: true

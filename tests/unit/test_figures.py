@@ -229,3 +229,29 @@ def test_cut_in_scores_match_predictions_to_true_cut_ins():
                       "prediction_cycles": 10, "predicted_lane_changes": 7,
                       "cut_in_planned_cycles": 2}
     assert cut_in_scores({}, cut_ins)["anticipated"] == 0
+
+
+def test_a_word_axis_the_energy_objective_gets_its_figures_and_table(tmp_path):
+    from ecolc_eval.experiments import OBJECTIVE_KEY
+    from ecolc_eval.report import experiment_section
+
+    out = []
+    for objective, lc_factor in (("paper", 0.95), ("traction", 1.04)):
+        params = {"ControllerNode": {"mpc.energy_objective": objective}}
+        for controller in ("eco-lc", "eco-nolc"):
+            for seed in SEEDS:
+                f = lc_factor if controller == "eco-lc" else 1.0
+                out.append(outcome(tmp_path, controller, seed, BASE_ENERGY_J[seed] * f,
+                                   node_params=params))
+    out += [outcome(tmp_path, "krauss", s, BASE_ENERGY_J[s] * 1.1) for s in SEEDS]
+    doc = build_document(BY_NAME["energy_objective"], out, quick=True)
+    assert doc["x_key"] == OBJECTIVE_KEY
+    assert find_change(doc["comparisons"], "eco-lc", "eco-nolc", "traction")["mean"] == \
+        pytest.approx(4.0)
+    assert find_change(doc["comparisons"], "eco-lc", "eco-nolc", "paper")["mean"] == \
+        pytest.approx(-5.0)
+    paths = figures.render(doc, tmp_path)
+    assert len(paths) == 2 and all(is_png(p) for p in paths)
+    section = experiment_section({**doc, "command": "x"})
+    assert "| eco-lc vs eco-nolc (peer) | paper | -5.0" in section
+    assert "| eco-lc vs eco-nolc (peer) | traction | +4.0" in section

@@ -26,4 +26,16 @@ def test_changes_are_paired_by_seed():
     assert eco["mpc.pace_weight"] == 10.0
     assert eco["energy_road_load_J_vs_krauss_pct"]["mean"] == pytest.approx((-20.0 - 10.0) / 2)
     assert eco["travel_time_s_vs_krauss_pct"]["mean"] == pytest.approx(5.0)
-    assert "eco-nolc | 10 |" in markdown(doc)
+    assert "eco-nolc | 10 (default) |" in markdown(doc)
+
+
+def test_a_run_without_the_weight_counts_at_the_shipped_default():
+    from ecolc_controller.mpc_params import MpcParams
+
+    shipped = MpcParams().pace_weight
+    outs = [_o("krauss", 1, 100.0, 50.0), _o("krauss", 2, 200.0, 60.0),
+            _o("eco-nolc", 1, 80.0, 55.0), _o("eco-nolc", 2, 180.0, 60.0, shipped),
+            _o("eco-nolc", 1, 90.0, 50.0, shipped + 5.0)]
+    points = [p for p in summarise(outs)["points"] if p["controller"] == "eco-nolc"]
+    assert [(p["mpc.pace_weight"], p["n_runs"], p["default"]) for p in points] == \
+        [(shipped, 2, True), (shipped + 5.0, 1, False)]

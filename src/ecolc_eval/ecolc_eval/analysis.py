@@ -62,6 +62,27 @@ def x_value(config: RunConfig, x_key: str | None) -> Any:
                      f"node_params.<Node>.<param>")
 
 
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def x_sort_key(x: Any) -> tuple:
+    """Order of axis values: numbers ascending, then words (a categorical axis such as
+    ``mpc.energy_objective``) alphabetically, then None (a run without the axis)."""
+    if x is None:
+        return (2, 0.0, "")
+    if _is_number(x):
+        return (0, float(x), "")
+    return (1, 0.0, str(x))
+
+
+def x_text(x: Any, scale: float = 1.0) -> str:
+    """An axis value as tables and figures show it: a number times ``scale``, a word as is."""
+    if x is None:
+        return "-"
+    return f"{x * scale:g}" if _is_number(x) else str(x)
+
+
 def is_valid(outcome) -> bool:
     """A run that finished and whose CAV drove the whole evaluated segment."""
     return outcome.ok and outcome.metrics.get("segment_completed", True) is not False

@@ -25,6 +25,7 @@ from ecolc_eval.grid import load_grid
 from ecolc_eval.run_config import RunConfig, canonical_json
 
 THRESHOLD_KEY = "node_params.PredictorNode.lane_change.threshold"
+OBJECTIVE_KEY = "node_params.ControllerNode.mpc.energy_objective"
 
 @lru_cache(maxsize=None)
 def nodes_read(controller: str) -> tuple | None:
@@ -101,6 +102,11 @@ EXPERIMENTS = (
     Experiment("trajectory", "vi", "Trajectory and speed of the CAV, eco-lc vs eco-nolc, "
                "70 % MPR, 1300 veh/h/lane", "trajectory",
                comparisons=(_LC_VS_NOLC,)),
+    # Beyond the paper: (iii) at 1300 veh/h/lane under the paper's and the traction objective.
+    Experiment("energy_objective", "iii-b", "Beyond the paper: eco-lc vs eco-nolc under the "
+               "paper's and the traction energy objective, 70 % MPR, 1300 veh/h/lane", "sweep",
+               OBJECTIVE_KEY, "MPC energy objective",
+               comparisons=(Comparison("eco-lc", "eco-nolc", paper=False),) + _PEERS),
 )
 
 BY_NAME = {e.name: e for e in EXPERIMENTS}

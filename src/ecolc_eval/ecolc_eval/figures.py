@@ -18,6 +18,8 @@ import matplotlib
 matplotlib.use("Agg")   # files only; harmless if a backend was chosen already
 from matplotlib.figure import Figure  # noqa: E402  (after the backend choice)
 
+from ecolc_eval.analysis import x_sort_key, x_text  # noqa: E402
+
 #: One colour per controller, the same in every figure.
 CONTROLLER_COLORS = {"krauss": "tab:blue", "eco-nolc": "tab:orange", "eco-lc": "tab:green",
                      "glosa": "tab:purple"}
@@ -46,12 +48,11 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 def _x_text(doc: Mapping, x: Any) -> str:
-    scale = float(doc.get("x_scale", 1.0))
-    return "-" if x is None else f"{x * scale:g}"
+    return x_text(x, float(doc.get("x_scale", 1.0)))
 
 
 def _sorted_x(values: Sequence[Any]) -> list:
-    return sorted({v for v in values if v is not None}, key=float)
+    return sorted({v for v in values if v is not None}, key=x_sort_key)
 
 
 def _stat(entry: Mapping | None, scale: float = 1.0) -> tuple[float, float]:
@@ -162,7 +163,7 @@ def metric_by_controller(doc: Mapping, path: Path, metric: str = ENERGY_METRIC,
             ax.axhline(mean, color=_color(controller), label=_name(controller))
             ax.axhspan(mean - std, mean + std, color=_color(controller), alpha=0.15)
             continue
-        own = sorted((p for p in own if p["x"] is not None), key=lambda p: float(p["x"]))
+        own = sorted((p for p in own if p["x"] is not None), key=lambda p: x_sort_key(p["x"]))
         stats = [_stat(_metric(p, metric), scale) for p in own]
         offset = (k - (len(controllers) - 1) / 2) * 0.06
         ax.errorbar([positions[p["x"]] + offset for p in own], [s[0] for s in stats],

@@ -47,8 +47,29 @@ def _ok(outcome: Mapping) -> bool:
         and m.get("travel_time_s") is not None
 
 
+def shipped_default(param: str) -> float | None:
+    """The controller's shipped value of ``param`` (``mpc.<field>`` of ``MpcParams``), else None.
+
+    A run that does not set the parameter ran with this value, so it is grouped with the
+    runs that set it explicitly (one cache entry serves both a defaults sweep and this one).
+    """
+    head, _, field = param.partition(".")
+    if head != "mpc" or not field:
+        return None
+    from ecolc_controller.mpc_params import MpcParams
+
+    value = getattr(MpcParams(), field, None)
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) \
+        else None
+
+
 def summarise(outcomes: Sequence[Mapping], param: str = "mpc.pace_weight") -> dict:
-    """Points per (controller, parameter value) with paired changes vs each baseline."""
+    """Points per (controller, parameter value) with paired changes vs each baseline.
+
+    An MPC run without ``ControllerNode.<param>`` counts at the shipped default
+    (:func:`shipped_default`); the point's ``default`` flag marks it.
+    """
+    default = shipped_default(param)
     base: dict[str, dict[int, Mapping]] = {b: {} for b in BASELINES}
     groups: dict[tuple, dict[int, Mapping]] = {}
     for o in outcomes:
@@ -59,14 +80,16 @@ def summarise(outcomes: Sequence[Mapping], param: str = "mpc.pace_weight") -> di
         if ctrl in BASELINES:
             base[ctrl].setdefault(seed, o["metrics"])
             continue
-        value = ((c.get("node_params") or {}).get("ControllerNode") or {}).get(param)
+        value = ((c.get("node_params") or {}).get("ControllerNode") or {}).get(param, default)
         groups.setdefault((ctrl, value), {})[seed] = o["metrics"]
     points = []
     for label, runs in [((b, None), base[b]) for b in BASELINES if base[b]] + sorted(
             groups.items(), key=lambda kv: (kv[0][0], -1 if kv[0][1] is None else kv[0][1])):
         ctrl, value = label
         point: dict[str, Any] = {"controller": ctrl, param: value, "n_runs": len(runs),
-                                 "seeds": sorted(runs)}
+                                 "seeds": sorted(runs),
+                                 "default": ctrl not in BASELINES and value is not None
+                                 and value == default}
         for metric in METRICS + ("lane_changes_in_front",):
             vals = [m[metric] for m in runs.values() if m.get(metric) is not None]
             point[metric] = ci95(vals)
@@ -111,7 +134,8 @@ def markdown(doc: Mapping) -> str:
         cut = p.get("lane_changes_in_front") or {}
         cut_text = "-" if cut.get("mean") is None else f"{cut['mean']:.2f} ± {cut['std']:.2f}"
         lines.append("| " + " | ".join([
-            p["controller"], "-" if p.get(param) is None else f"{p[param]:g}",
+            p["controller"], "-" if p.get(param) is None
+            else f"{p[param]:g}" + (" (default)" if p.get("default") else ""),
             _fmt(p.get("energy_road_load_J_vs_krauss_pct")), _fmt(p.get("travel_time_s_vs_krauss_pct")),
             _fmt(p.get("energy_mmpevem_J_vs_krauss_pct")), _fmt(p.get("fuel_hbefa4_petrol_g_vs_krauss_pct")),
             _fmt(p.get("energy_all_road_load_J_per_m_vs_krauss_pct")),

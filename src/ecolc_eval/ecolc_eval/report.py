@@ -19,7 +19,7 @@ import math
 from typing import Any, Mapping, Sequence
 
 from ecolc_eval import paper
-from ecolc_eval.analysis import find_change, find_point
+from ecolc_eval.analysis import find_change, find_point, x_sort_key, x_text
 
 ENERGY = "energy_road_load_J"
 BATTERY = "energy_battery_consumed_J"
@@ -67,7 +67,7 @@ def md_table(headings: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
 
 
 def _x_text(doc: Mapping, x: Any) -> str:
-    return "-" if x is None else f"{x * float(doc.get('x_scale', 1.0)):g}"
+    return x_text(x, float(doc.get("x_scale", 1.0)))
 
 
 def _changes(doc: Mapping | None, treatment: str = "eco-lc", baseline: str = "eco-nolc",
@@ -80,7 +80,7 @@ def _changes(doc: Mapping | None, treatment: str = "eco-lc", baseline: str = "ec
     out = [(x, e) for x, e in out if e and e.get("mean") is not None]
     if doc.get("x_key") is not None:
         out = [(x, e) for x, e in out if isinstance(x, (int, float))]   # points on the axis
-    return sorted(out, key=lambda item: (item[0] is None, float(item[0] or 0)))
+    return sorted(out, key=lambda item: x_sort_key(item[0]))
 
 
 # -- main table ---------------------------------------------------------------------------
@@ -334,8 +334,7 @@ def main_section(docs: Mapping[str, Mapping], accuracy: Mapping | None) -> str:
 def experiment_section(doc: Mapping) -> str:
     """Per-point statistics and comparisons of one experiment."""
     rows = []
-    for point in sorted(doc["points"], key=lambda p: (p["x"] is None, float(p["x"] or 0),
-                                                      p["controller"])):
+    for point in sorted(doc["points"], key=lambda p: (x_sort_key(p["x"]), p["controller"])):
         m = point["metrics"]
         rows.append([point["controller"], _x_text(doc, point["x"]),
                      f"{point['n_valid']}/{point['n_runs']}",

@@ -1,0 +1,77 @@
+"""The controller experiments' sweep files say what they run (experiments/*.yaml)."""
+from pathlib import Path
+
+import pytest
+
+from ecolc_eval.grid import load_grid
+from ecolc_eval.run_config import canonical_json
+
+EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
+PAPER_CONTROLLER = {"mpc.energy_objective": "paper", "mpc.cut_in_mode": "replace",
+                    "mpc.pace_weight": 0.0}
+MPC = ("eco-lc", "eco-nolc")
+
+
+def _configs(name, quick=False):
+    return load_grid(EXPERIMENTS / f"{name}.yaml", quick=quick)
+
+
+@pytest.mark.parametrize("name", ["speed_control_vs_krauss", "lc_threshold_sweep", "volume_sweep",
+                                  "mpr_sweep", "travel_time", "trajectory"])
+def test_the_paper_experiments_run_the_papers_controller(name):
+    mpc_runs = [c for c in _configs(name) if c.controller in MPC]
+    assert mpc_runs
+    for c in mpc_runs:
+        assert dict(c.node_params["ControllerNode"]) == PAPER_CONTROLLER, c.label()
+
+
+def test_energy_objective_differs_from_volume_sweep_at_1300_only_in_the_objective():
+    from ecolc_eval.experiments import BY_NAME, load_configs
+
+    objective = load_configs(BY_NAME["energy_objective"])
+    volume = {canonical_json(c.to_dict()) for c in load_configs(BY_NAME["volume_sweep"])}
+    by_objective = {}
+    for c in objective:
+        value = c.node_params.get("ControllerNode", {}).get("mpc.energy_objective")
+        by_objective.setdefault(value, []).append(c)
+    assert set(by_objective) == {None, "paper", "traction"}
+    # the paper arm and the baselines are (iii)'s runs at 1300 veh/h/lane: one cache entry each
+    for c in by_objective["paper"] + by_objective[None]:
+        assert canonical_json(c.to_dict()) in volume, c.label()
+    assert {c.controller for c in by_objective[None]} == {"krauss", "glosa"}
+    for c in by_objective["traction"]:
+        assert c.controller in MPC
+        assert {**c.node_params["ControllerNode"], "mpc.energy_objective": "paper"} == PAPER_CONTROLLER
+    assert len(by_objective["traction"]) == len(by_objective["paper"]) == 2 * 20
+
+
+def test_target_lane_less_congested_gives_the_cavs_lane_60_percent_of_the_other():
+    import yaml
+
+    from sumo_bridge.scenario import default_scenario_path
+
+    cav_lane = yaml.safe_load(default_scenario_path().read_text())["controlled_cav"]["lane"]
+    configs = _configs("target_lane_less_congested")
+    assert {c.controller for c in configs} == {"krauss", "glosa", "eco-nolc", "eco-lc"}
+    assert {c.seed for c in configs} == set(range(1, 21))
+    for c in configs:
+        volumes = c.to_overrides()["demand.volumes_vphpl"]
+        other = volumes[1 - cav_lane]
+        assert other == 1300
+        assert volumes[cav_lane] == pytest.approx(0.6 * other)
+        assert c.node_params == {} and c.mpr == 0.7   # shipped controller, not tuned
+
+
+def test_pace_pareto_default_runs_are_the_combined_default_runs():
+    from ecolc_controller.mpc_params import MpcParams
+
+    from ecolc_eval.pareto import shipped_default
+
+    pareto = _configs("pace_pareto")
+    combined = {canonical_json(c.to_dict()) for c in _configs("combined_default")}
+    plain = [c for c in pareto if not c.node_params]
+    assert {canonical_json(c.to_dict()) for c in plain} == combined
+    weights = {c.node_params["ControllerNode"]["mpc.pace_weight"] for c in pareto if c.node_params}
+    assert MpcParams().pace_weight not in weights and 5.0 in weights and 20.0 in weights
+    assert shipped_default("mpc.pace_weight") == MpcParams().pace_weight
+    assert {c.controller for c in pareto if c.node_params} == set(MPC)
