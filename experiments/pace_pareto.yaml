@@ -20,7 +20,7 @@ more_seeds:
   - seeds: 20
     controllers: [eco-nolc, eco-lc]
     axes:
-      node_params.ControllerNode.mpc.pace_weight: [5.0, 20.0, 0.0, 2.5, 40.0]
+      node_params.ControllerNode.mpc.pace_weight: [5.0, 20.0, 0.0, 2.5]
 quick:
   seeds: 3
   more_seeds:

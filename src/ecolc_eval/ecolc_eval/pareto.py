@@ -174,8 +174,12 @@ def figure(doc: Mapping, path: Path) -> Path:
             xe.append(t.get("ci95") or 0.0)
             ye.append(e.get("ci95") or 0.0)
             if p.get(param) is not None:
-                ax.annotate(f"{p[param]:g}", (t["mean"], e["mean"]), textcoords="offset points",
+                ax.annotate(f"{p[param]:g}" + (" (default)" if p.get("default") else ""),
+                            (t["mean"], e["mean"]), textcoords="offset points",
                             xytext=(5, 4), fontsize=7, color=color)
+            if p.get("default"):   # the shipped value: a ring around its point
+                ax.plot([t["mean"]], [e["mean"]], marker="o", markersize=13, mfc="none",
+                        color=color, linestyle="none")
         marker = "D" if ctrl == "glosa" else "o"
         ax.errorbar(xs, ys, xerr=xe, yerr=ye, color=color, marker=marker, capsize=3,
                     linestyle="-" if ctrl not in BASELINES else "none",
