@@ -103,8 +103,8 @@ EXPERIMENTS = (
                "70 % MPR, 1300 veh/h/lane", "trajectory",
                comparisons=(_LC_VS_NOLC,)),
     # Beyond the paper: (iii) at 1300 veh/h/lane under the paper's and the traction objective.
-    Experiment("energy_objective", "iii-b", "Beyond the paper: eco-lc vs eco-nolc under the "
-               "paper's and the traction energy objective, 70 % MPR, 1300 veh/h/lane", "sweep",
+    Experiment("energy_objective", "iii-b", "eco-lc vs eco-nolc under both energy objectives "
+               "(beyond the paper), 70 % MPR, 1300 veh/h/lane", "sweep",
                OBJECTIVE_KEY, "MPC energy objective",
                comparisons=(Comparison("eco-lc", "eco-nolc", paper=False),) + _PEERS),
 )
