@@ -249,3 +249,35 @@ def test_three_lane_prediction_runs_and_conserves_lane_change_flow():
 def test_one_lane_is_rejected():
     with pytest.raises(ValueError):
         lcm.predict_with_lane_changes(np.zeros((1, 5)), np.zeros((1, 5)), P, LaneChangeParams())
+
+
+def test_low_probability_event_changes_predicted_speeds_less():
+    """probability_gating: rho_LC of an event is scaled by its probability (hand value
+    p / dx), so a low-probability cut-in changes the predicted cell speeds less than a
+    high-probability one; without gating both count fully."""
+    n_lanes, n_cells, k_steps = 2, 10, 4
+    rho = np.full((n_lanes, n_cells), 0.03)
+    v = np.full((n_lanes, n_cells), 12.0)
+    lc = _params.LaneChangeParams(variant="lc2013")
+    assert lc.probability_gating
+
+    def speeds(prob, params=lc):
+        ev = lcm.LaneChangeEvent(0.0, 100.0, 0, 1, 6.0, probability=prob)   # a slow entrant
+        r, vl = lcm.events_to_lane_change_density([ev], n_lanes, n_cells, k_steps, 1.0, lc_params=params)
+        out = cm.rollout(rho, v, P, horizon_s=float(k_steps), dt_s=1.0, rho_lc_steps=r, v_lc_steps=vl)
+        return r, out.v
+
+    base = cm.rollout(rho, v, P, horizon_s=float(k_steps), dt_s=1.0).v
+    r_lo, v_lo = speeds(0.2)
+    r_hi, v_hi = speeds(0.9)
+    assert r_lo[0, 1, 6] == pytest.approx(0.2 / 15) and r_hi[0, 1, 6] == pytest.approx(0.9 / 15)
+    d_lo = np.abs(v_lo - base).sum()
+    d_hi = np.abs(v_hi - base).sum()
+    assert 0.0 < d_lo < d_hi
+    # the entrant's cell in the target lane, after the first step: monotone in p
+    d1 = [abs(speeds(p)[1][0, 1, 6] - base[0, 1, 6]) for p in (0.0, 0.2, 0.5, 0.9)]
+    assert d1[0] == 0.0 and d1[1] < d1[2] < d1[3]
+    # without gating the probability does not matter
+    ungated = _params.LaneChangeParams(variant="lc2013", probability_gating=False)
+    np.testing.assert_allclose(speeds(0.2, ungated)[1], speeds(0.9, ungated)[1])
+    np.testing.assert_allclose(speeds(1.0)[1], speeds(0.3, ungated)[1])

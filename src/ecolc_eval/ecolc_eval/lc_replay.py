@@ -145,9 +145,11 @@ def replay(run: RecordedRun, lc: LaneChangeParams, cell: CellModelParams = CellM
             continue
         out.n_cycles += 1
         out.n_events += len(pred.events)
-        out.in_front += [(pred.t0_s, ev.time_s, ev.position_m, ev.probability)
+        out.in_front += [(pred.t0_s, ev.time_s, ev.position_m, ev.probability, bool(ev.vehicle_id))
                          for ev, f in zip(pred.events, pred.in_front_of_ego) if f]
-        if pred.preceding is not None and (pred.preceding.source == SOURCE_PREDICTED_CUT_IN).any():
+        cut_in = getattr(pred, "cut_in", None)
+        if ((pred.preceding is not None and (pred.preceding.source == SOURCE_PREDICTED_CUT_IN).any())
+                or (cut_in is not None and (cut_in.source == SOURCE_PREDICTED_CUT_IN).any())):
             out.cut_in_cycles += 1
     return out
 
@@ -165,10 +167,14 @@ class Counts:
     # predicted / confirmed in-front changes with lead < NEAR_S and >= NEAR_S
     near: List[int] = field(default_factory=lambda: [0, 0])
     far: List[int] = field(default_factory=lambda: [0, 0])
+    # the same for CVs' changes only, and predicted / confirmed of located vehicles
+    near_cv: List[int] = field(default_factory=lambda: [0, 0])
+    far_cv: List[int] = field(default_factory=lambda: [0, 0])
+    located: List[int] = field(default_factory=lambda: [0, 0])
 
     def add(self, other: "Counts") -> None:
-        self.near = [a + b for a, b in zip(self.near, other.near)]
-        self.far = [a + b for a, b in zip(self.far, other.far)]
+        for name in ("near", "far", "near_cv", "far_cv", "located"):
+            setattr(self, name, [a + b for a, b in zip(getattr(self, name), getattr(other, name))])
         for name in ("true", "anticipated", "predicted", "confirmed", "runs", "cut_in_cycles", "cycles"):
             setattr(self, name, getattr(self, name) + getattr(other, name))
         self.leads_s += other.leads_s
@@ -184,7 +190,11 @@ class Counts:
                 "true_cut_ins": self.true, "anticipated": self.anticipated,
                 "predicted_in_front": self.predicted, "confirmed": self.confirmed, "runs": self.runs,
                 "precision_lead_below_3s": self.near[1] / self.near[0] if self.near[0] else None,
-                "precision_lead_3s_plus": self.far[1] / self.far[0] if self.far[0] else None}
+                "precision_lead_3s_plus": self.far[1] / self.far[0] if self.far[0] else None,
+                "precision_cv_lead_below_3s": self.near_cv[1] / self.near_cv[0] if self.near_cv[0] else None,
+                "precision_cv_lead_3s_plus": self.far_cv[1] / self.far_cv[0] if self.far_cv[0] else None,
+                "precision_located": self.located[1] / self.located[0] if self.located[0] else None,
+                "predicted_located": self.located[0]}
 
 
 def _near(t_pred: float, x_pred: float, t_true: float, x_true: float, dx: float, tol_s: float,
@@ -214,9 +224,12 @@ def in_front_scores(in_front: Sequence[tuple], cut_ins: Sequence[dict], dx: floa
         hit = any(_near(p[1], p[2], float(ci["time_s"]), float(ci["position_m"]) + vehicle_length_m,
                         dx, tol_s, tol_cells) for ci in cut_ins)
         c.confirmed += hit
-        bucket = c.near if p[1] - p[0] < NEAR_S else c.far
-        bucket[0] += 1
-        bucket[1] += hit
+        near = p[1] - p[0] < NEAR_S
+        measured = p[4] if len(p) > 4 else True
+        for bucket in (c.near if near else c.far,
+                       (c.near_cv if near else c.far_cv) if measured else c.located):
+            bucket[0] += 1
+            bucket[1] += hit
     return c
 
 

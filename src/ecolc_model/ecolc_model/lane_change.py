@@ -322,7 +322,7 @@ class _StepDecision:
 def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
                      lc: LaneChangeParams, frozen: Optional[np.ndarray] = None,
                      allow_change: bool = True, origin_m: float = 0.0, *, dt_s: float = 1.0,
-                     t_s: float = 0.0) -> _StepDecision:
+                     t_s: float = 0.0, first_step: bool = False) -> _StepDecision:
     """Update ``veh.memory`` in place with this step's benefits and decide who changes.
 
     ``veh`` must be sorted by (lane, position). For every vehicle: v_safe in its
@@ -363,7 +363,7 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     v_safe = np.where(has, safe_speed_mps(veh.speed_mps[lsafe], gap, lc, v_max), v_max)
     if lc.variant == "lc2013":
         return _lc2013_decide(veh, lc, v_safe, valid, leader, follower, gap, frozen, allow_change,
-                              dt_s, t_s, cell_params, origin_m)
+                              dt_s, t_s, cell_params, origin_m, first_step)
     ben = lane_change_benefit(v_safe[1:], v_safe[0][None, :], v_max)   # eq. (eqbenefit), (2, N)
     ben = np.where(valid[1:], ben, 0.0).T
     mem = veh.memory
@@ -403,7 +403,7 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
 
 def _lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, follower, gap,
                    frozen, allow_change: bool, dt_s: float, t_s: float,
-                   cell_params: CellModelParams, origin_m: float) -> _StepDecision:
+                   cell_params: CellModelParams, origin_m: float, first_step: bool = False) -> _StepDecision:
     """The "lc2013" variant of :func:`lane_change_step` (rows: 0 own, 1 right, 2 left)."""
     empty = _StepDecision(np.zeros(0, np.int64), np.zeros(0, np.int64))
     mem = veh.memory
@@ -425,13 +425,16 @@ def _lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, f
     lsafe = np.maximum(leader[1:], 0)
     fsafe = np.maximum(follower[1:], 0)
     lead_gap = gap[1:] - g_min
-    need_lead = secure_gap_m(spd[None, :], spd[lsafe], lc.reaction_time_s, b, lc.assertive)
+    # the gaps of the first step are the estimate's own (CVs and the CAV's sensor measured
+    # them); later steps are predicted: their own (fitted) assertiveness
+    assertive = lc.assertive_first_step if first_step and lc.assertive_first_step is not None else lc.assertive
+    need_lead = secure_gap_m(spd[None, :], spd[lsafe], lc.reaction_time_s, b, assertive)
     lead_ok = (leader[1:] < 0) | ((lead_gap >= need_lead) & (lead_gap >= 0.0))
     foll_gap = pos[None, :] - L - pos[fsafe] - g_min
     tau_f = np.full(fsafe.shape, lc.follower_reaction_time_s)
     if frozen is not None:
         tau_f = np.where(frozen[fsafe], lc.cav_reaction_time_s, tau_f)
-    need_foll = secure_gap_m(spd[fsafe], spd[None, :], tau_f, b, lc.assertive)
+    need_foll = secure_gap_m(spd[fsafe], spd[None, :], tau_f, b, assertive)
     foll_ok = (follower[1:] < 0) | ((foll_gap >= need_foll) & (foll_gap >= 0.0))
     ok_dir = want & (lead_ok & foll_ok).T
     any_ok = ok_dir.any(axis=1)
@@ -477,6 +480,13 @@ def events_to_lane_change_density(events: Sequence[LaneChangeEvent], n_lanes: in
     rho_LC = I alpha / (V_LC dt), so each event moves exactly one vehicle.
     Coincident events in a cell add up; V_LC is their |rho_LC|-weighted mean speed.
     Events outside the horizon or the corridor are ignored.
+
+    With ``lc_params.probability_gating`` each event's rho_LC is multiplied by its
+    ``probability`` (the expected lane-change density: a change predicted with
+    probability p moves p of a vehicle), so a low-probability prediction changes the
+    predicted densities and, through the LC term of eq. (eqmodifyv), the predicted
+    speeds less than a certain one; events with probability 1.0 (the paper variant,
+    true lane changes) are unchanged.
     """
     dx = cell_params.cell_length_m
     t_lc = cell_params.lc_duration_s
@@ -503,6 +513,10 @@ def events_to_lane_change_density(events: Sequence[LaneChangeEvent], n_lanes: in
                 r = alpha / (dt_s * max(ev.speed_mps, 0.1))
             else:
                 r = alpha / dx
+            if lc_params.probability_gating:
+                r *= min(max(float(ev.probability), 0.0), 1.0)
+                if r <= 0.0:
+                    continue
             for lane, sign in ((ev.to_lane, 1.0), (ev.from_lane, -1.0)):
                 acc_r[k, lane, j] += sign * r
                 acc_w[k, lane, j] += r
@@ -513,9 +527,11 @@ def events_to_lane_change_density(events: Sequence[LaneChangeEvent], n_lanes: in
 
 # ----------------------------------------------------------------------------- rollout
 
-def _advance(veh: Vehicles, dt_s: float, lc: LaneChangeParams, end_m: float) -> Vehicles:
+def _advance(veh: Vehicles, dt_s: float, lc: LaneChangeParams, end_m: float,
+             next_speed_mps: Optional[np.ndarray] = None) -> Vehicles:
     """Move vehicles by speed * dt; keep order and >= L spacing within a lane; drop
-    vehicles that left the corridor."""
+    vehicles that left the corridor. ``next_speed_mps`` (one per vehicle) becomes their
+    speed after the move."""
     pos = veh.position_m + veh.speed_mps * dt_s
     n = len(veh)
     if n:
@@ -528,8 +544,31 @@ def _advance(veh: Vehicles, dt_s: float, lc: LaneChangeParams, end_m: float) -> 
             u[s:e] = np.minimum.accumulate(u[s:e][::-1])[::-1]
         pos = u + rank * lc.vehicle_length_m
     out = replace(veh, position_m=pos)
+    if next_speed_mps is not None:
+        out = replace(out, speed_mps=np.asarray(next_speed_mps, float))
     inside = pos < end_m
     return out if inside.all() else out.take(np.nonzero(inside)[0])
+
+
+def _follow_speeds(veh: Vehicles, dt_s: float, lc: LaneChangeParams, v_max: float,
+                   stop_m: Optional[float] = None) -> np.ndarray:
+    """Next speeds of the particles with ``lc.particle_motion == "krauss"``: each keeps
+    its own speed, accelerates by at most ``lc.accel_mps2 dt`` up to v_max, and never
+    exceeds its safe speed behind the next particle of its lane (eq. eqsafespeed with
+    that leader's speed and gap) - the car following of SUMO's Krauss drivers without
+    their random dawdling. ``stop_m`` (a red signal's stop line) acts as a stopped
+    leader for the vehicles before it. ``veh`` is sorted by (lane, position)."""
+    n = len(veh)
+    spd = np.minimum(veh.speed_mps + lc.accel_mps2 * dt_s, v_max)
+    if n > 1:
+        same = veh.lane[1:] == veh.lane[:-1]
+        gap = veh.position_m[1:] - lc.vehicle_length_m - lc.min_gap_m - veh.position_m[:-1]
+        vs = safe_speed_mps(veh.speed_mps[1:], gap, lc, v_max)
+        spd[:-1] = np.where(same, np.minimum(spd[:-1], vs), spd[:-1])
+    if stop_m is not None:
+        before = veh.position_m < stop_m
+        spd = np.where(before, np.minimum(spd, safe_speed_mps(0.0, stop_m - veh.position_m, lc, v_max)), spd)
+    return np.maximum(spd, 0.0)
 
 
 def _segments(starts: np.ndarray):
@@ -584,7 +623,7 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
             frozen = (np.fromiter((i in frozen_set for i in veh.vehicle_id), bool, len(veh))
                       if frozen_set else None)
             dec = lane_change_step(veh, n_lanes, cell_params, lc_params, frozen, origin_m=origin_m,
-                                   dt_s=dt_s, t_s=t_k)
+                                   dt_s=dt_s, t_s=t_k, first_step=k == 0)
             if k == 0:
                 mem0 = veh.memory.copy()
                 hold0 = veh.hold_until_s.copy()
@@ -599,8 +638,16 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
             if dec.changer.size:
                 new_events = [LaneChangeEvent(t_k, float(veh.position_m[i]), int(veh.lane[i]),
                                               int(tl), float(veh.speed_mps[i]), str(veh.vehicle_id[i]),
-                                              float(lc_params.event_probability(t_k - t0_s)))
+                                              float(lc_params.event_probability(t_k - t0_s,
+                                                                                bool(veh.vehicle_id[i]))))
                               for i, tl in zip(dec.changer, dec.to_lane)]
+                if lc_params.min_probability > 0.0:
+                    # decision threshold: a change this unlikely is not predicted (the
+                    # vehicle stays in its lane in the model)
+                    keep_ev = [ev.probability >= lc_params.min_probability for ev in new_events]
+                    new_events = [ev for ev, k_ in zip(new_events, keep_ev) if k_]
+                    dec = _StepDecision(dec.changer[np.asarray(keep_ev, bool)],
+                                        dec.to_lane[np.asarray(keep_ev, bool)])
                 events.extend(new_events)
                 rl, vl = events_to_lane_change_density(
                     new_events, n_lanes, n_cells, min(n_active, n_steps - k), dt_s, t0_s=t_k,
@@ -620,10 +667,18 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
                              signal=signal, t_s=t_k, inflow_rho=inflow_rho, inflow_v=inflow_v,
                              outflow_rho=outflow_rho, n_substeps=n_sub)
         if k + 1 < n_lc_steps and len(veh):
-            veh = _advance(veh, dt_s, lc_params, end_m)
-            if len(veh):
-                veh.speed_mps = interp_field(v_n, veh.lane, veh.position_m, origin_m,
-                                             cell_params.cell_length_m)
+            if lc_params.particle_motion == "krauss":
+                stop_m = None
+                if signal is not None and (signal.is_red(t_k) or signal.is_red(t_k + dt_s)):
+                    stop_m = origin_m + (signal.stop_line_cell + 1) * cell_params.cell_length_m
+                v_next = _follow_speeds(veh, dt_s, lc_params, _v_max(cell_params, lc_params), stop_m)
+                veh = _advance(replace(veh, speed_mps=0.5 * (veh.speed_mps + v_next)), dt_s, lc_params,
+                               end_m, next_speed_mps=v_next)
+            else:
+                veh = _advance(veh, dt_s, lc_params, end_m)
+                if len(veh):
+                    veh.speed_mps = interp_field(v_n, veh.lane, veh.position_m, origin_m,
+                                                 cell_params.cell_length_m)
         rho, v = rho_n, v_n
         out_rho[k] = rho
         out_v[k] = v

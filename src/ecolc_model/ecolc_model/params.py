@@ -218,6 +218,34 @@ class LaneChangeParams:
         with lead < 3 s and >= 3 s (``results/lc_calibration.json``). The "paper" variant
         always gives 1.0 (the paper treats every predicted change as certain: a
         documented heuristic).
+    particle_motion:
+        How the located vehicles move over the LC horizon. "cell" (the original): with
+        the predicted cell speed at their position. "krauss": each keeps its own speed
+        (measured for CVs and the leaders they report, the cell speed for located ones),
+        accelerates by at most ``accel_mps2`` up to v_max and never exceeds its safe
+        speed (eq. eqsafespeed) behind the next vehicle of its lane - the car following
+        of SUMO's drivers, so that a vehicle stuck behind a slow one keeps that speed
+        and the gaps a change needs open and close as in SUMO.
+    accel_mps2:
+        Maximum acceleration [m/s^2] of "krauss" particles (the vehicle tables: 2.6).
+    assertive_first_step:
+        "lc2013" only: lcAssertive of the gap test at the prediction's first step (None =
+        ``assertive``). At that step the gaps are the estimate's (the CAV's sensor, V2V),
+        so SUMO's own value (1.0) applies; ``assertive`` of the later, predicted steps
+        compensates the model's errors in the predicted gaps.
+    probability_located_factor:
+        ``event_probability`` of a change of a vehicle located from cell occupancy (no
+        V2V id) relative to a CV's (fitted by the calibration).
+    min_probability:
+        Decision threshold: a predicted change whose ``event_probability`` is below it is
+        not predicted (0 = every change the model finds).
+    probability_gating:
+        True (default): a predicted change enters eq. (rhoLCestimation) with its
+        ``probability`` as weight (rho_LC times p, the expected lane-change density), so
+        the lane-change terms of the predicted densities and speeds (eqs. eqmodifyrho,
+        eqmodifyv) shrink with the prediction's probability. False: every event counts
+        fully (the paper). No effect on events with probability 1.0 (the "paper"
+        variant, given/true lane changes).
     """
 
     threshold: float = 2.5
@@ -245,6 +273,12 @@ class LaneChangeParams:
     blocked_holdoff_s: float = 2.0
     probability_near: float = 0.593
     probability_far: float = 0.259
+    probability_gating: bool = True
+    particle_motion: Literal["cell", "krauss"] = "cell"
+    assertive_first_step: Optional[float] = None
+    probability_located_factor: float = 1.0
+    min_probability: float = 0.0
+    accel_mps2: float = 2.6
 
     def __post_init__(self) -> None:
         if self.variant not in ("paper", "lc2013"):
@@ -264,6 +298,14 @@ class LaneChangeParams:
                 raise ValueError(f"LaneChangeParams.{name} must be > 0")
         if self.min_gap_m < 0.0 or self.horizon_s < 0.0 or self.threshold < 0.0:
             raise ValueError("LaneChangeParams: min_gap_m, horizon_s, threshold must be >= 0")
+        if self.assertive_first_step is not None and not self.assertive_first_step > 0.0:
+            raise ValueError("LaneChangeParams.assertive_first_step must be > 0 or None")
+        if not (self.probability_located_factor >= 0.0 and 0.0 <= self.min_probability <= 1.0):
+            raise ValueError("LaneChangeParams: probability_located_factor >= 0, min_probability in [0, 1]")
+        if self.particle_motion not in ("cell", "krauss"):
+            raise ValueError("LaneChangeParams.particle_motion must be 'cell' or 'krauss'")
+        if not self.accel_mps2 >= 0.0:
+            raise ValueError("LaneChangeParams.accel_mps2 must be >= 0")
         if self.transfer not in ("paper", "one_vehicle"):
             raise ValueError("LaneChangeParams.transfer must be 'paper' or 'one_vehicle'")
         if self.gap_check not in ("paper", "safe_speed"):
@@ -279,13 +321,15 @@ class LaneChangeParams:
         """LC2013 right speed-gain threshold [s]: 0.2 / (lcSpeedGain lcSpeedGainRight)."""
         return 0.2 / (self.speed_gain * self.speed_gain_right)
 
-    def event_probability(self, lead_s: float) -> float:
-        """Probability of a predicted change ``lead_s`` ahead (linear, see the class);
+    def event_probability(self, lead_s: float, measured: bool = True) -> float:
+        """Probability of a predicted change ``lead_s`` ahead (linear, see the class) of a
+        CV (``measured``) or a located vehicle (times ``probability_located_factor``);
         1.0 for the "paper" variant."""
         if self.variant == "paper":
             return 1.0
         f = min(max(lead_s / self.horizon_s, 0.0), 1.0) if self.horizon_s > 0 else 0.0
-        return self.probability_near + f * (self.probability_far - self.probability_near)
+        p = self.probability_near + f * (self.probability_far - self.probability_near)
+        return p if measured else min(1.0, p * self.probability_located_factor)
 
     @property
     def required_space_m(self) -> float:
