@@ -160,3 +160,34 @@ def test_variant_validation():
         LaneChangeParams(variant="bogus")
     with pytest.raises(ValueError):
         LaneChangeParams(probability_near=1.5)
+
+
+def test_first_step_uses_its_own_assertiveness():
+    # follower at x=70, 15 m/s: gap 22.5 m; secure gap 28.9 m with lcAssertive 1 (blocked),
+    # 14.4 m with 2 (accepted). The measured first step uses assertive_first_step.
+    lc = LaneChangeParams(variant="lc2013", assertive=2.0, assertive_first_step=1.0)
+    veh = _behind_bus((70.0, 15.0), "hv", memory=1.0)
+    assert lcm.lane_change_step(veh, 2, P, lc, dt_s=1.0, first_step=True).changer.size == 0
+    veh = _behind_bus((70.0, 15.0), "hv", memory=1.0)
+    assert lcm.lane_change_step(veh, 2, P, lc, dt_s=1.0, first_step=False).changer.size == 1
+
+
+def test_krauss_particles_follow_their_leader_and_stop_at_red():
+    lc = LaneChangeParams(variant="lc2013", reaction_time_s=0.9, decel_mps2=4.5, accel_mps2=2.6)
+    veh = _veh([0, 0], [80.0, 100.0], [12.0, 8.0])
+    # follower: gap 100 - 5 - 2.5 - 80 = 12.5 m; v_safe = -4.05 + sqrt(16.4025 + 64 + 112.5)
+    v_safe = -4.05 + np.sqrt(192.9025)                          # 9.839 m/s < 12 + 2.6
+    out = lcm._follow_speeds(veh, 1.0, lc, 15.0)
+    assert out[0] == pytest.approx(v_safe, abs=1e-9) and out[1] == pytest.approx(10.6)
+    # a red stop line at 120 m: the leader may not exceed -4.05 + sqrt(16.4025 + 180)
+    out = lcm._follow_speeds(veh, 1.0, lc, 15.0, stop_m=120.0)
+    assert out[1] == pytest.approx(-4.05 + np.sqrt(196.4025), abs=1e-9) and out[0] == pytest.approx(v_safe)
+
+
+def test_located_vehicles_probability_factor_and_decision_threshold():
+    lc = LaneChangeParams(variant="lc2013", probability_near=0.6, probability_far=0.3, horizon_s=6.0,
+                          probability_located_factor=0.5)
+    assert lc.event_probability(0.0, measured=True) == pytest.approx(0.6)
+    assert lc.event_probability(0.0, measured=False) == pytest.approx(0.3)
+    with pytest.raises(ValueError):
+        LaneChangeParams(min_probability=1.5)

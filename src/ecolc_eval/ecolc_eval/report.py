@@ -435,48 +435,73 @@ LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers, and 
 
 
 def lc_prediction_section(calibration: Mapping | None, oracle: Mapping | None) -> str:
-    """Calibration (seeds 101-140), closed-loop per-event metrics and the oracle (seeds 1-20)."""
+    """Calibration (seeds 101-140), closed-loop per-event metrics and energy (seeds 1-20),
+    and the oracle when ``results/oracle.json`` is given."""
     head = LC_SECTION_HEAD + "\n\n"
     if not calibration:
         return head + ("Missing: `results/lc_calibration.json` (`python -m ecolc_eval.calibrate_lc`, "
                        "then `python -m ecolc_eval.lc_closed_loop`).\n")
     cal = calibration
-    parts = [head + (f"Calibration: `{cal.get('command')}` on seeds {cal['calibration_seeds'][0]}-"
-                     f"{cal['calibration_seeds'][-1]} (fit on {cal['fit_seeds'][0]}-{cal['fit_seeds'][-1]}, "
-                     f"held out {cal['heldout_seeds'][0]}-{cal['heldout_seeds'][-1]}; volumes 1000/1300/1600, "
-                     f"MPR 0.5/0.7/0.9), {cal.get('recorded_with')}; objective {cal.get('objective')}; wall "
+    seeds = lambda xs: f"{xs[0]}-{xs[-1]}" if xs else "-"   # noqa: E731
+    parts = [head + (f"Calibration: `{cal.get('command')}` on seeds {seeds(cal['calibration_seeds'])} "
+                     f"(fit on {seeds(cal['fit_seeds'])}, held out {seeds(cal['heldout_seeds'])}; volumes "
+                     f"1000/1300/1600, MPR 0.5/0.7/0.9), {cal.get('recorded_with')}; objective "
+                     f"{cal.get('objective')}; chosen: {cal.get('chosen_by', 'held-out F1')}; wall "
                      f"{fmt_duration((cal.get('wall_time_s') or {}).get('total'))}. The evaluation seeds "
-                     f"{cal['evaluation_seeds'][0]}-{cal['evaluation_seeds'][-1]} are never loaded by it. "
-                     f"Fitted: {cal['fitted']}. Default variant (held-out F1): **{cal.get('default_variant')}**.\n")]
+                     f"{seeds(cal['evaluation_seeds'])} are never loaded by it. Fitted: {cal['fitted']}. "
+                     f"Default variant (held-out F1): **{cal.get('default_variant')}**.\n")]
     keys = ("in_front_recall", "in_front_precision", "in_front_f1", "median_lead_s", "false_in_front_per_run",
             "cycles_with_cut_in_leader", "true_cut_ins", "predicted_in_front")
-    rows = []
-    for variant, splits in (cal.get("scores") or {}).items():
-        for split, sc in splits.items():
-            rows.append([variant, split] + [_num(sc.get(k), ".2f") if isinstance(sc.get(k), float)
-                                            else str(sc.get(k, "-")) for k in keys])
+
+    def cells(sc):
+        return [_num(sc.get(k), ".2f") if isinstance(sc.get(k), float) else str(sc.get(k, "-")) for k in keys]
+
+    rows = [[variant, split] + cells(sc) for variant, splits in (cal.get("scores") or {}).items()
+            for split, sc in splits.items()]
+    parts.append("In-front cut-in prediction, open loop (the predictor node's cycle replayed over the "
+                 "recorded calibration runs; lead 2-6 s, ±2 s, ±1 cell):\n\n"
+                 + md_table(["variant", "split"] + list(keys), rows) + "\n")
+    curves = cal.get("threshold_curves") or {}
+    crow = []
+    for split, cv in curves.items():
+        for c in cv.get("paper_threshold", []):
+            crow.append([split, "paper", f"threshold {c['threshold']:g}"] + cells(c)[:3])
+        for c in cv.get("lc2013_speed_gain", []):
+            crow.append([split, "lc2013", f"speed_gain {c['speed_gain']:g} ({c['threshold_s']:.2f} s)"] + cells(c)[:3])
+        for c in cv.get("lc2013_min_probability", []):
+            crow.append([split, "lc2013", f"min_probability {c['min_probability']:g}"] + cells(c)[:3])
+    if crow:
+        parts.append("Curves over the decision thresholds (open loop, both splits):\n\n"
+                     + md_table(["split", "variant", "threshold", "recall", "precision", "F1"], crow) + "\n")
     closed = cal.get("closed_loop") or {}
-    for name in ("before_paper", "after_lc2013", "oracle"):
+    erow, prow = [], []
+    for label, run in (closed.get("runs") or {}).items():
+        for name, v in (run.get("variants") or {}).items():
+            ev = v.get("events")
+            if ev:
+                prow.append([label, name, f"{seeds(run['seeds'])} ({ev.get('runs')} runs)"] + cells(ev))
+            e = (v.get("vs_eco-nolc") or {}).get("energy_road_load_J")
+            if e and e.get("n", 0) > 1:
+                erow.append([label, name, _num(e["mean"], "+.2f", " %"), _num(e["std"], ".2f"),
+                             f"[{e['ci95'][0]:+.2f}, {e['ci95'][1]:+.2f}] %", str(e["n"]),
+                             _num(v.get("true_cut_ins_in_front_per_run"), ".2f"), f"`{run.get('command')}`"])
+            elif name == "eco-nolc":
+                erow.append([label, name, "baseline", "", "", str(v.get("runs_completed")),
+                             _num(v.get("true_cut_ins_in_front_per_run"), ".2f"), f"`{run.get('command')}`"])
+    for name in ("before_paper", "after_lc2013"):
         sc = closed.get(name)
         if sc:
-            n_runs = sc.get("runs", len(closed["seeds"]))
-            rows.append([name, f"closed loop, seeds {closed['seeds'][0]}-{closed['seeds'][-1]} ({n_runs} runs)"]
-                        + [_num(sc.get(k), ".2f") if isinstance(sc.get(k), float) else str(sc.get(k, "-"))
-                           for k in keys])
-    parts.append("In-front cut-in prediction (lead 2-6 s, ±2 s, ±1 cell; open loop = the predictor "
-                 "node's cycle replayed over recorded eco-lc runs; closed loop = what the predictor "
-                 f"published in the runs, `{closed.get('command', 'not run')}`):\n\n"
-                 + md_table(["variant", "split"] + list(keys), rows) + "\n")
-    curve = cal.get("threshold_curve_fit_seeds") or {}
-    crow = [["paper", f"threshold {c['threshold']:g}", _num(c.get("in_front_recall"), ".2f"),
-             _num(c.get("in_front_precision"), ".2f"), _num(c.get("in_front_f1"), ".2f")]
-            for c in curve.get("paper", [])]
-    crow += [["lc2013", f"speed_gain {c['speed_gain']:g} (threshold {c['threshold_s']:.2f} s)",
-              _num(c.get("in_front_recall"), ".2f"), _num(c.get("in_front_precision"), ".2f"),
-              _num(c.get("in_front_f1"), ".2f")] for c in curve.get("lc2013", [])]
-    if crow:
-        parts.append("Curve over the threshold (fit seeds, open loop):\n\n"
-                     + md_table(["variant", "threshold", "recall", "precision", "F1"], crow) + "\n")
+            prow.append(["previous session (before the controller merge)", name,
+                         f"1-20 ({sc.get('runs')} runs)"] + cells(sc))
+    if prow:
+        parts.append("Closed loop (eco-lc, 1300 veh/h/lane, 70 % MPR; what the predictor published in the "
+                     "runs, scored as above):\n\n"
+                     + md_table(["measurement", "variant", "seeds"] + list(keys), prow) + "\n")
+    if erow:
+        parts.append("Road-load energy of the CAV against eco-nolc on identical seeds (paired change, "
+                     "95 % t interval) and the true cut-ins in front of the CAV per run:\n\n"
+                     + md_table(["measurement", "variant", "mean", "std", "95 % CI", "n", "cut-ins/run",
+                                 "command"], erow) + "\n")
     if oracle:
         orow = []
         for key, comp in (oracle.get("comparisons") or {}).items():

@@ -427,7 +427,7 @@ def _lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, f
     lead_gap = gap[1:] - g_min
     # the gaps of the first step are the estimate's own (CVs and the CAV's sensor measured
     # them); later steps are predicted: their own (fitted) assertiveness
-    assertive = lc.assertive_first_step if first_step and lc.assertive_first_step is not None else lc.assertive
+    assertive = lc.assertive_first_step if first_step else lc.assertive
     need_lead = secure_gap_m(spd[None, :], spd[lsafe], lc.reaction_time_s, b, assertive)
     lead_ok = (leader[1:] < 0) | ((lead_gap >= need_lead) & (lead_gap >= 0.0))
     foll_gap = pos[None, :] - L - pos[fsafe] - g_min

@@ -229,10 +229,10 @@ class LaneChangeParams:
     accel_mps2:
         Maximum acceleration [m/s^2] of "krauss" particles (the vehicle tables: 2.6).
     assertive_first_step:
-        "lc2013" only: lcAssertive of the gap test at the prediction's first step (None =
-        ``assertive``). At that step the gaps are the estimate's (the CAV's sensor, V2V),
-        so SUMO's own value (1.0) applies; ``assertive`` of the later, predicted steps
-        compensates the model's errors in the predicted gaps.
+        "lc2013" only: lcAssertive of the gap test at the prediction's first step. At that
+        step the gaps are the estimate's (the CAV's sensor, V2V), so SUMO's own value (1.0,
+        the default) applies; ``assertive`` of the later, predicted steps compensates the
+        model's errors in the predicted gaps (set both equal for one value throughout).
     probability_located_factor:
         ``event_probability`` of a change of a vehicle located from cell occupancy (no
         V2V id) relative to a CV's (fitted by the calibration).
@@ -275,7 +275,7 @@ class LaneChangeParams:
     probability_far: float = 0.259
     probability_gating: bool = True
     particle_motion: Literal["cell", "krauss"] = "cell"
-    assertive_first_step: Optional[float] = None
+    assertive_first_step: float = 1.0
     probability_located_factor: float = 1.0
     min_probability: float = 0.0
     accel_mps2: float = 2.6
@@ -298,8 +298,8 @@ class LaneChangeParams:
                 raise ValueError(f"LaneChangeParams.{name} must be > 0")
         if self.min_gap_m < 0.0 or self.horizon_s < 0.0 or self.threshold < 0.0:
             raise ValueError("LaneChangeParams: min_gap_m, horizon_s, threshold must be >= 0")
-        if self.assertive_first_step is not None and not self.assertive_first_step > 0.0:
-            raise ValueError("LaneChangeParams.assertive_first_step must be > 0 or None")
+        if not self.assertive_first_step > 0.0:
+            raise ValueError("LaneChangeParams.assertive_first_step must be > 0")
         if not (self.probability_located_factor >= 0.0 and 0.0 <= self.min_probability <= 1.0):
             raise ValueError("LaneChangeParams: probability_located_factor >= 0, min_probability in [0, 1]")
         if self.particle_motion not in ("cell", "krauss"):

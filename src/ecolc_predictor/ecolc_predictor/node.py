@@ -44,7 +44,9 @@ CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s",
                "epsilon_veh_per_m", "red_light_cells")
 LC_PARAMS = ("variant", "threshold", "reaction_time_s", "decel_mps2", "vehicle_length_m", "min_gap_m",
              "horizon_s", "leader_range_m", "speed_gain", "speed_gain_right", "follower_reaction_time_s",
-             "cav_reaction_time_s", "assertive", "blocked_holdoff_s", "probability_near", "probability_far")
+             "cav_reaction_time_s", "assertive", "blocked_holdoff_s", "probability_near", "probability_far",
+             "probability_gating", "particle_motion", "accel_mps2", "assertive_first_step",
+             "probability_located_factor", "min_probability")
 
 
 class PredictorNode(Node):
