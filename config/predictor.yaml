@@ -14,7 +14,9 @@ ecolc_predictor:
     cell.v0_mps: 15.0
     dt_s: 1.0
     horizon_s: 10.0
-    lane_change.assertive: 2.0
+    lane_change.accel_mps2: 2.6
+    lane_change.assertive: 3.0
+    lane_change.assertive_first_step: 1.0
     lane_change.blocked_holdoff_s: 2.0
     lane_change.cav_reaction_time_s: 1.0
     lane_change.decel_mps2: 4.5
@@ -22,8 +24,12 @@ ecolc_predictor:
     lane_change.horizon_s: 6.0
     lane_change.leader_range_m: 100.0
     lane_change.min_gap_m: 2.5
-    lane_change.probability_far: 0.259
-    lane_change.probability_near: 0.593
+    lane_change.min_probability: 0.3
+    lane_change.particle_motion: krauss
+    lane_change.probability_far: 0.385
+    lane_change.probability_gating: true
+    lane_change.probability_located_factor: 0.521
+    lane_change.probability_near: 0.458
     lane_change.reaction_time_s: 0.9
     lane_change.speed_gain: 1.0
     lane_change.speed_gain_right: 0.1

@@ -51,9 +51,10 @@ PAPER_THRESHOLDS = (1.0, 2.5)
 LC_BASE = {"variant": "lc2013", "threshold": 2.5, "speed_gain": 1.0, "assertive": 2.0,
            "assertive_first_step": 1.0, "blocked_holdoff_s": 2.0, "particle_motion": "krauss",
            "min_probability": 0.0}
-SEARCH = {"particle_motion": ("cell", "krauss"), "assertive": (1.5, 2.0, 3.0),
-          "assertive_first_step": (1.0, 2.0), "blocked_holdoff_s": (0.0, 2.0)}
-SPEED_GAINS = (0.5, 1.0, 2.0)
+# CPU: four sessions share the 2 cores (load ~11); a replay of one run costs ~1.5 s of CPU,
+# so the search is the base and one alternative per decision the diagnosis raised
+SEARCH = {"particle_motion": ("cell", "krauss"), "assertive": (2.0, 3.0)}
+SPEED_GAINS: tuple = ()      # the lcSpeedGain curve of the previous calibration: results JSON history
 MIN_PROBABILITIES = (0.0, 0.3, 0.45)
 
 
@@ -178,7 +179,7 @@ def main(argv=None) -> int:
         lc_prob = {**lc_best, "probability_near": round(near, 3), "probability_far": round(far, 3),
                    "probability_located_factor": round(min(factor, 1.0), 3)}
         # curves over the decision thresholds, both splits
-        sg_cands = [{**lc_prob, "speed_gain": g} for g in SPEED_GAINS]
+        sg_cands = [{**lc_prob, "speed_gain": g} for g in SPEED_GAINS if g != lc_prob["speed_gain"]]
         mp_cands = [{**lc_prob, "min_probability": m} for m in MIN_PROBABILITIES]
         curves = {}
         for split, seeds in (("fit", fit_seeds), ("heldout", held_seeds)):
@@ -186,7 +187,8 @@ def main(argv=None) -> int:
                 "paper_threshold": [{"threshold": c["threshold"], **_public(sc)}
                                     for c, sc in zip(paper_cands, scorer.many(paper_cands, seeds))],
                 "lc2013_speed_gain": [{"speed_gain": c["speed_gain"], "threshold_s": 0.2 / c["speed_gain"],
-                                       **_public(sc)} for c, sc in zip(sg_cands, scorer.many(sg_cands, seeds))],
+                                       **_public(sc)} for c, sc in zip(sg_cands, scorer.many(sg_cands, seeds))]
+                if sg_cands else [],
                 "lc2013_min_probability": [{"min_probability": c["min_probability"], **_public(sc)}
                                            for c, sc in zip(mp_cands, scorer.many(mp_cands, seeds))]}
         # the default: by the held-out split only

@@ -109,6 +109,16 @@ def _summaries(dirs: dict, incomplete: list) -> dict:
     return out
 
 
+def write_report_section(cal: dict, report: str = "results/REPORT.md") -> None:
+    """Replace (or append) only this issue's LC-prediction section of REPORT.md (the oracle
+    is reported by ``ecolc_eval.oracle_replay``)."""
+    from ecolc_eval.report import LC_SECTION_HEAD, lc_prediction_section, replace_section
+
+    path = Path(report)
+    text = path.read_text() if path.is_file() else ""
+    path.write_text(replace_section(text, LC_SECTION_HEAD, lc_prediction_section(cal, None)))
+
+
 def lc2013_node_params(fitted: dict) -> dict:
     params = {f"lane_change.{k}": v for k, v in fitted.items()}
     params["lane_change.variant"] = "lc2013"
@@ -132,6 +142,7 @@ def main(argv=None) -> int:
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=VARIANTS)
     ap.add_argument("--label", default="latest", help="key under closed_loop.runs for these results")
     ap.add_argument("--no-run", action="store_true", help="score the runs already in --runs-dir only")
+    ap.add_argument("--report", action="store_true", help="also rewrite the LC section of results/REPORT.md")
     args = ap.parse_args(argv)
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
@@ -178,6 +189,8 @@ def main(argv=None) -> int:
         "scoring": "in front of the CAV, lead 2-6 s, +-2 s, +-1 cell (ecolc_eval.lc_replay)",
         "variants": out, "incomplete_runs_excluded": incomplete, "wall_time_s": round(wall_runs, 1)}
     cal_path.write_text(json.dumps(cal, indent=1) + "\n")
+    if args.report:
+        write_report_section(cal)
     brief = {n: {"events": {k: e.get("events", {}).get(k) for k in
                             ("in_front_recall", "in_front_precision", "false_in_front_per_run", "median_lead_s")},
                  "cut_ins_per_run": e["true_cut_ins_in_front_per_run"],

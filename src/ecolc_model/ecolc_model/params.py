@@ -203,8 +203,11 @@ class LaneChangeParams:
         target-lane follower of a predicted change.
     assertive:
         LC2013's lcAssertive: the secure gaps are divided by it (SUMO default 1.0, which
-        our vehicles use; 2.0 fitted: the cell-based model sees gaps open later than SUMO
-        does, halving the secure gaps predicts the changes closer to their time).
+        our vehicles use) for the predicted steps after the first (``assertive_first_step``
+        is the first's); 3.0 fitted on seeds 101-130: the gaps the model predicts open
+        later than SUMO's do (SUMO itself accepted its true changes at >= 0.95 follower and
+        >= 1.24 leader secure gaps with lcAssertive 1, ``python -m ecolc_eval.lc_diagnose``
+        truth check on seeds 101-109).
     blocked_holdoff_s:
         "lc2013" only: a vehicle predicted to change "now" (first step) that the next
         call still finds in its old lane was blocked by something the model did not see;
@@ -261,23 +264,24 @@ class LaneChangeParams:
     reset_carried_memory_on_change: bool = False
     gap_check: Literal["paper", "safe_speed"] = "paper"
     # default variant and the lc2013 values: fitted by `python -m ecolc_eval.calibrate_lc`
-    # on seeds 101-115, chosen on the held-out 131-140 (results/lc_calibration.json); the
-    # evaluation seeds 1-20 were never used
+    # on seeds 101-130 (model, event probabilities), variant and min_probability chosen on
+    # the held-out 131-140 (results/lc_calibration.json); the evaluation seeds 1-20 were
+    # never used
     variant: Literal["paper", "lc2013"] = "lc2013"
     speed_gain: float = 1.0
     speed_gain_right: float = 0.1
     relgain_min_speed_mps: float = 10.0
     follower_reaction_time_s: float = 1.0
     cav_reaction_time_s: float = 1.0
-    assertive: float = 2.0
+    assertive: float = 3.0
     blocked_holdoff_s: float = 2.0
-    probability_near: float = 0.593
-    probability_far: float = 0.259
+    probability_near: float = 0.458
+    probability_far: float = 0.385
     probability_gating: bool = True
-    particle_motion: Literal["cell", "krauss"] = "cell"
+    particle_motion: Literal["cell", "krauss"] = "krauss"
     assertive_first_step: float = 1.0
-    probability_located_factor: float = 1.0
-    min_probability: float = 0.0
+    probability_located_factor: float = 0.521
+    min_probability: float = 0.3
     accel_mps2: float = 2.6
 
     def __post_init__(self) -> None:
