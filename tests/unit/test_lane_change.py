@@ -281,3 +281,14 @@ def test_low_probability_event_changes_predicted_speeds_less():
     ungated = _params.LaneChangeParams(variant="lc2013", probability_gating=False)
     np.testing.assert_allclose(speeds(0.2, ungated)[1], speeds(0.9, ungated)[1])
     np.testing.assert_allclose(speeds(1.0)[1], speeds(0.3, ungated)[1])
+
+
+def test_paper_variant_ignores_the_lc2013_options():
+    """particle_motion / min_probability / assertive_first_step are lc2013 options: the
+    paper's model as printed is unchanged by them."""
+    rho, v = _slow_lane_state()
+    a = lcm.predict_with_lane_changes(rho, v, P, LaneChangeParams(particle_motion="cell"), t0_s=100.0)
+    b = lcm.predict_with_lane_changes(rho, v, P, LaneChangeParams(particle_motion="krauss", min_probability=0.9,
+                                                                  assertive_first_step=5.0), t0_s=100.0)
+    assert a.events == b.events and len(a.events) > 0
+    np.testing.assert_array_equal(a.v, b.v)

@@ -667,7 +667,7 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
                              signal=signal, t_s=t_k, inflow_rho=inflow_rho, inflow_v=inflow_v,
                              outflow_rho=outflow_rho, n_substeps=n_sub)
         if k + 1 < n_lc_steps and len(veh):
-            if lc_params.particle_motion == "krauss":
+            if lc_params.particle_motion == "krauss" and lc_params.variant == "lc2013":
                 stop_m = None
                 if signal is not None and (signal.is_red(t_k) or signal.is_red(t_k + dt_s)):
                     stop_m = origin_m + (signal.stop_line_cell + 1) * cell_params.cell_length_m

@@ -222,7 +222,8 @@ class LaneChangeParams:
         always gives 1.0 (the paper treats every predicted change as certain: a
         documented heuristic).
     particle_motion:
-        How the located vehicles move over the LC horizon. "cell" (the original): with
+        "lc2013" only (the paper variant always uses "cell"). How the located vehicles
+        move over the LC horizon. "cell" (the original): with
         the predicted cell speed at their position. "krauss": each keeps its own speed
         (measured for CVs and the leaders they report, the cell speed for located ones),
         accelerates by at most ``accel_mps2`` up to v_max and never exceeds its safe
