@@ -497,6 +497,8 @@ def lc_prediction_section(calibration: Mapping | None, oracle: Mapping | None) -
         parts.append("Closed loop (eco-lc, 1300 veh/h/lane, 70 % MPR; what the predictor published in the "
                      "runs, scored as above):\n\n"
                      + md_table(["measurement", "variant", "seeds"] + list(keys), prow) + "\n")
+    if cal.get("findings"):
+        parts.append("Findings:\n\n" + "\n".join(f"- {f}" for f in cal["findings"]) + "\n")
     if erow:
         parts.append("Road-load energy of the CAV against eco-nolc on identical seeds (paired change, "
                      "95 % t interval) and the true cut-ins in front of the CAV per run:\n\n"
