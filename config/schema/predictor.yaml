@@ -162,6 +162,37 @@ ecolc_predictor:
     min: 0
     max: 60
     description: no repeated change-now within this time for a vehicle SUMO kept blocked
+  lane_change.probability_gating:
+    type: bool
+    description: 'lc2013: a predicted change enters rho_LC weighted by its probability (expected lane-change density)'
+  lane_change.particle_motion:
+    type: string
+    choices: [cell, krauss]
+    description: 'lc2013: vehicles over the LC horizon move with the cell speeds or follow their leaders (Krauss safe speed)'
+  lane_change.accel_mps2:
+    type: double
+    unit: m/s^2
+    min: 0
+    max: 10
+    description: maximum acceleration of krauss particles
+  lane_change.assertive_first_step:
+    type: double
+    unit: '1'
+    min: 0.01
+    max: 100
+    description: 'lc2013 lcAssertive at the first (measured) step; SUMO: 1'
+  lane_change.probability_located_factor:
+    type: double
+    unit: '1'
+    min: 0
+    max: 10
+    description: probability of a located (non-CV) vehicle's change relative to a CV's (lc2013)
+  lane_change.min_probability:
+    type: double
+    unit: '1'
+    min: 0
+    max: 1
+    description: decision threshold; changes less probable are not predicted (lc2013)
   lane_change.probability_near:
     type: double
     unit: '1'
