@@ -1,7 +1,8 @@
 """The ceiling of lane-change prediction: an oracle by record and replay (issue 9 §5).
 
-    python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 3] [--workers 2]
+    python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
                                        [--runs-dir runs/oracle] [--out results/oracle.json]
+                                       [--report results/REPORT.md]
 
 ``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
 (``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
@@ -176,14 +177,24 @@ def _events(run_dir: Path) -> list:
     return json.loads((run_dir / EVENTS_FILE).read_text())
 
 
+def write_report_section(doc: Mapping, report: Path) -> None:
+    """Replace (or append) only the oracle's section of REPORT.md."""
+    from ecolc_eval.oracle_report import ORACLE_SECTION_HEAD, oracle_section
+    from ecolc_eval.report import replace_section
+
+    text = report.read_text() if report.is_file() else ""
+    report.write_text(replace_section(text, ORACLE_SECTION_HEAD, oracle_section(doc)))
+
+
 @entry_point
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ecolc_eval.oracle_replay", description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="*", default=list(EVALUATION_SEEDS))
-    ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--passes", type=int, default=4)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--runs-dir", default="runs/oracle")
     ap.add_argument("--out", default="results/oracle.json")
+    ap.add_argument("--report", default="results/REPORT.md", help="whose oracle section is replaced")
     args = ap.parse_args(argv)
     if args.passes < 1:
         ap.error("--passes must be >= 1")
@@ -239,6 +250,7 @@ def main(argv=None) -> int:
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
+    write_report_section(doc, Path(args.report))
     for p in passes:
         print(f"pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, lane changes recall "
               f"{p['lane_change_recall_mean']}, precision {p['lane_change_precision_mean']}; cut-ins foreseen "

@@ -15,7 +15,9 @@ Controllers (docs/method.md, Evaluation protocol):
   (standard PW baseline / modified PW with lane-change prediction); these need the
   node packages ``ecolc_estimator``, ``ecolc_predictor`` and ``ecolc_controller``.
 * ``eco-oracle`` — evaluation only: eco-lc whose predictor gets the true lane changes of
-  the next 6 s (the bridge's roll-ahead) instead of predicting them.
+  the next 6 s instead of predicting them, from a previous lockstep run's
+  ``lane_changes.json`` (node parameter ``SumoBridge.oracle_events_file``; made and
+  iterated by ``python -m ecolc_eval.oracle_replay``).
 """
 from __future__ import annotations
 

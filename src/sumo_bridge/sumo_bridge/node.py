@@ -93,10 +93,9 @@ class SumoBridge(Node):
         self.declare_parameter("controller_node", "ecolc_controller")
         self.declare_parameter("auth_key_file", "")
         # evaluation only (eco-oracle): publish the true lane changes of the next
-        # oracle_horizon_s seconds on /eval/future_lane_changes (0 = off)
+        # oracle_horizon_s seconds on /eval/future_lane_changes (0 = off), read from a
+        # previous lockstep run's lane_changes.json (ecolc_eval.oracle_replay)
         self.declare_parameter("oracle_horizon_s", 0.0)
-        # ... answered from a previous lockstep run's lane_changes.json instead of a SUMO
-        # roll-ahead ("" = roll ahead); see ecolc_eval.oracle_replay
         self.declare_parameter("oracle_events_file", "")
 
         self.cav_mode = self._choice("cav_mode", CAV_MODES)
@@ -289,10 +288,13 @@ class SumoBridge(Node):
     def _start_session(self) -> None:
         try:
             events = None
-            if self.oracle_horizon_s > 0.0 and self.oracle_events_file:
+            if self.oracle_horizon_s > 0.0:
+                if not self.oracle_events_file:
+                    raise ValueError("oracle_horizon_s > 0 needs oracle_events_file (a previous run's "
+                                     "lane_changes.json; python -m ecolc_eval.oracle_replay makes them)")
                 events = json.loads(Path(self.oracle_events_file).read_text())
             self._session = SumoSession(self.scenario, self.run_dir, cav_mode=self.cav_mode,
-                                        oracle=self.oracle_horizon_s > 0.0, oracle_events=events)
+                                        oracle_events=events)
             self._session.start()
         except (SimulationError, ScenarioError, OSError, ValueError) as exc:   # ValueError: a bad events file
             self._fail(f"could not start SUMO: {exc}")
@@ -367,7 +369,7 @@ class SumoBridge(Node):
         try:
             events = session.future_lane_changes(self.oracle_horizon_s)
         except SimulationError as exc:
-            self._fail(f"oracle roll-ahead failed: {exc}")
+            self._fail(f"oracle failed: {exc}")
             return
         msg = TrafficPrediction()
         msg.header.stamp = stamp

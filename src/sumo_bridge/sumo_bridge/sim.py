@@ -130,7 +130,7 @@ class SumoSession:
                  sumo_binary: Optional[str] = None, *, backend: str = "auto",
                  override_tolerance_mps: float = DEFAULT_OVERRIDE_TOLERANCE_MPS,
                  speed_mode: int = DEFAULT_SPEED_MODE,
-                 extra_sumo_args: Sequence[str] = (), oracle: bool = False,
+                 extra_sumo_args: Sequence[str] = (),
                  record_lc_state: bool = False,
                  oracle_events: Optional[Sequence[Dict[str, Any]]] = None) -> None:
         if cav_mode not in CAV_MODES:
@@ -148,14 +148,13 @@ class SumoSession:
         self.override_tolerance_mps = float(override_tolerance_mps)
         self.speed_mode = int(speed_mode)
         self.extra_sumo_args = tuple(extra_sumo_args)
-        # evaluation only: future_lane_changes() rolls SUMO ahead and restores it; SUMO
-        # saves its random number generators with the state so the restore is exact
-        self.oracle = bool(oracle)
-        # evaluation only, the exact alternative: future_lane_changes() answers from these
-        # lane changes (a previous lockstep run's ``lane_changes``) instead of rolling ahead
+        # evaluation only (eco-oracle): future_lane_changes() answers from these lane
+        # changes (a previous lockstep run's ``lane_changes``)
         self._replay: Optional[List[Dict[str, Any]]] = None
         if oracle_events is not None:
             for e in oracle_events:
+                if not isinstance(e, dict):
+                    raise ValueError(f"oracle_events: an event is not a mapping: {e!r}")
                 missing = {"time_s", "vehicle_id", "from_lane", "to_lane", "speed_mps", "position_m"} - set(e)
                 if missing:
                     raise ValueError(f"oracle_events: an event lacks {', '.join(sorted(missing))}: {e}")
@@ -165,7 +164,6 @@ class SumoSession:
         self.record_lc_state = bool(record_lc_state)
         self.lc_states: List[Any] = []
         self.lc_state_wall_s = 0.0
-        self.oracle_wall_s = 0.0
         self.backend: Optional[str] = None
         self.files: Optional[RunFiles] = None
         self._sumo = None
@@ -231,8 +229,6 @@ class SumoSession:
                "--log", str(self.files.run_dir / "sumo.log")]
         if self.cav_mode == "glosa":
             cmd += ["--device.glosa.explicit", self._cav_id]
-        if self.oracle and self._replay is None:
-            cmd += ["--save-state.rng", "true", "--save-state.precision", "17"]
         return cmd + list(self.extra_sumo_args)
 
     def _load_sumo(self) -> None:
@@ -426,70 +422,18 @@ class SumoSession:
         self.lc_state_wall_s += time.perf_counter() - w0
 
     def future_lane_changes(self, horizon_s: float) -> List[Dict[str, Any]]:
-        """Evaluation only (the ``eco-oracle`` controller): the lane changes of the next
-        ``horizon_s`` seconds, found by saving SUMO's state (with its random number
-        generators), stepping ahead with the CAV holding its last acceleration command,
-        and loading the state back. Nothing of the roll-ahead reaches the session's own
-        bookkeeping (metrics, cut-ins, V2V). Each change: ``time_s`` (middle of the step
-        in which the lane index changed), ``position_m`` and ``speed_mps`` after it,
-        ``from_lane``, ``to_lane``, ``vehicle_id``. Exact for every vehicle as long as the
-        CAV's commands over the horizon equal the held one (they are re-planned each
-        second, so a change that depends on the CAV's next commands can differ).
-
-        With ``oracle_events`` (replay) the answer is those recorded changes in
-        (now, now + horizon_s] instead: exact for a run whose traffic equals the recorded
-        one (``ecolc_eval.oracle_replay`` iterates runs until it does and reports how far)."""
-        if self._replay is not None:
-            t0 = self.time_s
-            return [dict(e) for e in self._replay if t0 < e["time_s"] <= t0 + horizon_s + 1e-9]
-        if not self.oracle:
-            raise SimulationError("future_lane_changes needs a session started with oracle=True")
-        s = self._sumo
-        v = s.vehicle
-        wall0 = time.perf_counter()
-        step_s = self.scenario.simulation.step_s
-        state = self.run_dir / "sumo" / "oracle_state.xml"
+        """Evaluation only (the ``eco-oracle`` controller): the lane changes of the session's
+        ``oracle_events`` in (now, now + ``horizon_s``], each a :attr:`lane_changes` record
+        (``time_s`` the middle of the step in which the lane index changed, ``vehicle_id``,
+        ``from_lane``, ``to_lane``, ``position_m`` and ``speed_mps`` after it). Exact for a
+        run whose traffic is the recorded run's; ``ecolc_eval.oracle_replay`` iterates runs
+        towards that and scores how far each got. (Rolling SUMO ahead from
+        ``simulation.saveState`` and restoring it is not exact: ``loadState`` does not give
+        back the per-lane random draws nor the junction's approach state.)"""
+        if self._replay is None:
+            raise SimulationError("future_lane_changes needs a session started with oracle_events")
         t0 = self.time_s
-        n_steps = int(round(horizon_s / step_s))
-        n_steps = max(0, min(n_steps, int(round((self.scenario.simulation.end_s - t0) / step_s)) - 1))
-        out: List[Dict[str, Any]] = []
-        if n_steps == 0:
-            return out
-        try:
-            s.simulation.saveState(str(state))
-            lanes = {vid: v.getLaneIndex(vid) for vid in v.getIDList()}
-            for _ in range(n_steps):
-                if (self.cav_mode == "external" and self._accel_cmd is not None
-                        and self.cav_state == CAV_DRIVING and self._cav_id in lanes):
-                    speed = v.getSpeed(self._cav_id)
-                    v.setSpeed(self._cav_id, max(0.0, speed + self._accel_cmd * step_s))
-                s.simulationStep()
-                t = s.simulation.getTime()
-                now = {}
-                for vid in v.getIDList():
-                    lane = now[vid] = v.getLaneIndex(vid)
-                    before = lanes.get(vid)
-                    road = v.getRoadID(vid)
-                    if before is not None and before != lane and not road.startswith(":"):
-                        out.append({"time_s": t - 0.5 * step_s, "vehicle_id": vid, "from_lane": before,
-                                    "to_lane": lane, "speed_mps": v.getSpeed(vid),
-                                    "position_m": self._corridor.position_m(road, v.getLanePosition(vid))})
-                # a vehicle on a junction's internal lane keeps its last lane on the edges
-                lanes = {vid: (lane if not v.getRoadID(vid).startswith(":") else lanes.get(vid, lane))
-                         for vid, lane in now.items()}
-            s.simulation.loadState(str(state))
-            if self.cav_state == CAV_DRIVING and self._cav_id in v.getIDList():
-                if not self.scenario.controlled_cav.allow_lane_change:
-                    v.setLaneChangeMode(self._cav_id, 0)
-                if self.cav_mode == "external":
-                    v.setSpeedMode(self._cav_id, self.speed_mode)
-        except self._errors as exc:
-            self.close()
-            raise SimulationError(f"SUMO error in the oracle roll-ahead at t = {t0:.2f} s: {exc}") from exc
-        if abs(s.simulation.getTime() - t0) > 1e-6:
-            raise SimulationError(f"oracle roll-ahead: loadState restored t = {s.simulation.getTime()}, not {t0}")
-        self.oracle_wall_s += time.perf_counter() - wall0
-        return out
+        return [dict(e) for e in self._replay if t0 < e["time_s"] <= t0 + horizon_s + 1e-9]
 
     def _leader(self, vid: str) -> Tuple[str, float, float]:
         """(leader id or "", bumper-to-bumper gap, leader speed) within sensing range."""
@@ -601,5 +545,4 @@ class SumoSession:
             "lane_changes_in_front": len(self.cut_ins),
             "lane_changes_total": len(self.lane_changes),
             "cut_ins": list(self.cut_ins),
-            **({"oracle_wall_s": self.oracle_wall_s} if self.oracle else {}),
         }

@@ -1,0 +1,94 @@
+"""REPORT.md's section on the oracle ceiling (issue 9 §5), from ``results/oracle.json``
+(:mod:`ecolc_eval.oracle_replay`)."""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from ecolc_eval.report import _num, md_table
+
+ORACLE_SECTION_HEAD = "### The ceiling: eco-oracle, told the true lane changes of the next 6 s (issue 9)"
+#: the paper's eco-lc vs eco-nolc at 1300 veh/h/lane, 70 % MPR, threshold 2.5
+PAPER_LC_GAIN_PCT = -9.2
+METRIC_NAMES = {"energy_road_load_J": "road-load energy", "travel_time_s": "travel time",
+                "energy_mmpevem_J": "SUMO MMPEVEM energy"}
+
+
+def _ci(c: Mapping) -> str:
+    ci = c.get("ci95")
+    return f"[{ci[0]:+.2f}, {ci[1]:+.2f}] %" if ci else "-"
+
+
+def _share(value: Any) -> str:
+    return _num(value, ".2f")
+
+
+def foresight_table(passes) -> str:
+    rows = [[str(p["pass"]), p["told_by"], f"{p['identical_seeds']}/{p['n_seeds']}",
+             f"{p['in_front_exact_seeds']}/{p['n_seeds']}", _share(p["lane_change_recall_mean"]),
+             _share(p["lane_change_precision_mean"]), f"{p['cut_ins_foreseen']}/{p['cut_ins_lived']}",
+             f"{p['cut_ins_told_that_happened']}/{p['cut_ins_told']}"] for p in passes]
+    return md_table(["pass", "told by", "identical seeds", "in-front exact seeds", "LC recall (mean)",
+                     "LC precision (mean)", "cut-ins lived that were told", "told cut-ins that happened"], rows)
+
+
+def comparison_table(readings: Mapping) -> str:
+    rows = []
+    for reading, r in readings.items():
+        for key, name in METRIC_NAMES.items():
+            c = r.get(key) or {}
+            for comp in ("eco-oracle_vs_eco-nolc", "eco-lc_vs_eco-nolc", "eco-oracle_vs_eco-lc"):
+                s = c.get(comp) or {}
+                rows.append([reading, name, comp.replace("_vs_", " vs "), _num(s.get("mean"), "+.2f", " %"),
+                             _num(s.get("std"), ".2f"), _ci(s), str(s.get("n", "-"))])
+            if key.startswith("energy"):
+                rows.append([reading, name, "capture ratio (eco-lc gain / oracle gain)",
+                             _num(c.get("capture_ratio"), ".2f"), "", "", ""])
+    return md_table(["oracle reading", "metric", "comparison", "mean", "std", "95 % CI", "n"], rows)
+
+
+def verdict(readings: Mapping) -> str:
+    """One plain sentence per reading on whether perfect foresight could reach the paper."""
+    out = []
+    for reading, r in readings.items():
+        o = (r.get("energy_road_load_J") or {}).get("eco-oracle_vs_eco-nolc") or {}
+        if not o.get("ci95"):
+            out.append(f"{reading}: too few seeds for a CI.")
+            continue
+        lo, hi = o["ci95"]
+        what = (f"eco-oracle vs eco-nolc {o['mean']:+.2f} % road-load energy (95 % CI [{lo:+.2f}, {hi:+.2f}] %, "
+                f"n = {o['n']})")
+        if hi < 0.0 and lo <= PAPER_LC_GAIN_PCT:
+            out.append(f"{reading}: {what}: perfect foresight can reach the paper's {PAPER_LC_GAIN_PCT} %.")
+        elif hi < 0.0:
+            out.append(f"{reading}: {what}: perfect foresight saves energy, but less than the paper's "
+                       f"{PAPER_LC_GAIN_PCT} % (the CI excludes it).")
+        else:
+            out.append(f"{reading}: {what}: the oracle itself does not gain significantly, so no lane-change "
+                       f"predictor can reach the paper's {PAPER_LC_GAIN_PCT} % with this controller in this "
+                       "scenario.")
+    return "\n".join(f"- {v}" for v in out)
+
+
+def oracle_section(doc: Mapping | None) -> str:
+    head = ORACLE_SECTION_HEAD + "\n\n"
+    if not doc:
+        return head + "Missing: `results/oracle.json` (`python -m ecolc_eval.oracle_replay`, about 20 min).\n"
+    if "readings" not in doc:
+        return head + ("`results/oracle.json` has an older layout (the saveState roll-ahead, not a valid "
+                       "ceiling); run `python -m ecolc_eval.oracle_replay` again.\n")
+    cut = doc.get("cut_ins_in_front_per_run") or {}
+    parts = [head + (
+        f"`{doc['command']}` ({_num(doc.get('wall_time_s'), '.0f')} s wall), seeds {doc['seeds'][0]}-"
+        f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, the shipped defaults. "
+        f"{doc['method']}. A pass's traffic can differ from the run it was told about (the CAV's "
+        "behaviour changes other drivers' decisions, and SUMO's per-lane random draws with them), so each "
+        "pass is scored on how exact its foresight was:\n"),
+        foresight_table(doc["passes"]) + "\n",
+        ("Two readings: *last_pass* takes every seed's last pass; *consistent* takes per seed the first pass "
+         "whose in-front foresight was exact (every cut-in in front of the CAV it lived had been told, every "
+         "told one happened), leaving out seeds without one; the choice never looks at energy. "
+         "Changes per identical seed pair:\n"),
+        comparison_table(doc["readings"]) + "\n",
+        "Cut-ins in front of the CAV per run: " + ", ".join(f"{k} {_num(v, '.2f')}" for k, v in cut.items()) + ".\n",
+        verdict(doc["readings"]) + "\n"]
+    return "\n".join(parts)
