@@ -575,6 +575,14 @@ def _lc_docs(results_dir: str = "results") -> tuple:
     return tuple(out)
 
 
+def _lc_sections() -> list:
+    """The lane-change prediction's section and the oracle's (ecolc_eval.oracle_report)."""
+    from ecolc_eval.oracle_report import oracle_section
+
+    calibration, oracle = _lc_docs()
+    return [lc_prediction_section(calibration, None), oracle_section(oracle)]
+
+
 def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping | None = None,
                  accuracy_path: str = "results/accuracy.json",
                  discussion: str = "") -> str:
@@ -589,7 +597,7 @@ def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping |
               "GLOSA (SUMO's device on the CAV) and Krauss appear as peers in (i), (iii) and (iv) "
               "above (comparisons marked *peer*).\n",
               lc_precision_section(docs.get("mpr_sweep")), accuracy_section(accuracy, accuracy_path),
-              lc_prediction_section(*_lc_docs())]
+              *_lc_sections()]
     figures = info.get("figures") or []
     if figures:
         parts += ["## Figures\n"] + [f"![{f}]({f})" for f in figures] + [""]
