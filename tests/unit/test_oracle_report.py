@@ -25,9 +25,10 @@ def test_section_renders_passes_and_readings():
          "lane_change_recall_mean": 0.8, "lane_change_precision_mean": 0.85, "cut_ins_foreseen": 30,
          "cut_ins_lived": 40, "cut_ins_told_that_happened": 31, "cut_ins_told": 42}
     doc = {"command": "python -m ecolc_eval.oracle_replay", "wall_time_s": 900.0, "seeds": list(range(1, 21)),
-           "volume_vphpl": 1300.0, "mpr": 0.7, "method": "record and replay", "passes": [p],
-           "readings": {"last_pass": _reading(_change(-4, -6, -2), _change(1, -1, 3))},
-           "cut_ins_in_front_per_run": {"eco-lc": 2.0}}
+           "volume_vphpl": 1300.0, "mpr": 0.7, "method": "record and replay",
+           "series": {"eco-lc": {"passes": [p],
+                                 "readings": {"last_pass": _reading(_change(-4, -6, -2), _change(1, -1, 3))}}},
+           "cut_ins_in_front_per_run": {"eco-lc": {"mean": 2.0}}}
     text = oracle_section(doc)
     assert text.startswith(ORACLE_SECTION_HEAD)
     assert "| 1 | eco-lc | 3/20 | 12/20 | 0.80 | 0.85 | 30/40 | 31/42 |" in text
@@ -37,3 +38,16 @@ def test_section_renders_passes_and_readings():
 def test_missing_or_old_oracle_json_is_named():
     assert "Missing" in oracle_section(None)
     assert "older layout" in oracle_section({"comparisons": {}})
+
+
+def test_each_series_is_its_own_block():
+    p = {"pass": 1, "told_by": "eco-nolc", "identical_seeds": 0, "in_front_exact_seeds": 0, "n_seeds": 2,
+         "lane_change_recall_mean": None, "lane_change_precision_mean": None, "cut_ins_foreseen": 0,
+         "cut_ins_lived": 0, "cut_ins_told_that_happened": 0, "cut_ins_told": 0}
+    r = {"last_pass": _reading(_change(-1, -3, 1), _change(1, -1, 3))}
+    doc = {"command": "c", "wall_time_s": None, "seeds": [1, 2], "volume_vphpl": 1300.0, "mpr": 0.7,
+           "method": "m", "series": {"eco-nolc": {"passes": [p], "readings": r},
+                                     "eco-lc": {"passes": [p], "readings": r}}}
+    text = oracle_section(doc)
+    assert "Told first by eco-nolc" in text and "Told first by eco-lc" in text
+    assert "| 1 | eco-nolc | 0/2 | 0/2 | - | - | 0/0 | 0/0 |" in text

@@ -1,8 +1,8 @@
 """The ceiling of lane-change prediction: an oracle by record and replay (issue 9 §5).
 
     python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
-                                       [--runs-dir runs/oracle] [--out results/oracle.json]
-                                       [--report results/REPORT.md]
+                                       [--starts eco-nolc eco-lc] [--runs-dir runs/oracle]
+                                       [--out results/oracle.json] [--report results/REPORT.md]
 
 ``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
 (``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
@@ -13,23 +13,26 @@ jammed at the signal), so the true future comes from a run that already happened
 1. ``eco-nolc`` and ``eco-lc`` run on each seed (lockstep, the shipped defaults); every
    run writes ``lane_changes.json`` (each lane change on the corridor: time, vehicle,
    lanes, position, speed; ``sumo_bridge.sim.SumoSession.lane_changes``).
-2. Pass 1 runs ``eco-oracle`` answering its oracle from eco-lc's ``lane_changes.json``
-   (``SumoBridge.oracle_events_file``); pass k from pass k-1's. The CAV's behaviour changes
-   other drivers' decisions, so a pass's traffic can differ from the one it was told; the
-   passes iterate towards a run whose foresight is its own.
+2. A series' pass 1 runs ``eco-oracle`` answering its oracle from a baseline's
+   ``lane_changes.json`` (``SumoBridge.oracle_events_file``); pass k from pass k-1's.
+   The CAV's behaviour changes other drivers' decisions (a gap it opens invites a cut-in),
+   so a pass's traffic can differ from the one it was told, and the future an oracle
+   lives depends on what it was told: there can be more than one self-consistent one.
+   Hence two series, told first by eco-nolc's run (the lane changes that happen without
+   any anticipation) and by eco-lc's.
 3. Per pass, how exact the foresight was (:func:`foresight`): of the pass's own lane
    changes, the share it had been told (recall), of those it had been told, the share that
    happened (precision), the same for the cut-ins in front of the CAV, and the seeds whose
    told and lived lane changes are identical (a fixed point: the oracle is exact there).
 
-Two readings of the oracle, both in ``results/oracle.json``: ``last_pass`` (every seed's
-last pass) and ``consistent`` (per seed the first pass whose foresight of the cut-ins in
-front of the CAV was exact: every cut-in it lived had been told and every told cut-in
-happened (:func:`in_front_exact`); seeds without one are left out and counted). The
-choice looks at foresight only, never at energy. Per reading and identical seed pair: the
-change of eco-oracle and of eco-lc against eco-nolc (road-load energy, travel time, SUMO's
-MMPEVEM energy): values, mean, std, 95 % CI, n, and ``capture_ratio`` = eco-lc's energy
-gain / eco-oracle's energy gain. Evaluation seeds only; nothing is fitted here.
+Two readings per series: ``last_pass`` (every seed's last pass) and ``consistent`` (per
+seed the first pass whose foresight of the cut-ins in front of the CAV was exact: every
+cut-in it lived had been told and every told cut-in happened (:func:`in_front_exact`);
+seeds without one are left out and counted). The choice looks at foresight only, never at
+energy. Per reading and identical seed pair, ``results/oracle.json`` holds the change of
+eco-oracle and of eco-lc against eco-nolc (road-load energy, travel time, SUMO's MMPEVEM
+energy): values, mean, std, 95 % CI, n, and ``capture_ratio`` = eco-lc's energy gain /
+eco-oracle's energy gain. Evaluation seeds only; nothing is fitted here.
 """
 from __future__ import annotations
 
@@ -54,6 +57,9 @@ MATCH_TOL_S = 0.5
 CUT_IN_TOL_S = 1.0
 COMPARED = ("energy_road_load_J", "travel_time_s", "energy_mmpevem_J")
 EVENTS_FILE = "lane_changes.json"
+#: the runs that can tell a series' first pass: the baseline's lane changes happen without any
+#: anticipation, eco-lc's with the predictor's (its opened gaps invite some of them)
+STARTS = ("eco-nolc", "eco-lc")
 
 
 def _same(a: Mapping, b: Mapping, tol_s: float) -> bool:
@@ -186,11 +192,61 @@ def write_report_section(doc: Mapping, report: Path) -> None:
     report.write_text(replace_section(text, ORACLE_SECTION_HEAD, oracle_section(doc)))
 
 
+def series_dir(start: str, k: int) -> str:
+    """Run folder (under the runs root) of pass ``k`` of the series told first by ``start``."""
+    return f"oracle_from_{start}_p{k}"
+
+
+def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, workers: int) -> list:
+    """The passes of one series (pass 1 told by ``start``'s runs), each scored by :func:`foresight`."""
+    from ecolc_eval.lc_runs import RecordedRunSpec, run_all
+
+    told_from = {s: root / start / f"s{s}" for s in seeds}
+    passes = []
+    for k in range(1, n_passes + 1):
+        ready = [s for s in seeds if (told_from[s] / EVENTS_FILE).is_file()]
+        specs = [RecordedRunSpec(f"{series_dir(start, k)}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
+                                 {"SumoBridge": {"oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())}},
+                                 False) for s in ready]
+        print(f"told first by {start}, pass {k}: {len(specs)} eco-oracle runs", flush=True)
+        run_all(specs, root, workers=workers)
+        per_seed = {}
+        for s in ready:
+            d = root / series_dir(start, k) / f"s{s}"
+            lived_summary = _run_summary(d)
+            if lived_summary is None or not (d / EVENTS_FILE).is_file():
+                continue
+            told_summary = _run_summary(told_from[s]) or {}
+            per_seed[s] = foresight(_events(told_from[s]), _events(d), told_summary.get("cut_ins", []),
+                                    lived_summary.get("cut_ins", []))
+            told_from[s] = d
+        passes.append({"pass": k, "told_by": start if k == 1 else f"pass {k - 1}",
+                       **pass_totals(per_seed.values()), "per_seed": per_seed})
+    return passes
+
+
+def series_readings(root: Path, start: str, seeds: Sequence[int], passes: Sequence[Mapping],
+                    summaries: Mapping[str, Mapping[int, Mapping]]) -> dict:
+    """The series' two readings of the oracle (last pass; first in-front-exact pass)."""
+    n = len(passes)
+    last = {s: v for s in seeds if (v := _run_summary(root / series_dir(start, n) / f"s{s}")) is not None}
+    chosen = first_exact_pass(passes)
+    consistent = {s: v for s, k in chosen.items()
+                  if (v := _run_summary(root / series_dir(start, k) / f"s{s}")) is not None}
+    readings = {"last_pass": compare(last, summaries), "consistent": compare(consistent, summaries)}
+    readings["consistent"]["pass_per_seed"] = chosen
+    for name, runs in (("last_pass", last), ("consistent", consistent)):
+        readings[name]["cut_ins_in_front_per_run"] = mean_std([len(v.get("cut_ins", [])) for v in runs.values()])
+    return readings
+
+
 @entry_point
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ecolc_eval.oracle_replay", description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="*", default=list(EVALUATION_SEEDS))
     ap.add_argument("--passes", type=int, default=4)
+    ap.add_argument("--starts", nargs="*", default=list(STARTS), choices=STARTS,
+                    help="whose runs tell pass 1 of a series (each its own series)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--runs-dir", default="runs/oracle")
     ap.add_argument("--out", default="results/oracle.json")
@@ -206,61 +262,37 @@ def main(argv=None) -> int:
             for s in args.seeds for c in ("eco-nolc", "eco-lc")]
     print(f"{len(base)} baseline runs into {root}", flush=True)
     run_all(base, root, workers=args.workers)
-    told_from = {s: root / "eco-lc" / f"s{s}" for s in args.seeds}
-    passes = []
-    for k in range(1, args.passes + 1):
-        seeds = [s for s in args.seeds if (told_from[s] / EVENTS_FILE).is_file()]
-        specs = [RecordedRunSpec(f"oracle_p{k}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
-                                 {"SumoBridge": {"oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())}},
-                                 False) for s in seeds]
-        print(f"pass {k}: {len(specs)} eco-oracle runs", flush=True)
-        run_all(specs, root, workers=args.workers)
-        per_seed = {}
-        for s in seeds:
-            d = root / f"oracle_p{k}" / f"s{s}"
-            lived_summary = _run_summary(d)
-            told_summary = _run_summary(told_from[s]) or {}
-            if lived_summary is None or not (d / EVENTS_FILE).is_file():
-                continue
-            per_seed[s] = foresight(_events(told_from[s]), _events(d), told_summary.get("cut_ins", []),
-                                    lived_summary.get("cut_ins", []))
-            told_from[s] = d
-        passes.append({"pass": k, "told_by": "eco-lc" if k == 1 else f"oracle_p{k - 1}",
-                       **pass_totals(per_seed.values()), "per_seed": per_seed})
     summaries = {name: {s: v for s in args.seeds if (v := _run_summary(root / name / f"s{s}")) is not None}
                  for name in ("eco-nolc", "eco-lc")}
-    last = {s: v for s in args.seeds if (v := _run_summary(root / f"oracle_p{args.passes}" / f"s{s}")) is not None}
-    chosen = first_exact_pass(passes)
-    consistent = {s: v for s, k in chosen.items() if (v := _run_summary(root / f"oracle_p{k}" / f"s{s}")) is not None}
-    readings = {"last_pass": compare(last, summaries), "consistent": compare(consistent, summaries)}
-    readings["consistent"]["pass_per_seed"] = chosen
-    cut_ins = {name: mean_std([len(v.get("cut_ins", [])) for v in runs.values()])["mean"]
-               for name, runs in (("eco-nolc", summaries["eco-nolc"]), ("eco-lc", summaries["eco-lc"]),
-                                  ("eco-oracle(last_pass)", last), ("eco-oracle(consistent)", consistent))}
+    series = {}
+    for start in args.starts:
+        passes = run_series(root, start, args.seeds, args.passes, args.workers)
+        series[start] = {"passes": passes, "readings": series_readings(root, start, args.seeds, passes, summaries)}
     doc = {
         "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
         "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
-                  "the previous lockstep run of the same seed (pass 1: eco-lc's run); the last pass is the oracle",
+                  "the previous lockstep run of the same seed; a series starts from eco-nolc's or eco-lc's run "
+                  "and iterates passes",
         "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
-        "lc_horizon_s": 6.0, "passes": passes, "oracle_pass": args.passes,
-        "completed": {"eco-nolc": len(summaries["eco-nolc"]), "eco-lc": len(summaries["eco-lc"]),
-                      "eco-oracle(last_pass)": len(last), "eco-oracle(consistent)": len(consistent)},
-        "readings": readings, "cut_ins_in_front_per_run": cut_ins,
-        "wall_time_s": round(time.monotonic() - wall0, 1),
+        "lc_horizon_s": 6.0, "n_passes": args.passes,
+        "baselines_completed": {k: len(v) for k, v in summaries.items()},
+        "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])
+                                     for k, v in summaries.items()},
+        "series": series, "wall_time_s": round(time.monotonic() - wall0, 1),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
     write_report_section(doc, Path(args.report))
-    for p in passes:
-        print(f"pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, lane changes recall "
-              f"{p['lane_change_recall_mean']}, precision {p['lane_change_precision_mean']}; cut-ins foreseen "
-              f"{p['cut_ins_foreseen']}/{p['cut_ins_lived']}")
-    for name, reading in readings.items():
-        for key in COMPARED:
-            c = reading[key]
-            o, lc = c["eco-oracle_vs_eco-nolc"], c["eco-lc_vs_eco-nolc"]
-            print(f"{name} {key}: eco-oracle vs eco-nolc {o['mean']} % CI {o['ci95']} n {o['n']}; eco-lc vs "
-                  f"eco-nolc {lc['mean']} % CI {lc['ci95']} n {lc['n']}; capture {c['capture_ratio']}")
+    for start, ser in series.items():
+        for p in ser["passes"]:
+            print(f"from {start} pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, in-front "
+                  f"exact {p['in_front_exact_seeds']}; cut-ins foreseen {p['cut_ins_foreseen']}/{p['cut_ins_lived']}")
+        for name, reading in ser["readings"].items():
+            for key in COMPARED:
+                c = reading[key]
+                o, lc = c["eco-oracle_vs_eco-nolc"], c["eco-lc_vs_eco-nolc"]
+                print(f"from {start} {name} {key}: eco-oracle vs eco-nolc {o['mean']} % CI {o['ci95']} n {o['n']}; "
+                      f"eco-lc vs eco-nolc {lc['mean']} % CI {lc['ci95']} n {lc['n']}; capture {c['capture_ratio']}")
     print(f"wrote {args.out} ({doc['wall_time_s']} s)")
     return 0
 

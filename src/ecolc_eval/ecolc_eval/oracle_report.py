@@ -72,8 +72,8 @@ def verdict(readings: Mapping) -> str:
 def oracle_section(doc: Mapping | None) -> str:
     head = ORACLE_SECTION_HEAD + "\n\n"
     if not doc:
-        return head + "Missing: `results/oracle.json` (`python -m ecolc_eval.oracle_replay`, about 20 min).\n"
-    if "readings" not in doc:
+        return head + "Missing: `results/oracle.json` (`python -m ecolc_eval.oracle_replay`, about 40 min).\n"
+    if "series" not in doc:
         return head + ("`results/oracle.json` has an older layout (the saveState roll-ahead, not a valid "
                        "ceiling); run `python -m ecolc_eval.oracle_replay` again.\n")
     cut = doc.get("cut_ins_in_front_per_run") or {}
@@ -82,13 +82,16 @@ def oracle_section(doc: Mapping | None) -> str:
         f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, the shipped defaults. "
         f"{doc['method']}. A pass's traffic can differ from the run it was told about (the CAV's "
         "behaviour changes other drivers' decisions, and SUMO's per-lane random draws with them), so each "
-        "pass is scored on how exact its foresight was:\n"),
-        foresight_table(doc["passes"]) + "\n",
-        ("Two readings: *last_pass* takes every seed's last pass; *consistent* takes per seed the first pass "
-         "whose in-front foresight was exact (every cut-in in front of the CAV it lived had been told, every "
-         "told one happened), leaving out seeds without one; the choice never looks at energy. "
-         "Changes per identical seed pair:\n"),
-        comparison_table(doc["readings"]) + "\n",
-        "Cut-ins in front of the CAV per run: " + ", ".join(f"{k} {_num(v, '.2f')}" for k, v in cut.items()) + ".\n",
-        verdict(doc["readings"]) + "\n"]
+        "pass is scored on how exact its foresight was. Cut-ins in front of the CAV per run without an "
+        "oracle: " + ", ".join(f"{k} {_num((v or {}).get('mean'), '.2f')}" for k, v in cut.items()) + ".\n")]
+    for start, ser in doc["series"].items():
+        readings = ser["readings"]
+        parts += [f"**Told first by {start}'s runs.** Foresight per pass:\n", foresight_table(ser["passes"]) + "\n",
+                  ("Readings: *last_pass* takes every seed's last pass; *consistent* takes per seed the first "
+                   "pass whose in-front foresight was exact (every cut-in in front of the CAV it lived had been "
+                   "told, every told one happened), leaving out seeds without one; the choice never looks at "
+                   "energy. Cut-ins in front per oracle run: "
+                   + ", ".join(f"{k} {_num((r.get('cut_ins_in_front_per_run') or {}).get('mean'), '.2f')}"
+                               for k, r in readings.items()) + ". Changes per identical seed pair:\n"),
+                  comparison_table(readings) + "\n", verdict(readings) + "\n"]
     return "\n".join(parts)
