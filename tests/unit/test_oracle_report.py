@@ -29,15 +29,15 @@ def test_section_renders_passes_and_readings():
            "series": {"eco-lc": {"passes": [p],
                                  "readings": {"last_pass": _reading(_change(-4, -6, -2), _change(1, -1, 3))}}},
            "cut_ins_in_front_per_run": {"eco-lc": {"mean": 2.0}}}
-    text = oracle_section(doc)
+    text = oracle_section([doc])
     assert text.startswith(ORACLE_SECTION_HEAD)
     assert "| 1 | eco-lc | 3/20 | 12/20 | 0.80 | 0.85 | 30/40 | 31/42 |" in text
     assert "eco-oracle vs eco-nolc | -4.00 %" in text and "[-6.00, -2.00] %" in text
 
 
 def test_missing_or_old_oracle_json_is_named():
-    assert "Missing" in oracle_section(None)
-    assert "older layout" in oracle_section({"comparisons": {}})
+    assert "Missing" in oracle_section([])
+    assert "older layout" in oracle_section([{"comparisons": {}}])
 
 
 def test_each_series_is_its_own_block():
@@ -48,6 +48,6 @@ def test_each_series_is_its_own_block():
     doc = {"command": "c", "wall_time_s": None, "seeds": [1, 2], "volume_vphpl": 1300.0, "mpr": 0.7,
            "method": "m", "series": {"eco-nolc": {"passes": [p], "readings": r},
                                      "eco-lc": {"passes": [p], "readings": r}}}
-    text = oracle_section(doc)
+    text = oracle_section([doc])
     assert "Told first by eco-nolc" in text and "Told first by eco-lc" in text
     assert "| 1 | eco-nolc | 0/2 | 0/2 | - | - | 0/0 | 0/0 |" in text

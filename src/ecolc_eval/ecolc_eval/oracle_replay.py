@@ -1,8 +1,12 @@
 """The ceiling of lane-change prediction: an oracle by record and replay (issue 9 §5).
 
     python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
-                                       [--starts eco-nolc eco-lc] [--runs-dir runs/oracle]
-                                       [--out results/oracle.json] [--report results/REPORT.md]
+                                       [--starts eco-nolc eco-lc] [--setting shipped|paper]
+                                       [--runs-dir runs/oracle] [--out results/oracle.json]
+                                       [--report results/REPORT.md]
+
+``--setting paper`` runs everything with the paper's controller and LC model
+(:data:`SETTINGS`; into ``runs/oracle_paper`` and ``results/oracle_paper.json``).
 
 ``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
 (``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
@@ -60,6 +64,14 @@ EVENTS_FILE = "lane_changes.json"
 #: the runs that can tell a series' first pass: the baseline's lane changes happen without any
 #: anticipation, eco-lc's with the predictor's (its opened gaps invite some of them)
 STARTS = ("eco-nolc", "eco-lc")
+#: node parameters of every run of a setting: the shipped defaults, or the paper's controller
+#: (signed road-load objective, a predicted cut-in replaces the leader, no pace term) and
+#: its lane-change model at the paper's threshold
+SETTINGS = {
+    "shipped": {},
+    "paper": {"ControllerNode": {"mpc.energy_objective": "paper", "mpc.cut_in_mode": "replace", "mpc.pace_weight": 0.0},
+              "PredictorNode": {"lane_change.variant": "paper", "lane_change.threshold": 2.5}},
+}
 
 
 def _same(a: Mapping, b: Mapping, tol_s: float) -> bool:
@@ -183,13 +195,14 @@ def _events(run_dir: Path) -> list:
     return json.loads((run_dir / EVENTS_FILE).read_text())
 
 
-def write_report_section(doc: Mapping, report: Path) -> None:
-    """Replace (or append) only the oracle's section of REPORT.md."""
-    from ecolc_eval.oracle_report import ORACLE_SECTION_HEAD, oracle_section
+def write_report_section(results_dir: Path, report: Path) -> None:
+    """Replace (or append) only the oracle's section of REPORT.md (every oracle*.json in
+    ``results_dir``)."""
+    from ecolc_eval.oracle_report import ORACLE_SECTION_HEAD, load_docs, oracle_section
     from ecolc_eval.report import replace_section
 
     text = report.read_text() if report.is_file() else ""
-    report.write_text(replace_section(text, ORACLE_SECTION_HEAD, oracle_section(doc)))
+    report.write_text(replace_section(text, ORACLE_SECTION_HEAD, oracle_section(load_docs(results_dir))))
 
 
 def series_dir(start: str, k: int) -> str:
@@ -197,7 +210,16 @@ def series_dir(start: str, k: int) -> str:
     return f"oracle_from_{start}_p{k}"
 
 
-def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, workers: int) -> list:
+def with_params(setting: Mapping, extra: Mapping) -> dict:
+    """A setting's node parameters with ``extra`` merged in per node class."""
+    out = {cls: dict(p) for cls, p in setting.items()}
+    for cls, p in extra.items():
+        out.setdefault(cls, {}).update(p)
+    return out
+
+
+def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, workers: int,
+               setting: Mapping = SETTINGS["shipped"]) -> list:
     """The passes of one series (pass 1 told by ``start``'s runs), each scored by :func:`foresight`."""
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
@@ -206,7 +228,8 @@ def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, work
     for k in range(1, n_passes + 1):
         ready = [s for s in seeds if (told_from[s] / EVENTS_FILE).is_file()]
         specs = [RecordedRunSpec(f"{series_dir(start, k)}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
-                                 {"SumoBridge": {"oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())}},
+                                 with_params(setting, {"SumoBridge": {
+                                     "oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())}}),
                                  False) for s in ready]
         print(f"told first by {start}, pass {k}: {len(specs)} eco-oracle runs", flush=True)
         run_all(specs, root, workers=workers)
@@ -247,18 +270,24 @@ def main(argv=None) -> int:
     ap.add_argument("--passes", type=int, default=4)
     ap.add_argument("--starts", nargs="*", default=list(STARTS), choices=STARTS,
                     help="whose runs tell pass 1 of a series (each its own series)")
+    ap.add_argument("--setting", default="shipped", choices=sorted(SETTINGS),
+                    help="the controller and LC model of every run (shipped defaults or the paper's)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--runs-dir", default="runs/oracle")
-    ap.add_argument("--out", default="results/oracle.json")
+    ap.add_argument("--runs-dir", help="default runs/oracle (shipped) or runs/oracle_<setting>")
+    ap.add_argument("--out", help="default results/oracle.json (shipped) or results/oracle_<setting>.json")
     ap.add_argument("--report", default="results/REPORT.md", help="whose oracle section is replaced")
     args = ap.parse_args(argv)
     if args.passes < 1:
         ap.error("--passes must be >= 1")
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
+    suffix = "" if args.setting == "shipped" else f"_{args.setting}"
+    args.runs_dir = args.runs_dir or f"runs/oracle{suffix}"
+    args.out = args.out or f"results/oracle{suffix}.json"
+    setting = SETTINGS[args.setting]
     root = Path(args.runs_dir)
     wall0 = time.monotonic()
-    base = [RecordedRunSpec(f"{c}/s{s}", s, c, MPR, VOLUME_VPHPL, {}, False)
+    base = [RecordedRunSpec(f"{c}/s{s}", s, c, MPR, VOLUME_VPHPL, with_params(setting, {}), False)
             for s in args.seeds for c in ("eco-nolc", "eco-lc")]
     print(f"{len(base)} baseline runs into {root}", flush=True)
     run_all(base, root, workers=args.workers)
@@ -266,14 +295,14 @@ def main(argv=None) -> int:
                  for name in ("eco-nolc", "eco-lc")}
     series = {}
     for start in args.starts:
-        passes = run_series(root, start, args.seeds, args.passes, args.workers)
+        passes = run_series(root, start, args.seeds, args.passes, args.workers, setting)
         series[start] = {"passes": passes, "readings": series_readings(root, start, args.seeds, passes, summaries)}
     doc = {
         "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
         "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
                   "the previous lockstep run of the same seed; a series starts from eco-nolc's or eco-lc's run "
                   "and iterates passes",
-        "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
+        "setting": args.setting, "node_params": setting, "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
         "lc_horizon_s": 6.0, "n_passes": args.passes,
         "baselines_completed": {k: len(v) for k, v in summaries.items()},
         "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])
@@ -282,7 +311,7 @@ def main(argv=None) -> int:
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
-    write_report_section(doc, Path(args.report))
+    write_report_section(Path(args.out).parent, Path(args.report))
     for start, ser in series.items():
         for p in ser["passes"]:
             print(f"from {start} pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, in-front "

@@ -2,7 +2,9 @@
 (:mod:`ecolc_eval.oracle_replay`)."""
 from __future__ import annotations
 
-from typing import Any, Mapping
+import json
+from pathlib import Path
+from typing import Any, Mapping, Sequence
 
 from ecolc_eval.report import _num, md_table
 
@@ -69,17 +71,31 @@ def verdict(readings: Mapping) -> str:
     return "\n".join(f"- {v}" for v in out)
 
 
-def oracle_section(doc: Mapping | None) -> str:
+def load_docs(results_dir: Path | str = "results") -> list:
+    """``oracle.json`` (the shipped setting) and any ``oracle_<setting>.json``, in that order."""
+    paths = sorted(Path(results_dir).glob("oracle*.json"), key=lambda p: (p.name != "oracle.json", p.name))
+    return [json.loads(p.read_text()) for p in paths]
+
+
+def oracle_section(docs: Sequence[Mapping]) -> str:
+    """The whole section: one block per setting's document."""
     head = ORACLE_SECTION_HEAD + "\n\n"
-    if not doc:
+    if not docs:
         return head + "Missing: `results/oracle.json` (`python -m ecolc_eval.oracle_replay`, about 40 min).\n"
+    return head + "\n".join(setting_block(d) for d in docs)
+
+
+def setting_block(doc: Mapping) -> str:
     if "series" not in doc:
-        return head + ("`results/oracle.json` has an older layout (the saveState roll-ahead, not a valid "
-                       "ceiling); run `python -m ecolc_eval.oracle_replay` again.\n")
+        return ("`results/oracle.json` has an older layout (the saveState roll-ahead, not a valid "
+                "ceiling); run `python -m ecolc_eval.oracle_replay` again.\n")
     cut = doc.get("cut_ins_in_front_per_run") or {}
-    parts = [head + (
+    setting = doc.get("setting", "shipped")
+    what = ("the shipped defaults" if setting == "shipped" else
+            f"setting `{setting}`: node parameters {json.dumps(doc.get('node_params'))}")
+    parts = [f"#### Setting: {setting}\n\n" + (
         f"`{doc['command']}` ({_num(doc.get('wall_time_s'), '.0f')} s wall), seeds {doc['seeds'][0]}-"
-        f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, the shipped defaults. "
+        f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, {what}. "
         f"{doc['method']}. A pass's traffic can differ from the run it was told about (the CAV's "
         "behaviour changes other drivers' decisions, and SUMO's per-lane random draws with them), so each "
         "pass is scored on how exact its foresight was. Cut-ins in front of the CAV per run without an "

@@ -577,10 +577,10 @@ def _lc_docs(results_dir: str = "results") -> tuple:
 
 def _lc_sections() -> list:
     """The lane-change prediction's section and the oracle's (ecolc_eval.oracle_report)."""
-    from ecolc_eval.oracle_report import oracle_section
+    from ecolc_eval.oracle_report import load_docs, oracle_section
 
-    calibration, oracle = _lc_docs()
-    return [lc_prediction_section(calibration, None), oracle_section(oracle)]
+    calibration, _ = _lc_docs()
+    return [lc_prediction_section(calibration, None), oracle_section(load_docs())]
 
 
 def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping | None = None,
