@@ -174,7 +174,7 @@ def compare(oracle_runs: Mapping[int, Mapping], summaries: Mapping[str, Mapping[
         o, lc = paired_change(o_runs, nolc, key), paired_change(lc_runs, nolc, key)
         out[key] = {"eco-oracle_vs_eco-nolc": o, "eco-lc_vs_eco-nolc": lc,
                     "eco-oracle_vs_eco-lc": paired_change(o_runs, lc_runs, key),
-                    "capture_ratio": capture_ratio(lc, o)}
+                    "capture_ratio": capture_ratio(lc, o) if key.startswith("energy") else None}
     return out
 
 
@@ -189,6 +189,19 @@ def _run_summary(run_dir: Path) -> dict | None:
     if s.get("travel_time_s") is None or s.get("energy_road_load_J") is None:
         return None          # the CAV did not complete the segment
     return s
+
+
+def run_wall_times(root: Path) -> list:
+    """Wall time of every completed run under ``root`` (from its metrics.json)."""
+    out = []
+    for path in sorted(root.glob("*/s*/metrics.json")):
+        try:
+            m = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue
+        if m.get("status") == "ok" and isinstance(m.get("wall_time_s"), (int, float)):
+            out.append(float(m["wall_time_s"]))
+    return out
 
 
 def _events(run_dir: Path) -> list:
@@ -308,6 +321,8 @@ def main(argv=None) -> int:
         "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])
                                      for k, v in summaries.items()},
         "series": series, "wall_time_s": round(time.monotonic() - wall0, 1),
+        # of the runs themselves (each measured when it ran; a re-run of the command skips them)
+        "run_wall_time_s": mean_std(run_wall_times(root)),
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")

@@ -20,6 +20,14 @@ def _ci(c: Mapping) -> str:
     return f"[{ci[0]:+.2f}, {ci[1]:+.2f}] %" if ci else "-"
 
 
+def _wall(doc: Mapping) -> str:
+    runs = doc.get("run_wall_time_s") or {}
+    text = f"{_num(doc.get('wall_time_s'), '.0f')} s wall for the command"
+    if runs.get("n"):
+        text += f"; {runs['n']} runs of {_num(runs.get('mean'), '.1f')} s wall each on average"
+    return text
+
+
 def _share(value: Any) -> str:
     return _num(value, ".2f")
 
@@ -94,7 +102,7 @@ def setting_block(doc: Mapping) -> str:
     what = ("the shipped defaults" if setting == "shipped" else
             f"setting `{setting}`: node parameters {json.dumps(doc.get('node_params'))}")
     parts = [f"#### Setting: {setting}\n\n" + (
-        f"`{doc['command']}` ({_num(doc.get('wall_time_s'), '.0f')} s wall), seeds {doc['seeds'][0]}-"
+        f"`{doc['command']}` ({_wall(doc)}), seeds {doc['seeds'][0]}-"
         f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, {what}. "
         f"{doc['method']}. A pass's traffic can differ from the run it was told about (the CAV's "
         "behaviour changes other drivers' decisions, and SUMO's per-lane random draws with them), so each "
