@@ -80,11 +80,12 @@ def test_paired_change_hand_computed():
     assert c["ci95"] == pytest.approx([-5 / 3 - half, -5 / 3 + half])
 
 
-def test_capture_ratio_only_for_an_oracle_that_gains():
-    assert capture_ratio({"mean": -2.0}, {"mean": -8.0}) == pytest.approx(0.25)
-    assert capture_ratio({"mean": 3.0}, {"mean": -6.0}) == pytest.approx(-0.5)   # eco-lc loses
-    assert capture_ratio({"mean": -2.0}, {"mean": 1.0}) is None
-    assert capture_ratio({"mean": None}, {"mean": -1.0}) is None
+def test_capture_ratio_only_for_an_oracle_that_gains_significantly():
+    assert capture_ratio({"mean": -2.0}, {"mean": -8.0, "ci95": [-10.0, -6.0]}) == pytest.approx(0.25)
+    assert capture_ratio({"mean": 3.0}, {"mean": -6.0, "ci95": [-9.0, -3.0]}) == pytest.approx(-0.5)  # eco-lc loses
+    assert capture_ratio({"mean": -2.0}, {"mean": -0.1, "ci95": [-1.0, 0.8]}) is None   # may be no gain
+    assert capture_ratio({"mean": -2.0}, {"mean": 1.0, "ci95": [0.5, 1.5]}) is None
+    assert capture_ratio({"mean": None}, {"mean": -1.0, "ci95": [-2.0, -0.5]}) is None
 
 
 def test_compare_uses_only_seeds_all_three_completed():
@@ -98,4 +99,4 @@ def test_compare_uses_only_seeds_all_three_completed():
     e = c["energy_road_load_J"]
     assert e["eco-oracle_vs_eco-nolc"]["change_pct"] == pytest.approx([-4.0])
     assert e["eco-lc_vs_eco-nolc"]["change_pct"] == pytest.approx([-1.0])
-    assert e["capture_ratio"] == pytest.approx(0.25)
+    assert e["capture_ratio"] is None          # one pair: no CI, so no ratio

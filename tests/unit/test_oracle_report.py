@@ -18,6 +18,7 @@ def test_verdict_says_plainly_whether_foresight_can_reach_the_paper():
     assert "can reach" in verdict({"r": _reading(_change(-12, -15, -9.5), _change(0, -1, 1))})
     assert "less than the paper" in verdict({"r": _reading(_change(-4, -6, -2), _change(0, -1, 1))})
     assert "does not gain significantly" in verdict({"r": _reading(_change(-1, -3, 1), _change(0, -1, 1))})
+    assert "costs energy" in verdict({"r": _reading(_change(5, 1.4, 9), _change(0, -1, 1))})
 
 
 def test_section_renders_passes_and_readings():

@@ -116,7 +116,7 @@ def write_report_section(cal: dict, report: str = "results/REPORT.md") -> None:
 
     path = Path(report)
     text = path.read_text() if path.is_file() else ""
-    path.write_text(replace_section(text, LC_SECTION_HEAD, lc_prediction_section(cal, None)))
+    path.write_text(replace_section(text, LC_SECTION_HEAD, lc_prediction_section(cal)))
 
 
 def lc2013_node_params(fitted: dict) -> dict:

@@ -147,8 +147,10 @@ def paired_change(treatment: Mapping[int, Mapping], baseline: Mapping[int, Mappi
 
 def capture_ratio(lc: Mapping, oracle: Mapping) -> float | None:
     """eco-lc's energy gain over eco-oracle's (both against eco-nolc); None unless the
-    oracle gains (a negative mean change)."""
-    if lc["mean"] is None or oracle["mean"] is None or not oracle["mean"] < 0.0:
+    oracle gains significantly (its 95 % CI below zero): a ratio to a gain that may be
+    nothing means nothing."""
+    ci = oracle.get("ci95")
+    if lc["mean"] is None or oracle["mean"] is None or not ci or not ci[1] < 0.0:
         return None
     return lc["mean"] / oracle["mean"]
 

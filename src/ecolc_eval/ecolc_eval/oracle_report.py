@@ -22,7 +22,7 @@ def _ci(c: Mapping) -> str:
 
 def _wall(doc: Mapping) -> str:
     runs = doc.get("run_wall_time_s") or {}
-    text = f"{_num(doc.get('wall_time_s'), '.0f')} s wall for the command"
+    text = f"{_num(doc.get('wall_time_s'), '.0f')} s wall for the command, which reuses finished runs"
     if runs.get("n"):
         text += f"; {runs['n']} runs of {_num(runs.get('mean'), '.1f')} s wall each on average"
     return text
@@ -69,6 +69,10 @@ def verdict(readings: Mapping) -> str:
                 f"n = {o['n']})")
         if hi < 0.0 and lo <= PAPER_LC_GAIN_PCT:
             out.append(f"{reading}: {what}: perfect foresight can reach the paper's {PAPER_LC_GAIN_PCT} %.")
+        elif lo > 0.0:
+            out.append(f"{reading}: {what}: perfect foresight costs energy with this controller (the CI lies above "
+                       "zero), so no lane-change predictor can gain here, let alone reach the paper's "
+                       f"{PAPER_LC_GAIN_PCT} %.")
         elif hi < 0.0:
             out.append(f"{reading}: {what}: perfect foresight saves energy, but less than the paper's "
                        f"{PAPER_LC_GAIN_PCT} % (the CI excludes it).")

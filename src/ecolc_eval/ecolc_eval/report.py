@@ -431,12 +431,12 @@ def accuracy_section(accuracy: Mapping | None, path_text: str) -> str:
     return "\n".join(parts)
 
 
-LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers, and the oracle ceiling (issue 9)"
+LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers (issue 9)"
 
 
-def lc_prediction_section(calibration: Mapping | None, oracle: Mapping | None) -> str:
-    """Calibration (seeds 101-140), closed-loop per-event metrics and energy (seeds 1-20),
-    and the oracle when ``results/oracle.json`` is given."""
+def lc_prediction_section(calibration: Mapping | None) -> str:
+    """Calibration (seeds 101-140), closed-loop per-event metrics and energy (seeds 1-20);
+    the oracle has its own section (:mod:`ecolc_eval.oracle_report`)."""
     head = LC_SECTION_HEAD + "\n\n"
     if not calibration:
         return head + ("Missing: `results/lc_calibration.json` (`python -m ecolc_eval.calibrate_lc`, "
@@ -504,43 +504,6 @@ def lc_prediction_section(calibration: Mapping | None, oracle: Mapping | None) -
                      "95 % t interval) and the true cut-ins in front of the CAV per run:\n\n"
                      + md_table(["measurement", "variant", "mean", "std", "95 % CI", "n", "cut-ins/run",
                                  "command"], erow) + "\n")
-    if oracle:
-        orow = []
-        for key, comp in (oracle.get("comparisons") or {}).items():
-            for name, c in comp.items():
-                if isinstance(c, Mapping):
-                    orow.append([key, name, _num(c.get("mean"), "+.2f", " %"), _num(c.get("std"), ".2f"),
-                                 f"[{c['ci95'][0]:+.2f}, {c['ci95'][1]:+.2f}] %" if c.get("n", 0) > 1 else "-",
-                                 str(c.get("n"))])
-            orow.append([key, "capture_ratio", _num(comp.get("capture_ratio"), ".2f"), "", "", ""])
-        parts.append(f"Oracle (`results/oracle.json`, `{oracle.get('command')}`), change against eco-nolc "
-                     "on identical seeds:\n\n"
-                     + md_table(["metric", "comparison", "mean", "std", "95 % CI", "n"], orow) + "\n")
-        allrow = [[key, name, _num(c.get("mean"), "+.2f", " %"), _num(c.get("std"), ".2f"),
-                   f"[{c['ci95'][0]:+.2f}, {c['ci95'][1]:+.2f}] %", str(c.get("n"))]
-                  for key, comp in (oracle.get("all_completed_seeds") or {}).items() for name, c in comp.items()]
-        if allrow:
-            parts.append("eco-lc against eco-nolc on every evaluation seed (not only those the oracle "
-                         "completed):\n\n" + md_table(["metric", "comparison", "mean", "std", "95 % CI", "n"],
-                                                       allrow) + "\n")
-        energy = (oracle.get("comparisons") or {}).get("energy_road_load_J") or {}
-        o = energy.get("eco-oracle_vs_eco-nolc") or {}
-        if o.get("n", 0) > 1:
-            lo, hi = o["ci95"]
-            verdict = ("The oracle itself gains little: its energy change against eco-nolc is "
-                       f"{o['mean']:+.2f} % (95 % CI [{lo:+.2f}, {hi:+.2f}] %, n = {o['n']}), so in this "
-                       "scenario and with this controller no lane-change predictor can reach the paper's "
-                       "-9.2 %." if hi > -9.2 else
-                       f"The oracle's energy change against eco-nolc is {o['mean']:+.2f} % (95 % CI "
-                       f"[{lo:+.2f}, {hi:+.2f}] %, n = {o['n']}).")
-            if oracle.get("valid") is False or oracle.get("incomplete_runs_excluded"):
-                verdict = ("**Not a valid ceiling.** " + str(oracle.get("caveat", "")) + " Excluded: "
-                           + ", ".join(r["run"] for r in oracle.get("incomplete_runs_excluded", [])) + ". "
-                           + f"For the record only: the oracle's energy change against eco-nolc is {o['mean']:+.2f} % "
-                           f"(95 % CI [{lo:+.2f}, {hi:+.2f}] %, n = {o['n']}); whether perfect foresight could "
-                           "reach the paper's -9.2 % here is NOT established by it.")
-            parts.append(verdict + " The roll-ahead foresees the lane changes SUMO then makes (34 of 34 "
-                         "within 0.5 s in tests/integration/test_oracle_rollahead.py, Krauss CAV).\n")
     return "\n".join(parts)
 
 
@@ -563,24 +526,16 @@ def _num(value: Any, spec: str, unit: str = "") -> str:
     return f"{value:{spec}}{unit}"
 
 
-def _lc_docs(results_dir: str = "results") -> tuple:
-    """results/lc_calibration.json and results/oracle.json, None where missing."""
-    import json
-    from pathlib import Path
-
-    out = []
-    for name in ("lc_calibration.json", "oracle.json"):
-        path = Path(results_dir) / name
-        out.append(json.loads(path.read_text()) if path.is_file() else None)
-    return tuple(out)
-
-
 def _lc_sections() -> list:
     """The lane-change prediction's section and the oracle's (ecolc_eval.oracle_report)."""
     from ecolc_eval.oracle_report import load_docs, oracle_section
 
-    calibration, _ = _lc_docs()
-    return [lc_prediction_section(calibration, None), oracle_section(load_docs())]
+    import json
+    from pathlib import Path
+
+    path = Path("results") / "lc_calibration.json"
+    calibration = json.loads(path.read_text()) if path.is_file() else None
+    return [lc_prediction_section(calibration), oracle_section(load_docs())]
 
 
 def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping | None = None,
