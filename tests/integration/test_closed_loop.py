@@ -41,6 +41,16 @@ def test_closed_loop_finishes_without_collision_or_timeouts(eco_lc_run):
     assert s["energy_road_load_J"] > 0
 
 
+def test_recorder_has_the_last_step_of_every_topic_when_the_bag_closes(eco_lc_run):
+    # the bag is closed once the recorder has every message the graph published (counted
+    # at the publishers), not after a delay: each step's /v2v and ground truth are in it
+    steps = eco_lc_run.summary["bridge"]["steps"]
+    counts = eco_lc_run.topic_counts
+    assert counts["/v2v"] == steps and counts["/sim/ground_truth"] == steps
+    assert counts["/ego/state"] == eco_lc_run.summary["bridge"]["ego_states"]
+    assert counts["/ego/accel_cmd"] == eco_lc_run.summary["bridge"]["commands_received"]
+
+
 def test_no_red_light_violation_and_commands_answer_every_step(eco_lc_run):
     from ecolc_bag.bag_reader import BagReader
     from rclpy.serialization import deserialize_message

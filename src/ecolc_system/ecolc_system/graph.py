@@ -55,10 +55,14 @@ class InProcessGraph:
 
     EXECUTORS = ("single", "multi", "events")
 
-    def __init__(self, domain_id: int | None = None, n_threads: int = 1, executor: str = "single"):
+    def __init__(self, domain_id: int | None = None, n_threads: int = 1, executor: str = "single",
+                 count_published: bool = False):
         """``n_threads`` > 1: a ``MultiThreadedExecutor`` with that many threads (see the
         module docstring for why that is not the default); ``executor``: ``single``,
-        ``multi`` (``n_threads`` threads) or ``events`` (rclpy's ``EventsExecutor``)."""
+        ``multi`` (``n_threads`` threads) or ``events`` (rclpy's ``EventsExecutor``).
+        ``count_published``: count the messages each node added later publishes on its
+        reliable publishers (:meth:`published_counts`), so that a recorder can be waited
+        for until it has every one (:func:`wait_recorded`)."""
         import rclpy
         from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
@@ -79,14 +83,38 @@ class InProcessGraph:
             self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes = []
         self._thread: threading.Thread | None = None
+        self._count_published = bool(count_published)
+        self._published: dict[str, int] = defaultdict(int)
 
     def add(self, node_factory: Callable, *args, **kwargs):
         """Create a node with this graph's context, add it to the executor, return it."""
         node = node_factory(*args, context=self.context, **kwargs)
+        if self._count_published:
+            for pub in list(node.publishers):
+                self._count(pub)
         self.nodes.append(node)
         self.executor.add_node(node)
         self._ensure_spinning()
         return node
+
+    def _count(self, pub) -> None:
+        """Count what ``pub`` publishes (reliable publishers only: a best-effort sample may
+        be dropped, so it can never be waited for)."""
+        from rclpy.qos import ReliabilityPolicy
+
+        if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            return
+        publish, topic, counts = pub.publish, pub.topic_name, self._published
+
+        def counted(msg):
+            publish(msg)
+            counts[topic] += 1     # after the call: the sample is in the readers' queues
+
+        pub.publish = counted
+
+    def published_counts(self) -> dict[str, int]:
+        """Messages published per topic on the counted publishers (``count_published``)."""
+        return dict(self._published)
 
     def remove(self, node) -> None:
         """Take a node out of the graph and destroy it (simulates a crashed peer)."""
@@ -174,9 +202,11 @@ class InProcessGraph:
         self.nodes.clear()
         if self.context.ok():
             self.context.try_shutdown()
+        # The executor's shutdown wakes its wait, so the spin thread ends at once instead
+        # of at the end of its spin_once timeout.
+        self.executor.shutdown(timeout_sec=1.0)
         if self._thread is not None:
             self._thread.join(timeout=2.0)
-        self.executor.shutdown(timeout_sec=1.0)
 
     def __enter__(self) -> "InProcessGraph":
         return self
@@ -185,14 +215,17 @@ class InProcessGraph:
         self.shutdown()
 
 
-def start_when_matched(graph: InProcessGraph, bridge, recorder=None, timeout_s: float = 60.0) -> list[str]:
+def start_when_matched(graph: InProcessGraph, bridge, recorder=None, timeout_s: float = 60.0,
+                       on_matched: Callable[[], None] | None = None) -> list[str]:
     """Start ``bridge`` (a ``SumoBridge`` made with ``start_paused``) once ``recorder``
     (if given) subscribed to every topic published in ``graph`` that it selects (but
     :data:`INFRASTRUCTURE_TOPICS`) and every endpoint in ``graph`` is matched (:meth:`InProcessGraph.wait_matched`): a wait for DDS
     discovery instead of a fixed start delay, so no peer misses the first step.
 
     After ``timeout_s`` the bridge starts anyway with a warning (the lockstep timeouts
-    and message counts then show what was lost). Returns what was still unmatched.
+    and message counts then show what was lost). ``on_matched`` is called just before
+    the bridge is started (e.g. to take the message counts the run starts from). Returns
+    what was still unmatched.
     """
     deadline = time.monotonic() + timeout_s
     if recorder is not None:
@@ -206,5 +239,34 @@ def start_when_matched(graph: InProcessGraph, bridge, recorder=None, timeout_s: 
     if left:
         logging.getLogger(__name__).warning("starting the bridge with endpoints unmatched after %.0f s: %s",
                                             timeout_s, "; ".join(left))
+    if on_matched is not None:
+        on_matched()
     bridge.start()
     return left
+
+
+def recorded_shortfall(graph: InProcessGraph, recorder, published_since: dict, recorded_since: dict) -> dict:
+    """Per topic the recorder selects: messages published on the graph's counted
+    publishers since ``published_since`` (:meth:`InProcessGraph.published_counts`) that
+    the recorder has not yet recorded since ``recorded_since`` (its ``counts`` then);
+    only topics with a shortfall."""
+    published, recorded = graph.published_counts(), recorder.counts
+    out = {}
+    for topic, n in published.items():
+        if not recorder.selects(topic) or topic in INFRASTRUCTURE_TOPICS:
+            continue
+        missing = (n - published_since.get(topic, 0)) - (recorded.get(topic, 0) - recorded_since.get(topic, 0))
+        if missing > 0:
+            out[topic] = missing
+    return out
+
+
+def wait_recorded(graph: InProcessGraph, recorder, published_since: dict, recorded_since: dict,
+                  timeout_s: float = 10.0) -> dict:
+    """Wait (while the executor spins) until ``recorder`` has recorded every message the
+    graph's counted publishers published since the given counts
+    (:func:`recorded_shortfall` empty): the recorder's receipt of the last message, not a
+    guessed delay. Returns the shortfall left after ``timeout_s`` (empty: complete)."""
+    graph.spin_until(lambda: not recorded_shortfall(graph, recorder, published_since, recorded_since),
+                     timeout_s, poll_s=0.005)
+    return recorded_shortfall(graph, recorder, published_since, recorded_since)

@@ -47,6 +47,22 @@ class LaunchError(UserError):
     """The launch file or an argument given to it is invalid."""
 
 
+_YAML_CACHE: dict = {}
+
+
+def _read_yaml(path: Path) -> Any:
+    """``yaml.safe_load`` of the file, parsed once per content version (path, size and
+    modification time): an evaluation worker reads the launch and parameter files for
+    every run. A copy is returned, so callers may change it. OSError if unreadable."""
+    import copy
+
+    st = os.stat(path)
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _YAML_CACHE:
+        _YAML_CACHE[key] = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    return copy.deepcopy(_YAML_CACHE[key])
+
+
 def launch_value(text: Any) -> Any:
     """A parameter value as ``ros2 launch`` (and ``-p name:=value``) types it."""
     if not isinstance(text, str):
@@ -144,7 +160,7 @@ def load_launch(path: str | os.PathLike | None = None, args: Mapping[str, Any] |
     declared) and return the nodes whose ``if``/``unless`` holds."""
     path = Path(path or LAUNCH_FILE).resolve()
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = _read_yaml(path)
     except OSError as exc:
         raise LaunchError(f"{path}: cannot read launch file: {exc.strerror or exc}") from exc
     if not isinstance(doc, Mapping) or not isinstance(doc.get("launch"), list):
@@ -202,7 +218,7 @@ def file_params(node: LaunchNode) -> dict:
     params = {}
     for path in node.param_files:
         try:
-            doc = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+            doc = _read_yaml(Path(path)) or {}
         except OSError as exc:
             raise LaunchError(f"{path}: cannot read parameter file: {exc.strerror or exc}") from exc
         for key in ("/**", node.name, f"/{node.name}"):

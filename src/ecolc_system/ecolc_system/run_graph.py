@@ -30,7 +30,7 @@ from pathlib import Path
 
 from rclpy.parameter import Parameter
 
-from ecolc_system.graph import InProcessGraph, start_when_matched
+from ecolc_system.graph import InProcessGraph, start_when_matched, wait_recorded
 from ecolc_system.launch_file import check_horizon, load_launch, node_class, resolved_params, vehicle_node_names
 
 CONTROLLERS = ("krauss", "glosa", "eco-nolc", "eco-lc", "eco-oracle")
@@ -162,23 +162,9 @@ def auth_node_params(key_file: Path | str | None, v2v_source: str = "sumo_bridge
             "EstimatorNode": vehicle, "PredictorNode": dict(vehicle), "V2VRelay": dict(key)}
 
 
-#: After the bridge finished, a recorder's last samples are waited for until none
-#: arrived for RECORDER_QUIET_S, at most RECORDER_DRAIN_TIMEOUT_S (was a fixed 1 s).
-RECORDER_DRAIN_TIMEOUT_S = 2.0
-RECORDER_QUIET_S = 0.2
-
-
-def _drain(graph, recorder) -> None:
-    """Spin until the recorder got no sample for RECORDER_QUIET_S (at most the timeout)."""
-    deadline = time.monotonic() + RECORDER_DRAIN_TIMEOUT_S
-    last, quiet_since = None, time.monotonic()
-    while time.monotonic() < deadline:
-        total = sum(recorder.counts.values())
-        if total != last:
-            last, quiet_since = total, time.monotonic()
-        elif time.monotonic() - quiet_since >= RECORDER_QUIET_S:
-            return
-        time.sleep(0.02)
+#: After the bridge finished, the recorder is waited for until it recorded every message
+#: the graph published on the topics it records (at most this long; was a fixed 1 s).
+RECORDER_DRAIN_TIMEOUT_S = 10.0
 
 
 def _params(values: dict) -> list[Parameter]:
@@ -232,28 +218,40 @@ def _run(scenario, controller, run_dir, record, overrides, node_params, domain_i
     if override_items:
         params["sumo_bridge"]["overrides"] = override_items
     params["sumo_bridge"]["start_paused"] = True   # started by start_when_matched below
-    with InProcessGraph(domain_id=domain_id, executor=executor) as graph:
+    with InProcessGraph(domain_id=domain_id, executor=executor, count_published=record) as graph:
         nodes = {}
         for spec, cls in specs:
             remaps = [a for src, dst in spec.remaps for a in ("-r", f"{src}:={dst}")]
             nodes[spec.name] = graph.add(cls, parameter_overrides=_params(params[spec.name]),
                                          cli_args=["--ros-args", *remaps] if remaps else None)
         recorder, bridge = nodes.get("ecolc_recorder"), nodes["sumo_bridge"]
+        since = {}
+
+        def counts_at_start():
+            if recorder is not None:
+                since.update(published=graph.published_counts(), recorded=dict(recorder.counts))
+
         # The first step waits for the DDS match of every node (and the recorder's
         # subscriptions to the topics it records), not for a guessed delay.
-        start_when_matched(graph, bridge, recorder)
+        start_when_matched(graph, bridge, recorder, on_matched=counts_at_start)
         # ``finished`` is set as the bridge starts to wind down (in an executor thread);
         # its summary exists only once SUMO is closed and summary.json written.
-        graph.spin_until(lambda: bridge.summary is not None, timeout_s=timeout_s, poll_s=0.05)
+        graph.spin_until(lambda: bridge.summary is not None, timeout_s=timeout_s, poll_s=0.005)
         timed_out = not bridge.finished
         if timed_out:
             logging.getLogger(__name__).error(
                 "run did not finish within %.0f s wall time: interrupted (exit code %d)", timeout_s, EXIT_TIMED_OUT)
             bridge.interrupt()
-        graph.spin_until(lambda: bridge.summary is not None, timeout_s=30.0, poll_s=0.05)
+        graph.spin_until(lambda: bridge.summary is not None, timeout_s=30.0, poll_s=0.005)
         counts = {}
         if recorder is not None:
-            _drain(graph, recorder)   # the executor keeps spinning: let the last samples arrive
+            # the executor keeps spinning until the recorder has the last message of
+            # every topic it records (counted at the publishers)
+            missing = wait_recorded(graph, recorder, since["published"], since["recorded"],
+                                    timeout_s=RECORDER_DRAIN_TIMEOUT_S)
+            if missing:
+                logging.getLogger(__name__).warning(
+                    "recorder still missed messages after %.0f s: %s", RECORDER_DRAIN_TIMEOUT_S, missing)
             counts = dict(recorder.counts)
             graph.remove(recorder)   # closes the bag
     return GraphRun(run_dir=run_dir, summary=bridge.summary or {}, bag_path=bag_path,

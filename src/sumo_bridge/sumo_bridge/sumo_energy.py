@@ -65,15 +65,12 @@ def _sumo_home() -> Optional[Path]:
         return None
 
 
-def _run_cycle(model: SumoEnergyModel, times_s: Sequence[float], speeds_mps: Sequence[float],
-               accels_mps2: Sequence[float], workdir: Path) -> list:
+def _start_cycle(model: SumoEnergyModel, timeline: Path, workdir: Path) -> tuple:
+    """Start ``emissionsDrivingCycle`` for ``model`` on the samples in ``timeline``;
+    returns (process, output file)."""
     from .run_files import find_sumo_binary
 
-    timeline = workdir / "timeline.csv"
-    with open(timeline, "w") as f:
-        for t, v, a in zip(times_s, speeds_mps, accels_mps2):
-            f.write(f"{t:.3f};{max(v, 0.0):.6f};{a:.6f}\n")
-    out = workdir / "cycle.csv"
+    out = workdir / f"cycle-{model.key}.csv"
     cmd = [find_sumo_binary("emissionsDrivingCycle"), "-t", str(timeline), "-o", str(out),
            "--output.attributes", f"time,speed,{model.column}_abs"]
     if model.vtype_file:
@@ -84,7 +81,23 @@ def _run_cycle(model: SumoEnergyModel, times_s: Sequence[float], speeds_mps: Seq
                 "--vtype", model.vtype]
     else:
         cmd += ["-e", model.emission_class]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=60)
+    # its messages go to a file: two processes writing into pipes read one after the
+    # other could block each other
+    with open(workdir / f"cycle-{model.key}.log", "wb") as log:
+        return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT), out
+
+
+def _finish_cycle(proc: subprocess.Popen, out: Path, timeout_s: float = 60.0) -> list:
+    """Wait for a cycle started by :func:`_start_cycle`; its per-sample rates."""
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        raise
+    if proc.returncode != 0:
+        raise subprocess.CalledProcessError(proc.returncode, proc.args,
+                                            output=out.with_suffix(".log").read_bytes()[-2000:])
     with open(out) as f:
         rows = [r for r in csv.reader(f, delimiter=";") if r]
     return [float(r[2]) for r in rows]
@@ -104,12 +117,25 @@ def cycle_totals(times_s: Sequence[float], speeds_mps: Sequence[float],
     out: Dict[str, Optional[float]] = {}
     if n == 0:
         return {m.key: 0.0 for m in models}
+    errors = (OSError, RuntimeError, ValueError, IndexError, subprocess.SubprocessError)
     with tempfile.TemporaryDirectory(prefix="ecolc_cycle_") as tmp:
+        timeline = Path(tmp) / "timeline.csv"
+        with open(timeline, "w") as f:
+            for t, v, a in zip(times_s, speeds_mps, accels_mps2):
+                f.write(f"{t:.3f};{max(v, 0.0):.6f};{a:.6f}\n")
+        # the models' processes run at the same time (each reads the same samples)
+        started = {}
         for m in models:
             try:
-                rates = _run_cycle(m, times_s, speeds_mps, accels_mps2, Path(tmp))
-            except (OSError, RuntimeError, ValueError, IndexError,
-                    subprocess.SubprocessError) as exc:
+                started[m.key] = _start_cycle(m, timeline, Path(tmp))
+            except errors as exc:
+                started[m.key] = exc
+        for m in models:
+            try:
+                if isinstance(started[m.key], Exception):
+                    raise started[m.key]
+                rates = _finish_cycle(*started[m.key])
+            except errors as exc:
                 out[m.key] = None
                 out[m.key + "_error"] = f"{type(exc).__name__}: {exc}"
                 continue
