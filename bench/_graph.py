@@ -118,33 +118,38 @@ class NodeProcesses:
         self.stop_all()
 
 
-def _lockstep_params(class_name: str) -> dict:
-    """The generous wall limits lockstep runs use (``run_graph.LOCKSTEP_NODE_PARAMS``)."""
-    from ecolc_system.run_graph import LOCKSTEP_NODE_PARAMS
+def launch_params(**args) -> dict[str, dict]:
+    """Executable -> every parameter ``launch/ecolc.launch.yaml`` gives that node (its
+    parameter files, then its launch values) for eco-lc in lockstep with the launch
+    arguments ``args``: what ``ros2 launch`` would start (the generous lockstep wall
+    limits, the bridge's waits for the estimate and prediction, 3 s start delay)."""
+    from ecolc_system.launch_file import load_launch, resolved_params
+    from ecolc_system.run_graph import launch_args
 
-    return dict(LOCKSTEP_NODE_PARAMS.get(class_name, {}))
+    launch = load_launch(args=launch_args("eco-lc", record=False, **args))
+    return {spec.exec: resolved_params(spec) for spec in launch.nodes}
 
 
 def vehicle_params(estimator: dict | None = None, predictor: dict | None = None,
                    controller: dict | None = None) -> dict[str, dict]:
-    """Parameters of the three vehicle nodes as :func:`ecolc_system.run_graph.run_scenario`
-    sets them for eco-lc in lockstep (``use_sim_time``, generous wall limits), plus the given ones."""
-    base = {"use_sim_time": True}
-    return {"estimator": {**base, **_lockstep_params("EstimatorNode"), **(estimator or {})},
-            "predictor": {**base, **_lockstep_params("PredictorNode"), "lane_change_model": True, **(predictor or {})},
-            "controller": {**base, **_lockstep_params("ControllerNode"), **(controller or {})}}
+    """Parameters of the three vehicle nodes from the launch file (eco-lc in lockstep:
+    ``use_sim_time``, generous wall limits, the default scenario's map stop line), plus
+    the given ones."""
+    launch = launch_params()
+    return {name: {**launch[name], **(more or {})}
+            for name, more in (("estimator", estimator), ("predictor", predictor), ("controller", controller))}
 
 
 def bridge_params(run_dir: Path, overrides: dict, **extra) -> dict:
-    """Lockstep bridge parameters of the eco graph (as ``run_scenario`` sets them: waits for
-    the command, the estimate and, on its grid, the prediction of every step).
+    """Lockstep bridge parameters of the eco graph from the launch file (waits for the
+    command, the estimate and, on its grid, the prediction of every step), with the
+    scenario ``overrides`` and ``extra`` parameters.
 
-    ``start_delay_s`` 3 s: a bridge in a process of its own must have been discovered
-    by the other processes before its first step, or that step's inputs are lost."""
+    The launch file's ``start_delay_s`` (3 s): a bridge in a process of its own must have
+    been discovered by the other processes before its first step, or that step's inputs
+    are lost."""
     items = [f"{k}={json.dumps(v)}" for k, v in overrides.items()] or [""]
-    return {"run_dir": str(run_dir), "cav_mode": "external", "clock_mode": "lockstep",
-            "wait_for_estimate": True, "wait_for_prediction": True, "start_delay_s": 3.0,
-            **_lockstep_params("SumoBridge"), "overrides": items, **extra}
+    return {**launch_params(run_dir=str(run_dir))["bridge"], "overrides": items, **extra}
 
 
 # --------------------------------------------------------------------------- probe

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ecolc_system.run_graph import LOCKSTEP_NODE_PARAMS, map_stop_line_m, vehicle_node_params
+from ecolc_system.run_graph import LOCKSTEP_NODE_PARAMS, graph_nodes, map_stop_line_m
 from sumo_bridge.scenario import load_scenario
 
 
@@ -15,16 +15,37 @@ def test_map_stop_line_is_the_scenarios_signal_position():
     assert math.isnan(map_stop_line_m("/no/such/scenario.yaml"))
 
 
+def params_by_class(controller, **kwargs) -> dict:
+    return {n.cls.__name__: n.params for n in graph_nodes(controller, "/tmp/run", **kwargs)}
+
+
 def test_controller_gets_the_map_stop_line_and_the_caller_wins():
-    p = vehicle_node_params("ControllerNode", {}, {}, 400.0)
-    assert p["map_stop_line_m"] == 400.0 and p["use_sim_time"] is True
-    assert p["mpc.timeout_s"] == LOCKSTEP_NODE_PARAMS["ControllerNode"]["mpc.timeout_s"]
-    mine = vehicle_node_params("ControllerNode", {}, {"ControllerNode": {"map_stop_line_m": math.nan,
-                                                                       "mpc.timeout_s": 0.5}}, 400.0)
+    g = load_scenario().geometry
+    p = params_by_class("eco-lc")
+    assert p["ControllerNode"]["map_stop_line_m"] == g.approach_m + g.before_signal_m
+    assert p["ControllerNode"]["use_sim_time"] is True
+    assert p["ControllerNode"]["mpc.timeout_s"] == LOCKSTEP_NODE_PARAMS["ControllerNode"]["mpc.timeout_s"] == 30.0
+    mine = params_by_class("eco-lc", node_params={"ControllerNode": {"map_stop_line_m": math.nan,
+                                                                     "mpc.timeout_s": 0.5}})["ControllerNode"]
     assert math.isnan(mine["map_stop_line_m"]) and mine["mpc.timeout_s"] == 0.5
-    assert "map_stop_line_m" not in vehicle_node_params("EstimatorNode", {}, {}, 400.0)
-    assert "map_stop_line_m" not in vehicle_node_params("ControllerNode", {}, {}, math.nan)
-    assert vehicle_node_params("PredictorNode", {"lane_change_model": False}, {}, 400.0)["lane_change_model"] is False
+    assert "map_stop_line_m" not in p["EstimatorNode"]
+    invalid = params_by_class("eco-lc", overrides={"geometry.before_signal_m": -1.0})["ControllerNode"]
+    assert math.isnan(invalid["map_stop_line_m"])     # no map: the bridge says why the scenario is bad
+    assert p["PredictorNode"]["lane_change_model"] is True
+    assert params_by_class("eco-nolc")["PredictorNode"]["lane_change_model"] is False
+
+
+def test_graph_nodes_follow_the_launch_file_for_each_controller():
+    # the node list and the bridge's lockstep waits come from launch/ecolc.launch.yaml
+    assert [n.name for n in graph_nodes("eco-lc", "/tmp/run", record=True)] == [
+        "ecolc_recorder", "ecolc_estimator", "ecolc_predictor", "ecolc_controller", "sumo_bridge"]
+    assert [n.name for n in graph_nodes("krauss", "/tmp/run")] == ["sumo_bridge"]
+    bridge = params_by_class("eco-nolc", overrides={"seed": 3})["SumoBridge"]
+    assert bridge["wait_for_estimate"] is True and bridge["wait_for_prediction"] is True
+    assert bridge["start_paused"] is True and bridge["start_delay_s"] == 0.0
+    assert bridge["lockstep_timeout_s"] == 60.0 and bridge["overrides"] == ["seed=3"]
+    krauss = params_by_class("krauss")["SumoBridge"]
+    assert krauss["cav_mode"] == "krauss" and krauss["wait_for_estimate"] is False
 
 
 def test_the_runner_and_the_sweep_agree_on_the_timed_out_exit_code():

@@ -81,6 +81,51 @@ class GraphRun:
     topic_counts: dict = field(default_factory=dict)
 
 
+@dataclass
+class GraphNode:
+    """One node of a run's graph as the launch file gives it: the ROS node name, its
+    class, every ROS parameter (parameter files, launch values, the run's own) and its
+    command-line remappings."""
+    name: str
+    cls: type
+    params: dict
+    cli_args: list | None = None
+
+
+def graph_nodes(controller: str, run_dir: Path, *, scenario: str | Path | None = None,
+                overrides: dict | None = None, node_params: dict | None = None, record: bool = False,
+                bag_path: Path | None = None, key_file: Path | str | None = None) -> list[GraphNode]:
+    """The nodes of an in-process lockstep run of ``controller`` (launch-file order), from
+    ``launch/ecolc.launch.yaml``: the launch's parameters with the run's arguments, the
+    eco-oracle extras, then ``node_params`` (node class name -> ROS parameters; they
+    win). The bridge gets the scenario ``overrides`` and is paused (``start_paused``:
+    :func:`~ecolc_system.graph.start_when_matched` starts it); ``key_file``: the launch's
+    authentication key (None: off). :func:`run_scenario` and
+    :func:`ecolc_system.v2v_relay.add_eco_graph` build their graphs from this."""
+    node_params = node_params or {}
+    eco = controller in ECO_CONTROLLERS
+    stop_line_m = map_stop_line_m(scenario, overrides) if eco else math.nan
+    launch = load_launch(args=launch_args(
+        controller, record=record, bag=str(bag_path or ""), map_stop_line_m=stop_line_m,
+        scenario=str(scenario) if scenario else "", run_dir=str(run_dir), start_delay_s=0.0,
+        auth_key_file=str(key_file or "")))
+    extra = ORACLE_PARAMS if controller == "eco-oracle" else {}
+    out = []
+    for spec in launch.nodes:
+        cls = node_class(spec)
+        params = {**resolved_params(spec), **extra.get(cls.__name__, {}), **node_params.get(cls.__name__, {})}
+        remaps = [a for src, dst in spec.remaps for a in ("-r", f"{src}:={dst}")]
+        out.append(GraphNode(spec.name, cls, params, ["--ros-args", *remaps] if remaps else None))
+    check_horizon([(n.name, n.params["horizon_s"]) for n in out if "horizon_s" in n.params], str(launch.path))
+    items = [f"{k}={v}" for k, v in (overrides or {}).items()]
+    for node in out:
+        if node.name == "sumo_bridge":
+            if items:
+                node.params["overrides"] = items
+            node.params["start_paused"] = True
+    return out
+
+
 #: Lockstep runs must not depend on how busy the machine is: wall-clock limits that
 #: protect a real vehicle (solver time limit, waiting for a prediction or a command)
 #: are generous here, so a slow machine gives the same result, only later. Solve
@@ -124,18 +169,6 @@ def map_stop_line_m(scenario, overrides: dict | None = None) -> float:
         return float(load_scenario(scenario or None, overrides).geometry.signal_m)
     except (ScenarioError, OSError):
         return math.nan
-
-
-def vehicle_node_params(class_name: str, extra: dict, node_params: dict, stop_line_m: float,
-                        auth: dict | None = None) -> dict:
-    """ROS parameters of a vehicle node in a lockstep run: sim time, the lockstep wall
-    limits, the controller's map stop line, the binding and key (``auth``, from
-    :func:`auth_node_params`), the controller's own ``extra``, then the caller's
-    ``node_params`` (which win)."""
-    params = {"use_sim_time": True, **lockstep_node_params().get(class_name, {}), **(auth or {}).get(class_name, {})}
-    if class_name == "ControllerNode" and math.isfinite(stop_line_m):
-        params["map_stop_line_m"] = stop_line_m
-    return {**params, **extra, **node_params.get(class_name, {})}
 
 
 #: Name of the key file a launch writes into its run folder (removed after the run).
@@ -190,40 +223,24 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     node_params = node_params or {}
-    override_items = [f"{k}={v}" for k, v in (overrides or {}).items()]
     wall_start = time.monotonic()
     bag_path = run_dir / "bag" if record else None
     key_file = new_launch_key(run_dir) if authenticate else None
     try:
         return _run(scenario, controller, run_dir, record, overrides, node_params, domain_id, timeout_s,
-                    override_items, wall_start, bag_path, key_file, executor)
+                    wall_start, bag_path, key_file, executor)
     finally:
         if key_file is not None:
             key_file.unlink(missing_ok=True)
 
 
 def _run(scenario, controller, run_dir, record, overrides, node_params, domain_id, timeout_s,
-         override_items, wall_start, bag_path, key_file, executor="single") -> GraphRun:
-    eco = controller in ECO_CONTROLLERS
-    stop_line_m = map_stop_line_m(scenario, overrides) if eco else math.nan
-    launch = load_launch(args=launch_args(
-        controller, record=record, bag=str(bag_path or ""), map_stop_line_m=stop_line_m,
-        scenario=str(scenario) if scenario else "", run_dir=str(run_dir), start_delay_s=0.0,
-        auth_key_file=str(key_file or "")))
-    specs = [(spec, node_class(spec)) for spec in launch.nodes]
-    extra = ORACLE_PARAMS if controller == "eco-oracle" else {}
-    params = {spec.name: {**resolved_params(spec), **extra.get(cls.__name__, {}), **node_params.get(cls.__name__, {})}
-              for spec, cls in specs}
-    check_horizon([(name, p["horizon_s"]) for name, p in params.items() if "horizon_s" in p], str(launch.path))
-    if override_items:
-        params["sumo_bridge"]["overrides"] = override_items
-    params["sumo_bridge"]["start_paused"] = True   # started by start_when_matched below
+         wall_start, bag_path, key_file, executor="single") -> GraphRun:
+    specs = graph_nodes(controller, run_dir, scenario=scenario, overrides=overrides, node_params=node_params,
+                        record=record, bag_path=bag_path, key_file=key_file)
     with InProcessGraph(domain_id=domain_id, executor=executor, count_published=record) as graph:
-        nodes = {}
-        for spec, cls in specs:
-            remaps = [a for src, dst in spec.remaps for a in ("-r", f"{src}:={dst}")]
-            nodes[spec.name] = graph.add(cls, parameter_overrides=_params(params[spec.name]),
-                                         cli_args=["--ros-args", *remaps] if remaps else None)
+        nodes = {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
+                 for spec in specs}
         recorder, bridge = nodes.get("ecolc_recorder"), nodes["sumo_bridge"]
         since = {}
 

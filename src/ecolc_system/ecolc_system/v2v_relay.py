@@ -83,50 +83,51 @@ def spec_params(spec: ImpairmentSpec, seed: int = 0) -> list[Parameter]:
     return params
 
 
+#: role in :func:`add_eco_graph`'s result -> node name in ``launch/ecolc.launch.yaml``
+ROLES = {"estimator": "ecolc_estimator", "predictor": "ecolc_predictor", "controller": "ecolc_controller",
+         "bridge": "sumo_bridge"}
+
+
 def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides: dict | None = None,
                   impairment: ImpairmentSpec | None = None, seed: int = 0,
                   node_params: dict | None = None, authenticate: bool = True) -> dict:
     """Add the closed loop of ``controller`` (``eco-lc`` or ``eco-nolc``) to ``graph``,
     with a :class:`V2VRelay` between bridge and vehicle nodes if ``impairment`` is given.
 
-    The bridge runs in lockstep, waiting for each step's command, estimate and (on its
-    1 s grid) prediction, with the machine-independent wall limits of
-    ``run_graph.LOCKSTEP_NODE_PARAMS`` unless ``node_params`` says otherwise, and
-    is paused (``start_paused``): add the nodes that must see every step (a collector,
-    a recorder), then start it with ``ecolc_system.graph.start_when_matched``, which
-    waits for their DDS match. ``node_params`` maps a node class name (``SumoBridge``,
-    ``EstimatorNode`` ...) to extra ROS parameters. Returns the nodes by role:
-    ``estimator``, ``predictor``, ``controller``, ``relay`` (if any), ``bridge``.
-    ``authenticate``: a per-launch key in ``run_dir`` signs commands and V2V arrays
-    (:func:`~ecolc_system.run_graph.auth_node_params`); the vehicle nodes are bound to
-    the relay if there is one, else to the bridge.
+    The nodes and their parameters are those of an in-process lockstep run
+    (:func:`ecolc_system.run_graph.graph_nodes`, i.e. ``launch/ecolc.launch.yaml``)
+    without the recorder: the bridge waits for each step's command, estimate and (on
+    its 1 s grid) prediction, with the launch file's machine-independent wall limits
+    unless ``node_params`` says otherwise, and is paused (``start_paused``): add the
+    nodes that must see every step (a collector, a recorder), then start it with
+    ``ecolc_system.graph.start_when_matched``, which waits for their DDS match.
+    ``node_params`` maps a node class name (``SumoBridge``, ``EstimatorNode`` ...) to
+    extra ROS parameters. Returns the nodes by role: ``estimator``, ``predictor``,
+    ``controller``, ``relay`` (if any), ``bridge``. ``authenticate``: a per-launch key
+    in ``run_dir`` signs commands and V2V arrays (:func:`~ecolc_system.run_graph.auth_node_params`);
+    the vehicle nodes are bound to the relay if there is one, else to the bridge.
     """
-    from ecolc_system.run_graph import (LOCKSTEP_NODE_PARAMS, auth_node_params, map_stop_line_m, new_launch_key,
-                                        vehicle_node_params, vehicle_nodes)
-    from sumo_bridge.node import SumoBridge
+    from ecolc_system.run_graph import auth_node_params, graph_nodes, new_launch_key
 
-    node_params = node_params or {}
-    stop_line_m = map_stop_line_m(None, overrides)
-    nodes = {}
     Path(run_dir).mkdir(parents=True, exist_ok=True)
-    auth = auth_node_params(new_launch_key(run_dir) if authenticate else None,
-                            v2v_source="v2v_relay" if impairment is not None else "sumo_bridge")
+    key_file = new_launch_key(run_dir) if authenticate else None
+    auth = auth_node_params(key_file, v2v_source="v2v_relay" if impairment is not None else "sumo_bridge")
+    params = dict(node_params or {})
+    for cls_name in ("EstimatorNode", "PredictorNode"):    # their V2V source: bridge or relay
+        params[cls_name] = {"v2v_source_node": auth[cls_name]["v2v_source_node"], **params.get(cls_name, {})}
+    nodes = {}
     if impairment is not None:
         nodes["relay"] = graph.add(V2VRelay, parameter_overrides=spec_params(impairment, seed) + [
             Parameter(k, value=v) for k, v in auth["V2VRelay"].items()])
-    for (module_name, class_name, extra), role in zip(vehicle_nodes(controller),
-                                                      ("estimator", "predictor", "controller")):
-        cls = getattr(importlib.import_module(module_name), class_name)
-        params = vehicle_node_params(class_name, extra, node_params, stop_line_m, auth)
-        nodes[role] = graph.add(cls, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
-    bridge = {"run_dir": str(run_dir), "cav_mode": "external", "clock_mode": "lockstep",
-              "wait_for_estimate": True, "wait_for_prediction": True, "start_paused": True,
-              **LOCKSTEP_NODE_PARAMS["SumoBridge"], **auth["SumoBridge"], **node_params.get("SumoBridge", {})}
-    items = [f"{k}={v}" for k, v in (overrides or {}).items()]
-    if items:
-        bridge["overrides"] = items
-    nodes["bridge"] = graph.add(SumoBridge, parameter_overrides=[Parameter(k, value=v) for k, v in bridge.items()],
-                                cli_args=BRIDGE_REMAP if impairment is not None else None)
+    by_name = {node.name: node for node in graph_nodes(controller, run_dir, overrides=overrides,
+                                                       node_params=params, key_file=key_file)}
+    for role, name in ROLES.items():
+        spec = by_name[name]
+        cli_args = spec.cli_args
+        if role == "bridge" and impairment is not None:
+            cli_args = BRIDGE_REMAP + (spec.cli_args or [])[1:]
+        nodes[role] = graph.add(spec.cls, parameter_overrides=[Parameter(k, value=v) for k, v in spec.params.items()],
+                                cli_args=cli_args)
     return nodes
 
 
