@@ -3,10 +3,11 @@
 and by a reference checkout (e.g. main's code before a runner change) in the same call,
 every metric compared for exact equality.
 
-    python bench/bench_identity.py --reference DIR [--seeds 1 2] [--workers 1]
+    python bench/bench_identity.py [--reference DIR] [--seeds 1 2] [--workers 1]
                                    [--fresh-process-reference] [--no-save]
 
-``DIR`` is another checkout with its environment built (``make setup`` there). Each side
+``DIR`` is another checkout with its environment built (``make setup`` there); without
+it (``make bench``) the reference is this checkout with a child process per run. Each side
 runs ``python -m ecolc_eval.sweep GRID --workers N --cache <its own empty cache>`` under
 its own ``tools/env.sh`` (with ``--fresh-process-reference`` the reference side starts a
 child process per run, the runner before persistent workers). Configurations (default
@@ -103,13 +104,16 @@ def compare(ref: dict[str, dict], new: dict[str, dict]) -> list[dict]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", type=Path, required=True, help="the reference checkout (built)")
+    parser.add_argument("--reference", type=Path, default=None,
+                        help="the reference checkout (built); default: this one, a child process per run")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--fresh-process-reference", action="store_true",
                         help="the reference side starts a child process per run")
     parser.add_argument("--no-save", action="store_true", help="do not write results/bench.json")
     args = parser.parse_args()
+    if args.reference is None:
+        args.reference, args.fresh_process_reference = REPO, True
     reference = args.reference.resolve()
     if not (reference / "tools" / "env.sh").is_file():
         print(f"error: {reference}: no tools/env.sh (not a checkout)", file=sys.stderr)
