@@ -84,9 +84,11 @@ class GraphRun:
 @dataclass
 class GraphNode:
     """One node of a run's graph as the launch file gives it: the ROS node name, its
+    executable (``bridge``, ``estimator``, ``predictor``, ``controller``, ``record``), its
     class, every ROS parameter (parameter files, launch values, the run's own) and its
     command-line remappings."""
     name: str
+    executable: str
     cls: type
     params: dict
     cli_args: list | None = None
@@ -115,7 +117,7 @@ def graph_nodes(controller: str, run_dir: Path, *, scenario: str | Path | None =
         cls = node_class(spec)
         params = {**resolved_params(spec), **extra.get(cls.__name__, {}), **node_params.get(cls.__name__, {})}
         remaps = [a for src, dst in spec.remaps for a in ("-r", f"{src}:={dst}")]
-        out.append(GraphNode(spec.name, cls, params, ["--ros-args", *remaps] if remaps else None))
+        out.append(GraphNode(spec.name, spec.exec, cls, params, ["--ros-args", *remaps] if remaps else None))
     check_horizon([(n.name, n.params["horizon_s"]) for n in out if "horizon_s" in n.params], str(launch.path))
     items = [f"{k}={v}" for k, v in (overrides or {}).items()]
     for node in out:

@@ -83,11 +83,6 @@ def spec_params(spec: ImpairmentSpec, seed: int = 0) -> list[Parameter]:
     return params
 
 
-#: role in :func:`add_eco_graph`'s result -> node name in ``launch/ecolc.launch.yaml``
-ROLES = {"estimator": "ecolc_estimator", "predictor": "ecolc_predictor", "controller": "ecolc_controller",
-         "bridge": "sumo_bridge"}
-
-
 def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides: dict | None = None,
                   impairment: ImpairmentSpec | None = None, seed: int = 0,
                   node_params: dict | None = None, authenticate: bool = True) -> dict:
@@ -102,10 +97,11 @@ def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides
     nodes that must see every step (a collector, a recorder), then start it with
     ``ecolc_system.graph.start_when_matched``, which waits for their DDS match.
     ``node_params`` maps a node class name (``SumoBridge``, ``EstimatorNode`` ...) to
-    extra ROS parameters. Returns the nodes by role: ``estimator``, ``predictor``,
-    ``controller``, ``relay`` (if any), ``bridge``. ``authenticate``: a per-launch key
-    in ``run_dir`` signs commands and V2V arrays (:func:`~ecolc_system.run_graph.auth_node_params`);
-    the vehicle nodes are bound to the relay if there is one, else to the bridge.
+    extra ROS parameters. Returns the nodes by role (the launch file's executable
+    names): ``estimator``, ``predictor``, ``controller``, ``relay`` (if any),
+    ``bridge``. ``authenticate``: a per-launch key in ``run_dir`` signs commands and
+    V2V arrays (:func:`~ecolc_system.run_graph.auth_node_params`); the vehicle nodes
+    are bound to the relay if there is one, else to the bridge.
     """
     from ecolc_system.run_graph import auth_node_params, graph_nodes, new_launch_key
 
@@ -119,15 +115,12 @@ def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides
     if impairment is not None:
         nodes["relay"] = graph.add(V2VRelay, parameter_overrides=spec_params(impairment, seed) + [
             Parameter(k, value=v) for k, v in auth["V2VRelay"].items()])
-    by_name = {node.name: node for node in graph_nodes(controller, run_dir, overrides=overrides,
-                                                       node_params=params, key_file=key_file)}
-    for role, name in ROLES.items():
-        spec = by_name[name]
+    for spec in graph_nodes(controller, run_dir, overrides=overrides, node_params=params, key_file=key_file):
         cli_args = spec.cli_args
-        if role == "bridge" and impairment is not None:
+        if spec.executable == "bridge" and impairment is not None:
             cli_args = BRIDGE_REMAP + (spec.cli_args or [])[1:]
-        nodes[role] = graph.add(spec.cls, parameter_overrides=[Parameter(k, value=v) for k, v in spec.params.items()],
-                                cli_args=cli_args)
+        nodes[spec.executable] = graph.add(spec.cls, cli_args=cli_args, parameter_overrides=[
+            Parameter(k, value=v) for k, v in spec.params.items()])
     return nodes
 
 
