@@ -262,11 +262,23 @@ def recorded_shortfall(graph: InProcessGraph, recorder, published_since: dict, r
 
 
 def wait_recorded(graph: InProcessGraph, recorder, published_since: dict, recorded_since: dict,
-                  timeout_s: float = 10.0) -> dict:
+                  quiet_s: float = 0.2, timeout_s: float = 10.0) -> dict:
     """Wait (while the executor spins) until ``recorder`` has recorded every message the
-    graph's counted publishers published since the given counts
-    (:func:`recorded_shortfall` empty): the recorder's receipt of the last message, not a
-    guessed delay. Returns the shortfall left after ``timeout_s`` (empty: complete)."""
-    graph.spin_until(lambda: not recorded_shortfall(graph, recorder, published_since, recorded_since),
-                     timeout_s, poll_s=0.005)
+    graph's counted publishers published since the given counts (:func:`recorded_shortfall`
+    empty) and none was published for ``quiet_s``. The counts make sure nothing published
+    is lost when the bag closes; the quiet time is for what is still to be published (a
+    lockstep node's answer to the bridge's last step comes after the bridge finished, and
+    the publishers cannot know it is coming). Returns the shortfall left after
+    ``timeout_s`` (empty: complete)."""
+    state = {"total": None, "since": time.monotonic()}
+
+    def done() -> bool:
+        total = sum(graph.published_counts().values())
+        if total != state["total"]:
+            state["total"], state["since"] = total, time.monotonic()
+        if recorded_shortfall(graph, recorder, published_since, recorded_since):
+            return False
+        return time.monotonic() - state["since"] >= quiet_s
+
+    graph.spin_until(done, timeout_s, poll_s=0.005)
     return recorded_shortfall(graph, recorder, published_since, recorded_since)

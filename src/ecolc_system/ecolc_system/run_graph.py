@@ -198,7 +198,10 @@ def auth_node_params(key_file: Path | str | None, v2v_source: str = "sumo_bridge
 
 
 #: After the bridge finished, the recorder is waited for until it recorded every message
-#: the graph published on the topics it records (at most this long; was a fixed 1 s).
+#: the graph published on the topics it records and nothing was published for
+#: RECORDER_QUIET_S (the last step's answers come after the bridge finished), at most
+#: RECORDER_DRAIN_TIMEOUT_S (was a fixed 1 s, then 0.2 s without a recorded sample).
+RECORDER_QUIET_S = 0.2
 RECORDER_DRAIN_TIMEOUT_S = 10.0
 
 
@@ -264,10 +267,10 @@ def _run(scenario, controller, run_dir, record, overrides, node_params, domain_i
         graph.spin_until(lambda: bridge.summary is not None, timeout_s=30.0, poll_s=0.005)
         counts = {}
         if recorder is not None:
-            # the executor keeps spinning until the recorder has the last message of
-            # every topic it records (counted at the publishers)
+            # the executor keeps spinning until the recorder has every message published
+            # on the topics it records (counted at the publishers) and the graph is quiet
             missing = wait_recorded(graph, recorder, since["published"], since["recorded"],
-                                    timeout_s=RECORDER_DRAIN_TIMEOUT_S)
+                                    quiet_s=RECORDER_QUIET_S, timeout_s=RECORDER_DRAIN_TIMEOUT_S)
             if missing:
                 logging.getLogger(__name__).warning(
                     "recorder still missed messages after %.0f s: %s", RECORDER_DRAIN_TIMEOUT_S, missing)
