@@ -14,7 +14,8 @@ first run's warm-up; runs 2.. are what a persistent worker pays.
 
 A wrapper adds about a microsecond per call; the rows are inclusive (a callback's row
 contains its core's). A method a checkout does not have is left out (the node modules
-change; the row is then missing, not wrong).
+change; the row is then missing and its CPU time counts under ``executor + take``: e.g.
+the estimator's timer, a lambda since its node was restructured, 6 ms per run before).
 
     python bench/bench_loop_split.py [--runs 2] [--controller eco-lc] [--executor events]
 
