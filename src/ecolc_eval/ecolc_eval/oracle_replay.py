@@ -214,7 +214,7 @@ def write_report_section(results_dir: Path, report: Path) -> None:
     """Replace (or append) only the oracle's section of REPORT.md (every oracle*.json in
     ``results_dir``)."""
     from ecolc_eval.oracle_report import ORACLE_SECTION_HEAD, load_docs, oracle_section
-    from ecolc_eval.report import replace_section
+    from ecolc_eval.markdown import replace_section
 
     text = report.read_text() if report.is_file() else ""
     report.write_text(replace_section(text, ORACLE_SECTION_HEAD, oracle_section(load_docs(results_dir))))

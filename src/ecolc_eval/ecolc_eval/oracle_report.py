@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ecolc_eval.report import _num, md_table
+from ecolc_eval.markdown import fmt_num as _num, md_table
 
 ORACLE_SECTION_HEAD = "### The ceiling: eco-oracle, told the true lane changes of the next 6 s (issue 9)"
 #: the paper's eco-lc vs eco-nolc at 1300 veh/h/lane, 70 % MPR, threshold 2.5

@@ -19,6 +19,7 @@ import math
 from typing import Any, Mapping, Sequence
 
 from ecolc_eval import paper
+from ecolc_eval.markdown import fmt_num as _num, md_table, replace_section  # noqa: F401 (re-exported)
 from ecolc_eval.analysis import find_change, find_point, x_sort_key, x_text
 
 ENERGY = "energy_road_load_J"
@@ -53,17 +54,6 @@ def fmt_duration(seconds: float | None) -> str:
     if seconds < 2 * 3600:
         return f"{seconds / 60:.1f} min"
     return f"{seconds / 3600:.1f} h"
-
-
-def md_table(headings: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A Markdown table (``|`` in cells escaped)."""
-    def cell(value: Any) -> str:
-        return str(value).replace("|", "\\|").replace("\n", " ")
-
-    lines = ["| " + " | ".join(cell(h) for h in headings) + " |",
-             "| " + " | ".join("---" for _ in headings) + " |"]
-    lines += ["| " + " | ".join(cell(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
 
 
 def _x_text(doc: Mapping, x: Any) -> str:
@@ -506,24 +496,6 @@ def lc_prediction_section(calibration: Mapping | None) -> str:
                                  "command"], erow) + "\n")
     return "\n".join(parts)
 
-
-def replace_section(report_text: str, head: str, section: str) -> str:
-    """``report_text`` with the section starting at ``head`` (up to the next heading of the
-    same or a higher level) replaced by ``section``, or ``section`` appended."""
-    level = len(head) - len(head.lstrip("#"))
-    lines = report_text.splitlines(keepends=True)
-    start = next((i for i, ln in enumerate(lines) if ln.rstrip("\n") == head), None)
-    if start is None:
-        return report_text.rstrip("\n") + "\n\n" + section.rstrip("\n") + "\n"
-    end = next((j for j in range(start + 1, len(lines))
-                if lines[j].startswith("#") and len(lines[j]) - len(lines[j].lstrip("#")) <= level), len(lines))
-    return "".join(lines[:start]) + section.rstrip("\n") + "\n\n" + "".join(lines[end:])
-
-
-def _num(value: Any, spec: str, unit: str = "") -> str:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        return "-"
-    return f"{value:{spec}}{unit}"
 
 
 def _lc_sections() -> list:
