@@ -5,7 +5,8 @@ import numpy as np
 
 from ecolc_controller.mpc import MpcInput, PrecedingTrajectory
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.plan_check import EgoMeasurement, PlanCheckParams
+from ecolc_controller.plan_check import PlanCheckParams
+from ecolc_model.ego import EgoState
 from ecolc_controller.safe_law import SafeLawParams
 from ecolc_controller.supervisor import InputAges, SupervisorParams
 
@@ -18,8 +19,9 @@ FRESH = InputAges(prediction_s=0.1, ego_s=0.0, spat_s=0.1)
 
 def _ego(t, x=0.0, v=15.0, gap=None, vl=None):
     if gap is None:
-        return EgoMeasurement(t, x, v, 0.0)
-    return EgoMeasurement(t, x, v, 0.0, True, gap, vl)
+        return EgoState(time_s=t, position_m=x, speed_mps=v, accel_mps2=0.0)
+    return EgoState(time_s=t, position_m=x, speed_mps=v, accel_mps2=0.0, has_leader=True, gap_m=gap,
+                    leader_speed_mps=vl)
 
 
 def _leader_traj(t, gap, vl, length=5.0, x=0.0):

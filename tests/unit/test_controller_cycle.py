@@ -10,7 +10,8 @@ import numpy as np
 from ecolc_controller.controller_core import ControllerCore, ControlStep
 from ecolc_controller.controller_cycle import REPLAN, STEP, WAIT, ControllerCycle, PredictionInput
 from ecolc_controller.mpc_types import RED, PhaseInterval, PrecedingTrajectory, SpatInfo
-from ecolc_controller.supervisor import FALLBACK, ControlDecision, EgoMeasurement
+from ecolc_controller.supervisor import FALLBACK, ControlDecision
+from ecolc_model.ego import EgoState
 
 COMFORT = 2.0
 
@@ -29,7 +30,7 @@ class RecordingCore:
 
 
 def ego(t_s, x=100.0, v=10.0):
-    return EgoMeasurement(time_s=t_s, position_m=x, speed_mps=v)
+    return EgoState(time_s=t_s, position_m=x, speed_mps=v)
 
 
 def trajectory(t0):

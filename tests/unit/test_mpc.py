@@ -11,7 +11,8 @@ from ecolc_controller.mpc import (GREEN, RED, STATUS_BAD_INPUT, STATUS_NOT_SOLVE
                                   PrecedingTrajectory, SpatInfo)
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
-from ecolc_controller.plan_check import EgoMeasurement, PlanCheckParams
+from ecolc_controller.plan_check import PlanCheckParams
+from ecolc_model.ego import EgoState
 from ecolc_controller.supervisor import (FALLBACK, ControlSupervisor, InputAges,
                                          SupervisorParams)
 
@@ -155,7 +156,8 @@ def _closed_loop_leader(prediction, seconds=14.0):
         xl, vl = leader(t)
         gap = float(xl) - LEN - x
         gaps.append(gap)
-        ego = EgoMeasurement(t, x, v, a, True, gap, float(vl))
+        ego = EgoState(time_s=t, position_m=x, speed_mps=v, accel_mps2=a, has_leader=True, gap_m=gap,
+                       leader_speed_mps=float(vl))
         if step % 2 == 0:
             if prediction == "perfect":
                 traj = trajectory(t, leader)

@@ -14,6 +14,7 @@ from ecolc_controller.controller_core import ControlStep
 from ecolc_controller.supervisor import HOLD, ControlDecision
 from ecolc_estimator import convert as est
 from ecolc_estimator.estimator_core import Estimate, GridSpec
+from ecolc_model import ego as ego_type
 from ecolc_model.reports import V2VReport
 from ecolc_msgs.msg import (AccelCommand, EgoState, LaneChangeEvent, MovementState, PhaseInterval,
                             PrecedingTrajectory, SPaT, TrafficPrediction, V2VArray)
@@ -48,9 +49,11 @@ def test_v2v_and_ego_become_reports_with_their_own_stamps():
     ego = est.ego_report_from_msg(ego_msg(5.0))
     assert ego == V2VReport("cav", 1, 250.0, 10.0, 0.5, 5.0, True, 30.0, 9.0)
     e = pred.ego_from_msg(ego_msg(5.0))
-    assert e.stamp_s == 5.0 and e.accel_mps2 == 0.5 and e.report() == ego
+    assert e.time_s == 5.0 and e.accel_mps2 == 0.5 and e.report() == ego
     m = ctrl.ego_from_msg(ego_msg(5.0))
     assert (m.time_s, m.position_m, m.gap_m, m.leader_speed_mps) == (5.0, 250.0, 30.0, 9.0)
+    # one ego type: predictor and controller hold the same value
+    assert m == e and type(m) is type(e) is ego_type.EgoState
 
 
 def test_traffic_state_of_an_estimate():

@@ -13,7 +13,8 @@ from ecolc_model.params import CellModelParams
 # these tests are about the paper's LC model (the default variant is "lc2013")
 LaneChangeParams = partial(_params.LaneChangeParams, variant="paper")
 from ecolc_model.reports import VehicleReport
-from ecolc_predictor.prediction import (SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, EgoInfo,
+from ecolc_model.ego import EgoState
+from ecolc_predictor.prediction import (SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN,
                                         PredictorSettings, TrafficPredictorCore)
 
 CELL = CellModelParams()
@@ -39,7 +40,7 @@ def test_baseline_is_exactly_the_standard_pw_rollout():
 def test_measured_leader_moves_with_cell_speeds_and_sigma_grows():
     rho, v = uniform(0.01, 10.0)          # free flow below critical density: stays at 10 m/s?
     v[:] = 10.0
-    ego = EgoInfo("cav", 1, 200.0, 10.0, True, 30.0, 10.0)
+    ego = EgoState(position_m=200.0, speed_mps=10.0, lane=1, has_leader=True, gap_m=30.0, leader_speed_mps=10.0, vehicle_id="cav")
     core = TrafficPredictorCore(settings=PredictorSettings(lane_change_model=False))
     var = np.full_like(v, 0.25)           # sigma_v = 0.5 m/s
     pred = core.predict(0.0, rho, v, var, ego=ego)
@@ -64,7 +65,7 @@ def test_predicted_cut_in_replaces_the_leader_from_its_time_on():
     lc = LaneChangeParams(threshold=0.5)
     core = TrafficPredictorCore(lc_params=lc)
     reports = [VehicleReport("slow", 0, 240.0, 3.0), VehicleReport("cv0", 0, 228.0, 3.0, True, 7.0, 3.0)]
-    ego = EgoInfo("cav", 1, 150.0, 12.0, True, 140.0, 15.0)
+    ego = EgoState(position_m=150.0, speed_mps=12.0, lane=1, has_leader=True, gap_m=140.0, leader_speed_mps=15.0, vehicle_id="cav")
     pred = core.predict(0.0, rho, v, np.full_like(v, 0.5), ego=ego, reports=reports)
     assert pred.events, "a lane change towards the free lane is predicted"
     flagged = [e for e, f in zip(pred.events, pred.in_front_of_ego) if f]
@@ -87,7 +88,7 @@ def test_a_lane_change_far_behind_the_ego_is_not_in_front():
     rho[0, 2:6] = 0.07
     v[0, 2:6] = 3.0
     core = TrafficPredictorCore(lc_params=LaneChangeParams(threshold=0.5))
-    ego = EgoInfo("cav", 1, 400.0, 12.0, True, 40.0, 12.0)
+    ego = EgoState(position_m=400.0, speed_mps=12.0, lane=1, has_leader=True, gap_m=40.0, leader_speed_mps=12.0, vehicle_id="cav")
     pred = core.predict(0.0, rho, v, np.full_like(v, 0.5), ego=ego)
     assert not any(pred.in_front_of_ego)
     assert np.all(pred.preceding.source == SOURCE_MEASURED_LEADER)

@@ -5,8 +5,8 @@ import numpy as np
 
 from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_predictor.cycle import (STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, STATUS_SKIPPED,
-                                   EgoInput, EstimateInput, PredictorCycle)
-from ecolc_predictor.prediction import EgoInfo
+                                   EstimateInput, PredictorCycle)
+from ecolc_model.ego import EgoState
 
 N_CELLS = 20
 
@@ -20,7 +20,8 @@ def _est(t, rho=0.02, **kw):
 
 
 def _ego(stamp):
-    return EgoInput(EgoInfo("cav", 1, 50.0, 10.0, True, 30.0, 10.0), stamp)
+    return EgoState(position_m=50.0, speed_mps=10.0, lane=1, has_leader=True, gap_m=30.0, leader_speed_mps=10.0,
+                    vehicle_id="cav", time_s=stamp)
 
 
 def test_schedule_validation_and_clipping():

@@ -2,7 +2,7 @@
 supervisor pick optimal / hold / fallback.
 
 The node turns its messages into the plain records used here: the CAV's measurement
-(:class:`~ecolc_controller.plan_check.EgoMeasurement`), the predicted preceding
+(:class:`~ecolc_controller.plan_check.EgoState`), the predicted preceding
 vehicle (:class:`~ecolc_controller.mpc_types.PrecedingTrajectory`, rear-bumper
 positions as published by the predictor) and the signal plan
 (:class:`~ecolc_controller.mpc_types.SpatInfo`).
@@ -17,7 +17,8 @@ import numpy as np
 from ecolc_controller.mpc import EcoMpc
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_types import MpcInput, MpcResult, PrecedingTrajectory, SpatInfo, compose_cut_in
-from ecolc_controller.supervisor import (ControlDecision, ControlSupervisor, EgoMeasurement, InputAges,
+from ecolc_model.ego import EgoState
+from ecolc_controller.supervisor import (ControlDecision, ControlSupervisor, InputAges,
                                          SupervisorParams)
 
 
@@ -37,7 +38,7 @@ class ControllerCore:
         self.last_applied_mps2 = 0.0
         self.solve_times_s: list[float] = []
 
-    def step(self, now_s: float, ego: EgoMeasurement, ages: InputAges, *, replan: bool,
+    def step(self, now_s: float, ego: EgoState, ages: InputAges, *, replan: bool,
              leader: Optional[PrecedingTrajectory] = None, spat: Optional[SpatInfo] = None,
              cut_in: Optional[PrecedingTrajectory] = None, cut_in_probability: float = 1.0) -> ControlStep:
         """Acceleration for the step starting at ``now_s``.

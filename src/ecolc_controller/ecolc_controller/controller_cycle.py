@@ -27,7 +27,8 @@ import numpy as np
 from ecolc_common.schedule import is_due, on_grid
 from ecolc_controller.controller_core import ControllerCore, ControlStep
 from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
-from ecolc_controller.supervisor import EgoMeasurement, InputAges
+from ecolc_controller.supervisor import InputAges
+from ecolc_model.ego import EgoState
 
 #: What an ego state asks for (:meth:`ControllerCycle.ego_action`).
 STEP, REPLAN, WAIT = "step", "replan", "wait"
@@ -93,7 +94,7 @@ class ControllerCycle:
             return STEP
         return REPLAN if self.prediction_answers(t_s) else WAIT
 
-    def answer(self, ego: EgoMeasurement, replan: bool) -> Command:
+    def answer(self, ego: EgoState, replan: bool) -> Command:
         """The command for the step of ``ego`` (module docstring for the rules)."""
         now_s = ego.time_s
         pred = self.prediction

@@ -10,7 +10,9 @@ from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds
 from ecolc_controller.controller_cycle import Command, PredictionInput
 from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
-from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, EgoMeasurement
+from ecolc_common.ego_conv import ego_state
+from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL
+from ecolc_model.ego import EgoState
 from ecolc_msgs import msg as m
 
 MODE_CODE = {OPTIMAL: m.AccelCommand.MODE_OPTIMAL, FALLBACK: m.AccelCommand.MODE_FALLBACK,
@@ -34,11 +36,8 @@ def prediction_from_msg(msg: m.TrafficPrediction) -> PredictionInput:
                            leader_from_msg(msg.cut_in), float(msg.cut_in_probability))
 
 
-def ego_from_msg(msg: m.EgoState) -> EgoMeasurement:
-    return EgoMeasurement(time_s=to_seconds(msg.header.stamp), position_m=float(msg.position_m),
-                          speed_mps=float(msg.speed_mps), accel_mps2=float(msg.accel_mps2),
-                          has_leader=bool(msg.has_leader), gap_m=float(msg.gap_m),
-                          leader_speed_mps=float(msg.leader_speed_mps))
+def ego_from_msg(msg: m.EgoState) -> EgoState:
+    return ego_state(msg)
 
 
 def spat_from_msg(msg: m.SPaT) -> tuple[Optional[SpatInfo], float, float]:

@@ -25,33 +25,14 @@ from typing import Optional
 
 import numpy as np
 
+from ecolc_model.ego import EgoState
+
 from .mpc_types import GREEN, MpcResult, SpatInfo
 
-__all__ = ["EgoMeasurement", "PlanCheckParams", "PlanCheck", "check_plan",
+__all__ = ["PlanCheckParams", "PlanCheck", "check_plan",
            "front_positions"]
 
 _CONVERGED_ENOUGH = (8, 9)  # SLSQP: positive directional derivative, iteration limit
-
-
-@dataclass(frozen=True)
-class EgoMeasurement:
-    """The CAV's own state and its sensor's view of the leader (EgoState)."""
-
-    time_s: float
-    position_m: float  # front bumper
-    speed_mps: float
-    accel_mps2: float = 0.0
-    has_leader: bool = False
-    gap_m: float = math.nan  # bumper to bumper
-    leader_speed_mps: float = math.nan
-
-    def is_finite(self) -> bool:
-        return all(math.isfinite(v) for v in (self.time_s, self.position_m, self.speed_mps,
-                                              self.accel_mps2))
-
-    def leader_is_finite(self) -> bool:
-        return (not self.has_leader) or (math.isfinite(self.gap_m)
-                                         and math.isfinite(self.leader_speed_mps))
 
 
 @dataclass(frozen=True)
@@ -97,7 +78,7 @@ def _solver_ok(result: MpcResult, p: PlanCheckParams) -> Optional[str]:
     return None
 
 
-def _leader_check(result: MpcResult, ego: EgoMeasurement, p: PlanCheckParams):
+def _leader_check(result: MpcResult, ego: EgoState, p: PlanCheckParams):
     """(reason or None, min worst-case gap) against the measured leader."""
     if not ego.has_leader:
         return None, math.inf
@@ -154,7 +135,7 @@ def _signal_check(result: MpcResult, spat: Optional[SpatInfo]) -> Optional[str]:
     return None
 
 
-def check_plan(result: Optional[MpcResult], ego: EgoMeasurement,
+def check_plan(result: Optional[MpcResult], ego: EgoState,
                spat: Optional[SpatInfo] = None,
                p: PlanCheckParams = PlanCheckParams()) -> PlanCheck:
     """Accept or reject a plan (module docstring); never raises on NaN."""

@@ -32,11 +32,13 @@ from typing import List, Optional
 import numpy as np
 
 from .mpc_types import MpcResult, SpatInfo
-from .plan_check import EgoMeasurement, PlanCheck, PlanCheckParams, check_plan
+from ecolc_model.ego import EgoState
+
+from .plan_check import PlanCheck, PlanCheckParams, check_plan
 from .safe_law import SafeLawParams, safe_acceleration, safe_law_plan
 
 __all__ = ["InputAges", "SupervisorParams", "ControlDecision", "ControlSupervisor",
-           "OPTIMAL", "FALLBACK", "HOLD", "EgoMeasurement"]
+           "OPTIMAL", "FALLBACK", "HOLD"]
 
 OPTIMAL, FALLBACK, HOLD = "optimal", "fallback", "hold"
 
@@ -94,7 +96,7 @@ class ControlSupervisor:
         self.reasons: List[str] = []  # reasons of the fallbacks, in order
 
     # ------------------------------------------------------------------ helpers
-    def _spat_for_check(self, ego: EgoMeasurement, spat: Optional[SpatInfo],
+    def _spat_for_check(self, ego: EgoState, spat: Optional[SpatInfo],
                         ages: InputAges):
         """(spat usable for checks, stale-signal reason or '')."""
         if spat is None or not spat.is_valid():
@@ -105,7 +107,7 @@ class ControlSupervisor:
             return spat, ""
         return spat, ("SPaT stale or missing near the stop line" if near else "")
 
-    def _fallback(self, now_s: float, ego: EgoMeasurement, spat: Optional[SpatInfo],
+    def _fallback(self, now_s: float, ego: EgoState, spat: Optional[SpatInfo],
                   spat_fresh: bool, reason: str,
                   check: Optional[PlanCheck] = None, recovering: bool = False,
                   ego_usable: bool = True) -> ControlDecision:
@@ -145,7 +147,7 @@ class ControlSupervisor:
         return k if k < self._plan.size else None
 
     # ------------------------------------------------------------------ decide
-    def decide(self, now_s: float, ego: EgoMeasurement, ages: InputAges,
+    def decide(self, now_s: float, ego: EgoState, ages: InputAges,
                result: Optional[MpcResult] = None,
                spat: Optional[SpatInfo] = None) -> ControlDecision:
         """Mode and acceleration for this step (module docstring).  Never raises."""
@@ -211,7 +213,7 @@ class ControlSupervisor:
         self.mode = OPTIMAL
         return ControlDecision(OPTIMAL, float(self._plan[0]), self._plan.copy(), "", chk)
 
-    def _recheck_held(self, k: int, ego: EgoMeasurement, spat: Optional[SpatInfo]
+    def _recheck_held(self, k: int, ego: EgoState, spat: Optional[SpatInfo]
                       ) -> PlanCheck:
         """Check the remaining steps of the held plan against the current measurement."""
         r = self._plan_result

@@ -22,6 +22,8 @@ late in these runs). Every SPaT the session produces is checked against it.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import tempfile
 import time
@@ -40,8 +42,9 @@ from ecolc_model import cell_model as cm
 from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.report_filter import ReceivedReport
-from ecolc_predictor.cycle import EgoInput, EstimateInput, PredictorCycle
-from ecolc_predictor.prediction import EgoInfo, PredictorSettings
+from ecolc_model.ego import EgoState
+from ecolc_predictor.cycle import EstimateInput, PredictorCycle
+from ecolc_predictor.prediction import PredictorSettings
 
 
 #: The signal plan is laid out this far beyond the end of the run [s].
@@ -123,13 +126,11 @@ def estimate_input(t_s: float, est, cell_length_m: float) -> EstimateInput:
                          est.v_mps.ravel().tolist(), est.v_var.ravel().tolist())
 
 
-def ego_input(ego, t_s: float, vehicle_id: str) -> Optional[EgoInput]:
+def ego_input(ego: Optional[EgoState], t_s: float, vehicle_id: str) -> Optional[EgoState]:
     """The CAV's ``/ego/state`` as the predictor receives it (None before it drives)."""
     if ego is None:
         return None
-    return EgoInput(EgoInfo(vehicle_id, int(ego.lane), float(ego.position_m), float(ego.speed_mps),
-                            bool(ego.has_leader), float(ego.gap_m), float(ego.leader_speed_mps)),
-                    t_s, float(ego.accel_mps2))
+    return dataclasses.replace(ego, vehicle_id=vehicle_id, time_s=t_s)
 
 
 def _ego_report(ego, t_s: float, vehicle_id: str) -> ReceivedReport:
@@ -156,7 +157,7 @@ class AccuracyRun:
                  tolerance: Optional[MatchTolerance] = None, run_dir: Optional[str] = None,
                  record: Optional[list] = None) -> None:
         """``record``: a list that receives, per prediction cycle, the predictor's inputs
-        ``(EstimateInput, V2V reports, EgoInput)`` (for open-loop re-runs, calibrate_lc)."""
+        ``(EstimateInput, V2V reports, EgoState)`` (for open-loop re-runs, calibrate_lc)."""
         self.spec = spec
         self.record = record
         self.cell = cell_params

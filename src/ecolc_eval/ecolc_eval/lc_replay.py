@@ -30,8 +30,10 @@ from pathlib import Path
 from typing import List, Optional, Sequence
 
 from ecolc_model.params import CellModelParams, LaneChangeParams
-from ecolc_predictor.cycle import EgoInput, EstimateInput, PredictorCycle
-from ecolc_predictor.prediction import EgoInfo, PredictorSettings, SOURCE_PREDICTED_CUT_IN
+from ecolc_common.ego_conv import ego_state
+from ecolc_model.ego import EgoState
+from ecolc_predictor.cycle import EstimateInput, PredictorCycle
+from ecolc_predictor.prediction import PredictorSettings, SOURCE_PREDICTED_CUT_IN
 
 LEAD_MIN_S, LEAD_MAX_S, TOL_S, TOL_CELLS = 2.0, 6.0, 2.0, 1
 NEAR_S = 3.0    # lead split of the event probability (precision near / far)
@@ -42,7 +44,7 @@ class CycleInputs:
     est: EstimateInput
     v2v: list
     v2v_stamp_s: Optional[float]
-    ego: Optional[EgoInput]
+    ego: Optional[EgoState]
     spat: object
 
 
@@ -99,9 +101,7 @@ def load_run(run_dir: Path) -> RecordedRun:
             v2v_stamp = _stamp(msg.header)
             v2v = [ReceivedReport.from_msg(r, r.stamp.sec + r.stamp.nanosec * 1e-9) for r in msg.reports]
         elif m.topic == "/ego/state":
-            ego = EgoInput(EgoInfo(msg.vehicle_id, int(msg.lane), float(msg.position_m), float(msg.speed_mps),
-                                   bool(msg.has_leader), float(msg.gap_m), float(msg.leader_speed_mps)),
-                           _stamp(msg.header), float(msg.accel_mps2))
+            ego = ego_state(msg)      # the predictor node's own conversion
         elif m.topic == "/spat":
             parsed = spat_intervals(msg, _stamp(msg.header))
             if parsed is not None:

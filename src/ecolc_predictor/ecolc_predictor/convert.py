@@ -12,8 +12,10 @@ from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_model.reports import V2VReport
 from ecolc_model.signal import SpatInfo
 from ecolc_msgs import msg as m
-from ecolc_predictor.cycle import EgoInput, EstimateInput
-from ecolc_predictor.prediction import EgoInfo, Prediction
+from ecolc_common.ego_conv import ego_state
+from ecolc_model.ego import EgoState
+from ecolc_predictor.cycle import EstimateInput
+from ecolc_predictor.prediction import Prediction
 from ecolc_predictor.predictor_inputs import V2VInput
 
 
@@ -28,10 +30,8 @@ def v2v_from_msg(msg: m.V2VArray) -> V2VInput:
                     tuple(V2VReport.from_msg(r, to_seconds(r.stamp)) for r in msg.reports))
 
 
-def ego_from_msg(e: m.EgoState) -> EgoInput:
-    return EgoInput(EgoInfo(e.vehicle_id, int(e.lane), float(e.position_m), float(e.speed_mps),
-                            bool(e.has_leader), float(e.gap_m), float(e.leader_speed_mps)),
-                    to_seconds(e.header.stamp), float(e.accel_mps2))
+def ego_from_msg(e: m.EgoState) -> EgoState:
+    return ego_state(e)
 
 
 def spat_from_msg(msg: m.SPaT) -> Optional[SpatInfo]:

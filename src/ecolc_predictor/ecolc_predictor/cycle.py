@@ -33,7 +33,8 @@ from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.report_filter import ReportFilter, ReportLimits
 from ecolc_model.reports import V2VReport
-from ecolc_predictor.prediction import EgoInfo, Prediction, PredictorSettings, TrafficPredictorCore
+from ecolc_model.ego import EgoState
+from ecolc_predictor.prediction import Prediction, PredictorSettings, TrafficPredictorCore
 
 STATUS_OK = "ok"
 STATUS_SKIPPED = "skipped"
@@ -52,20 +53,6 @@ class EstimateInput:
     density_veh_per_m: Sequence[float]
     speed_mps: Sequence[float]
     speed_var: Sequence[float]
-
-
-@dataclass(frozen=True)
-class EgoInput:
-    """The CAV's own state as received (``/ego/state``), with its stamp."""
-    info: EgoInfo
-    stamp_s: float
-    accel_mps2: float = 0.0
-
-    def report(self) -> V2VReport:
-        e = self.info
-        return V2VReport(e.vehicle_id, int(e.lane), float(e.position_m), float(e.speed_mps),
-                              float(self.accel_mps2), float(self.stamp_s), bool(e.has_leader),
-                              float(e.gap_m), float(e.leader_speed_mps))
 
 
 @dataclass
@@ -112,7 +99,7 @@ class PredictorCycle:
         return (on_grid(t_s, self.period_s) or self.last_t_s is None) and is_due(t_s, self.last_t_s, self.period_s)
 
     def run(self, est: EstimateInput, v2v: Sequence[V2VReport] = (), v2v_stamp_s: Optional[float] = None,
-            ego: Optional[EgoInput] = None, spat=None, signal: Optional[cm.SignalTiming] = None,
+            ego: Optional[EgoState] = None, spat=None, signal: Optional[cm.SignalTiming] = None,
             lane_change_override: Optional[Sequence[LaneChangeEvent]] = None) -> CycleOutput:
         """One cycle (module docstring). ``signal`` is used when ``spat`` is None;
         ``lane_change_override`` (evaluation only: the oracle) replaces the predicted lane
@@ -137,8 +124,8 @@ class PredictorCycle:
         v_var = np.asarray(est.speed_var, float).reshape(shape)
         received = list(v2v) if v2v_stamp_s is not None and v2v_stamp_s <= t_s else []
         ego_info = None
-        if ego is not None and 0.0 <= t_s - ego.stamp_s <= self.period_s:
-            ego_info = ego.info
+        if ego is not None and 0.0 <= t_s - ego.time_s <= self.period_s:
+            ego_info = ego
             received.append(ego.report())
         reports, rejected = self._filter.filter(received, now_s=t_s)
         if spat is not None:

@@ -34,6 +34,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ecolc_model import cell_model as cm
+from ecolc_model.ego import EgoState
 from ecolc_model.grid import interp_field
 from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor, events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
@@ -42,18 +43,6 @@ from ecolc_model.reports import VehicleReport
 
 #: The one preceding-trajectory type, built from samples with a SOURCE_* each.
 PrecedingPrediction = PrecedingTrajectory.from_sources
-
-
-@dataclass(frozen=True)
-class EgoInfo:
-    """The CAV at the estimate's time (front bumper position, its sensor's leader)."""
-    vehicle_id: str
-    lane: int
-    position_m: float
-    speed_mps: float
-    has_leader: bool
-    gap_m: float
-    leader_speed_mps: float
 
 
 @dataclass(frozen=True)
@@ -96,7 +85,7 @@ class TrafficPredictorCore:
         self._lc.reset()
 
     def predict(self, t0_s: float, rho: np.ndarray, v: np.ndarray, v_var: np.ndarray, *,
-                reports: Sequence[VehicleReport] = (), ego: Optional[EgoInfo] = None,
+                reports: Sequence[VehicleReport] = (), ego: Optional[EgoState] = None,
                 signal: Optional[cm.SignalTiming] = None,
                 lane_change_override: Optional[Sequence[LaneChangeEvent]] = None) -> Prediction:
         """One prediction at ``t0_s``. ``lane_change_override`` (evaluation only, the
@@ -158,7 +147,7 @@ class TrafficPredictorCore:
         k = min(int((t_to - t0_s) / s.dt_s + 1e-9), len(fields) - 1)
         return x, self._speed_at(fields[k], lane, x), spread_m
 
-    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoInfo, events):
+    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoState, events):
         """(measured leader, first cut-in, its probability, in-front flag per event)."""
         s = self.settings
         n = len(v_k)

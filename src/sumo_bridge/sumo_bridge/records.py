@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
+from ecolc_model.ego import EgoState  # noqa: F401 (the one ego type)
 from ecolc_model.reports import V2VReport   # what one connected vehicle broadcasts (one type)
 from ecolc_model.signal import PhaseInterval   # one interval of the signal plan (one type)
 
@@ -20,20 +21,6 @@ __all__ = ["V2VReport", "EgoState", "PhaseInterval", "Spat", "VehicleTruth", "St
 CAV_WAITING = "waiting"
 CAV_DRIVING = "driving"
 CAV_DONE = "done"
-
-
-@dataclass(frozen=True)
-class EgoState:
-    """The controlled CAV's own state and its leader as seen by its sensor."""
-
-    position_m: float
-    speed_mps: float
-    accel_mps2: float
-    lane: int
-    has_leader: bool
-    gap_m: float
-    leader_speed_mps: float
-    leader_id: str  # "" when there is no leader
 
 
 @dataclass(frozen=True)
