@@ -21,3 +21,21 @@ def test_replace_section_replaces_up_to_the_next_heading_of_its_level_or_appends
     out = replace_section(text, "## A", "## A\nnew")
     assert out == "# R\n\n## A\nnew\n\n## B\nkeep\n"
     assert replace_section("# R\n", "## C", "## C\nc") == "# R\n\n## C\nc\n"
+
+
+def test_a_regenerated_report_keeps_the_sections_it_does_not_write():
+    from ecolc_eval.markdown import KEPT_HEAD, keep_hand_written
+
+    old = ("# R\n\n## Experiments\nold numbers\n### (i) x\nold\n## Controller (by hand)\ntext\n"
+           "### Pareto\nmore\n## Figures\n### LC\ngen\n### Shipped together (by hand)\nmine\n")
+    new = "# R\n\n## Experiments\nnew numbers\n### (i) x\nnew\n## Figures\n### LC\ngen2\n"
+    out = keep_hand_written(old, new)
+    assert out.startswith(new.rstrip("\n"))
+    kept = out.split(KEPT_HEAD)[1]
+    assert "## Controller (by hand)\ntext\n### Pareto\nmore" in kept
+    assert "### Shipped together (by hand)\nmine" in kept
+    assert "old numbers" not in out and "gen\n" not in kept
+    # a second regeneration keeps them once, not twice
+    again = keep_hand_written(out, new)
+    assert again.count("## Controller (by hand)") == 1 and again.count(KEPT_HEAD) == 1
+    assert keep_hand_written(new, new) == new

@@ -34,3 +34,42 @@ def fmt_num(value: Any, spec: str, unit: str = "") -> str:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         return "-"
     return f"{value:{spec}}{unit}"
+
+
+KEPT_HEAD = "## Kept from the previous REPORT.md (written by hand, not regenerated)"
+
+
+def _blocks(text: str, level: int) -> list[tuple[str, str]]:
+    """(heading line, block up to the next heading of ``level`` or higher) per heading of ``level``."""
+    lines = text.splitlines(keepends=True)
+    marks = "#" * level + " "
+    out = []
+    for i, ln in enumerate(lines):
+        if ln.startswith(marks):
+            j = next((k for k in range(i + 1, len(lines))
+                      if lines[k].startswith("#") and len(lines[k]) - len(lines[k].lstrip("#")) <= level), len(lines))
+            out.append((ln.rstrip("\n"), "".join(lines[i:j])))
+    return out
+
+
+def keep_hand_written(old_text: str, new_text: str) -> str:
+    """``new_text`` plus every ``##``/``###`` section of ``old_text`` whose heading it lacks
+    (sections written by hand or by another command, which a regenerated report would
+    otherwise drop), appended under :data:`KEPT_HEAD` in their old order."""
+    have = {ln.rstrip("\n") for ln in new_text.splitlines() if ln.startswith("#")}
+    kept: list[str] = []
+    taken: set[str] = set()
+    old_body = old_text.split(KEPT_HEAD, 1)
+    old_text = old_body[0] + (old_body[1] if len(old_body) > 1 else "")
+    for head, block in _blocks(old_text, 2):
+        if head not in have and head != KEPT_HEAD:
+            kept.append(block)
+            taken.update(ln.rstrip("\n") for ln in block.splitlines() if ln.startswith("#"))
+    for head, block in _blocks(old_text, 3):
+        if head not in have and head not in taken:
+            kept.append(block)
+            taken.add(head)
+    if not kept:
+        return new_text
+    return (new_text.rstrip("\n") + "\n\n" + KEPT_HEAD + "\n\n"
+            + "\n".join(b.rstrip("\n") + "\n" for b in kept))

@@ -239,13 +239,17 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
 
 def write_report(docs: dict, info: dict, results_dir: Path) -> None:
     """REPORT.md and reproduce_run.json from the documents and the run facts."""
+    from ecolc_eval.markdown import keep_hand_written
     from ecolc_eval.report import build_report
 
     accuracy_path = results_dir / ACCURACY_FILE
     accuracy = read_accuracy(accuracy_path)
     info["accuracy_present"] = accuracy is not None
     report = build_report(docs, info, accuracy, accuracy_path=_relative(accuracy_path))
-    (results_dir / REPORT_FILE).write_text(report)
+    path = results_dir / REPORT_FILE
+    if path.is_file():    # sections written by hand or by other commands survive a rerun
+        report = keep_hand_written(path.read_text(), report)
+    path.write_text(report)
     write_json_atomic(results_dir / RUN_FILE, info)
 
 
