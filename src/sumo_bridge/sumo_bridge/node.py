@@ -423,8 +423,10 @@ class SumoBridge(Node):
                 summary = self._session.summary()
             except Exception as exc:  # noqa: BLE001 - the summary must still be written
                 summary = {"summary_error": str(exc)}
-            # every lane change on the corridor (truth; what an oracle replay reads)
-            (self.run_dir / "lane_changes.json").write_text(json.dumps(self._session.lane_changes) + "\n")
+            try:      # every lane change on the corridor (truth; what an oracle replay reads)
+                (self.run_dir / "lane_changes.json").write_text(json.dumps(self._session.lane_changes) + "\n")
+            except OSError as exc:   # the summary must still be written and SUMO closed
+                self.get_logger().warning(f"could not write lane_changes.json: {exc}")
             try:
                 self._session.close()
             except Exception as exc:  # noqa: BLE001
