@@ -14,7 +14,7 @@ def test_one_v2v_report_type_for_bridge_filter_and_nodes():
     from ecolc_model import report_filter
     from sumo_bridge import records
 
-    assert records.V2VReport is V2VReport and report_filter.ReceivedReport is V2VReport
+    assert records.V2VReport is V2VReport and not hasattr(report_filter, "ReceivedReport")
 
 
 def test_from_msg_takes_any_object_with_the_fields_and_the_given_stamp():

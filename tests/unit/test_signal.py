@@ -44,4 +44,4 @@ def test_intervals_and_red_periods_for_the_traffic_model():
 def test_the_spat_reader_gives_the_same_type():
     from ecolc_common import spat_conv
 
-    assert spat_conv.SpatIntervals is SpatInfo
+    assert not hasattr(spat_conv, "SpatIntervals")   # one name for the one type

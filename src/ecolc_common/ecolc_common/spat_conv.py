@@ -26,10 +26,6 @@ def state_name(event_state: int) -> str:
     return "red"
 
 
-#: Former name of :class:`ecolc_model.signal.SpatInfo` (the same type).
-SpatIntervals = SpatInfo
-
-
 def spat_intervals(msg, stamp_s: float) -> SpatInfo | None:
     """The signal plan of the first movement, stamped ``stamp_s``; None when the message is unusable
     (no movement, non-finite stop line or times, intervals out of order or

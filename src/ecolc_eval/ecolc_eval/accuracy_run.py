@@ -41,7 +41,7 @@ from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchResult, MatchT
 from ecolc_model import cell_model as cm
 from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
-from ecolc_model.report_filter import ReceivedReport
+from ecolc_model.reports import V2VReport
 from ecolc_model.ego import EgoState
 from ecolc_predictor.cycle import EstimateInput, PredictorCycle
 from ecolc_predictor.prediction import PredictorSettings
@@ -112,8 +112,8 @@ class RunResult:
     sim_steps: int = 0
 
 
-def _received(r, vehicle_id: Optional[str] = None) -> ReceivedReport:
-    return ReceivedReport(vehicle_id or r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
+def _received(r, vehicle_id: Optional[str] = None) -> V2VReport:
+    return V2VReport(vehicle_id or r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
                           float(r.accel_mps2), float(getattr(r, "stamp_s", math.nan)), bool(r.has_leader),
                           float(r.gap_m) if r.has_leader else math.nan,
                           float(r.leader_speed_mps) if r.has_leader else math.nan)
@@ -133,8 +133,8 @@ def ego_input(ego: Optional[EgoState], t_s: float, vehicle_id: str) -> Optional[
     return dataclasses.replace(ego, vehicle_id=vehicle_id, time_s=t_s)
 
 
-def _ego_report(ego, t_s: float, vehicle_id: str) -> ReceivedReport:
-    return ReceivedReport(vehicle_id, int(ego.lane), float(ego.position_m), float(ego.speed_mps),
+def _ego_report(ego, t_s: float, vehicle_id: str) -> V2VReport:
+    return V2VReport(vehicle_id, int(ego.lane), float(ego.position_m), float(ego.speed_mps),
                           float(ego.accel_mps2), t_s, bool(ego.has_leader),
                           float(ego.gap_m) if ego.has_leader else math.nan,
                           float(ego.leader_speed_mps) if ego.has_leader else math.nan)

@@ -78,7 +78,7 @@ def load_run(run_dir: Path) -> RecordedRun:
 
     from ecolc_bag.bag_reader import BagReader
     from ecolc_common.spat_conv import spat_intervals
-    from ecolc_model.report_filter import ReceivedReport
+    from ecolc_model.reports import V2VReport
     from ecolc_msgs.msg import EgoState, SPaT, TrafficPrediction, TrafficState, V2VArray
 
     run_dir = Path(run_dir)
@@ -99,7 +99,7 @@ def load_run(run_dir: Path) -> RecordedRun:
             raise
         if m.topic == "/v2v":
             v2v_stamp = _stamp(msg.header)
-            v2v = [ReceivedReport.from_msg(r, r.stamp.sec + r.stamp.nanosec * 1e-9) for r in msg.reports]
+            v2v = [V2VReport.from_msg(r, r.stamp.sec + r.stamp.nanosec * 1e-9) for r in msg.reports]
         elif m.topic == "/ego/state":
             ego = ego_state(msg)      # the predictor node's own conversion
         elif m.topic == "/spat":

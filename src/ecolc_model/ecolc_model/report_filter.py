@@ -33,10 +33,6 @@ from dataclasses import dataclass
 from ecolc_model.reports import V2VReport, VehicleReport
 
 
-#: Former name of :class:`~ecolc_model.reports.V2VReport` (the same type).
-ReceivedReport = V2VReport
-
-
 @dataclass(frozen=True)
 class ReportLimits:
     """Physical and timing limits of :class:`ReportFilter` (SI units)."""
