@@ -59,7 +59,10 @@ def test_future_needs_oracle_events(tmp_path):
             s.future_lane_changes(6.0)
 
 
-@pytest.mark.parametrize("events", [[{"time_s": 1.0}], [3.0]])
+BAD_TYPE = {"time_s": "soon", "vehicle_id": "a", "from_lane": 0, "to_lane": 1, "speed_mps": 1.0, "position_m": 2.0}
+
+
+@pytest.mark.parametrize("events", [[{"time_s": 1.0}], [3.0], [BAD_TYPE]])
 def test_malformed_oracle_events_are_a_clear_error(tmp_path, events):
     with pytest.raises(ValueError, match="oracle_events"):
         _session(tmp_path, "y", events)

@@ -114,6 +114,21 @@ class _Corridor:
         return off + lane_pos_m * self.scale[road_id]
 
 
+def _oracle_event(e: Any) -> Dict[str, Any]:
+    """One told lane change with its fields' types checked (ValueError: what is wrong)."""
+    if not isinstance(e, dict):
+        raise ValueError(f"oracle_events: an event is not a mapping: {e!r}")
+    missing = {"time_s", "vehicle_id", "from_lane", "to_lane", "speed_mps", "position_m"} - set(e)
+    if missing:
+        raise ValueError(f"oracle_events: an event lacks {', '.join(sorted(missing))}: {e}")
+    try:
+        return {"time_s": float(e["time_s"]), "vehicle_id": str(e["vehicle_id"]),
+                "from_lane": int(e["from_lane"]), "to_lane": int(e["to_lane"]),
+                "speed_mps": float(e["speed_mps"]), "position_m": float(e["position_m"])}
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"oracle_events: an event has a field of the wrong type ({exc}): {e}") from exc
+
+
 class SumoSession:
     """One SUMO run of a scenario (see the module docstring).
 
@@ -152,13 +167,7 @@ class SumoSession:
         # changes (a previous lockstep run's ``lane_changes``)
         self._replay: Optional[List[Dict[str, Any]]] = None
         if oracle_events is not None:
-            for e in oracle_events:
-                if not isinstance(e, dict):
-                    raise ValueError(f"oracle_events: an event is not a mapping: {e!r}")
-                missing = {"time_s", "vehicle_id", "from_lane", "to_lane", "speed_mps", "position_m"} - set(e)
-                if missing:
-                    raise ValueError(f"oracle_events: an event lacks {', '.join(sorted(missing))}: {e}")
-            self._replay = sorted((dict(e) for e in oracle_events), key=lambda e: float(e["time_s"]))
+            self._replay = sorted((_oracle_event(e) for e in oracle_events), key=lambda e: e["time_s"])
         # evaluation only: LC2013's own decisions per vehicle and step (sumo_bridge.lc_truth);
         # off by default: four extra libsumo calls per vehicle and step
         self.record_lc_state = bool(record_lc_state)
