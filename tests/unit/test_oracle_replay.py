@@ -6,7 +6,7 @@ import math
 import pytest
 
 from ecolc_eval.oracle_replay import (capture_ratio, compare, first_exact_pass, foresight, in_front_exact,
-                                      matched, paired_change, pass_totals)
+                                      matched, pass_totals)
 
 
 def lc(t, vid, to_lane=1, from_lane=0):
@@ -67,17 +67,6 @@ def test_pass_totals_pool_cut_ins_over_seeds():
     assert t["n_seeds"] == 2 and t["identical_seeds"] == 1 and t["in_front_exact_seeds"] == 1
     assert t["cut_in_recall"] == 0.5 and t["cut_in_precision"] == 0.5
     assert t["lane_change_recall_mean"] == 0.5
-
-
-def test_paired_change_hand_computed():
-    treatment = {1: {"e": 90.0}, 2: {"e": 110.0}, 3: {"e": 95.0}, 4: {"e": None}}
-    baseline = {1: {"e": 100.0}, 2: {"e": 100.0}, 3: {"e": 100.0}, 4: {"e": 100.0}}
-    c = paired_change(treatment, baseline, "e")
-    assert c["seeds"] == [1, 2, 3] and c["change_pct"] == pytest.approx([-10.0, 10.0, -5.0])
-    assert c["mean"] == pytest.approx(-5 / 3)
-    sd = math.sqrt(((-10 + 5 / 3) ** 2 + (10 + 5 / 3) ** 2 + (-5 + 5 / 3) ** 2) / 2)
-    half = 4.302652729911275 * sd / math.sqrt(3)      # t(0.975, 2)
-    assert c["ci95"] == pytest.approx([-5 / 3 - half, -5 / 3 + half])
 
 
 def test_capture_ratio_only_for_an_oracle_that_gains_significantly():

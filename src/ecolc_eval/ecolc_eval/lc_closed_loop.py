@@ -26,12 +26,12 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import math
 import statistics
 import sys
 import time
 from pathlib import Path
 
+from ecolc_eval.analysis import paired_change
 from ecolc_eval.calibrate_lc import EVALUATION_SEEDS
 
 VOLUME_VPHPL, MPR = 1300.0, 0.7
@@ -74,22 +74,6 @@ def event_metrics(run_dirs, min_probability: float = 0.0) -> dict:
         c.cut_in_cycles, c.cycles = p["cut_in_cycles"], p["cycles"]
         total.add(c)
     return total.as_dict()
-
-
-def _stats(values) -> dict:
-    from scipy.stats import t
-
-    n = len(values)
-    mean = statistics.fmean(values) if n else math.nan
-    std = statistics.stdev(values) if n > 1 else math.nan
-    half = t.ppf(0.975, n - 1) * std / math.sqrt(n) if n > 1 else math.nan
-    return {"mean": mean, "std": std, "ci95": [mean - half, mean + half], "n": n}
-
-
-def paired(treatment: dict, baseline: dict, key: str) -> dict:
-    seeds = sorted(set(treatment) & set(baseline))
-    change = [100.0 * (treatment[s][key] - baseline[s][key]) / baseline[s][key] for s in seeds]
-    return {"seeds": seeds, "change_pct": change, **_stats(change)}
 
 
 def _summaries(dirs: dict, incomplete: list) -> dict:
@@ -179,7 +163,7 @@ def main(argv=None) -> int:
         if defs[n][2]:
             entry["events"] = event_metrics([dirs[n][s] for s in sorted(summaries[n])])
         if n != "eco-nolc" and base:
-            entry["vs_eco-nolc"] = {k: {kk: vv for kk, vv in paired(summaries[n], base, k).items()}
+            entry["vs_eco-nolc"] = {k: {kk: vv for kk, vv in paired_change(summaries[n], base, k).items()}
                                     for k in ("energy_road_load_J", "travel_time_s")}
         out[n] = entry
     closed = cal.setdefault("closed_loop", {})

@@ -48,11 +48,9 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from ecolc_common.cli import entry_point
-from ecolc_eval.analysis import mean_std
-from ecolc_eval.power import half_width
-
-VOLUME_VPHPL, MPR = 1300.0, 0.7
-EVALUATION_SEEDS = tuple(range(1, 21))
+from ecolc_eval.analysis import mean_std, paired_change
+from ecolc_eval.calibrate_lc import EVALUATION_SEEDS
+from ecolc_eval.lc_closed_loop import MPR, VOLUME_VPHPL
 #: a told lane change and a lived one are the same if vehicle and target lane agree and
 #: their times differ by at most this (SUMO steps are 0.5 s; a change is dated to its step)
 MATCH_TOL_S = 0.5
@@ -96,17 +94,14 @@ def foresight(told: Sequence[Mapping], lived: Sequence[Mapping], told_cut_ins: S
     ``told``: the lane changes the run was given; ``lived``: the ones that happened in it;
     ``*_cut_ins``: the run summaries' cut-ins in front of the CAV (the told run's and this
     one's). A cut-in counts as foreseen if the lane change that made it was told."""
-    n_lived_cut = len(lived_cut_ins)
-    foreseen_cut = sum(any(c["vehicle_id"] == e["vehicle_id"] and int(c["to_lane"]) == int(e["to_lane"])
-                           and -CUT_IN_TOL_S - 1e-9 <= float(c["time_s"]) - float(e["time_s"]) <= CUT_IN_TOL_S + 1e-9
-                           for e in told) for c in lived_cut_ins)
+    lived_told, told_lived = matched(lived, told), matched(told, lived)
     return {
         "told": len(told), "lived": len(lived),
-        "recall": _share(matched(lived, told), len(lived)),
-        "precision": _share(matched(told, lived), len(told)),
-        "identical": len(told) == len(lived) == matched(lived, told) == matched(told, lived),
-        "cut_ins_lived": n_lived_cut, "cut_ins_told": len(told_cut_ins),
-        "cut_ins_foreseen": foreseen_cut,
+        "recall": _share(lived_told, len(lived)),
+        "precision": _share(told_lived, len(told)),
+        "identical": len(told) == len(lived) == lived_told == told_lived,
+        "cut_ins_lived": len(lived_cut_ins), "cut_ins_told": len(told_cut_ins),
+        "cut_ins_foreseen": matched(lived_cut_ins, told, CUT_IN_TOL_S),
         "cut_ins_told_that_happened": matched(told_cut_ins, lived_cut_ins, CUT_IN_TOL_S),
     }
 
@@ -130,19 +125,6 @@ def pass_totals(per_seed: Iterable[Mapping]) -> dict:
             "cut_in_recall": _share(s["cut_ins_foreseen"], s["cut_ins_lived"]),
             "cut_in_precision": _share(s["cut_ins_told_that_happened"], s["cut_ins_told"]),
             "in_front_exact_seeds": sum(in_front_exact(r) for r in rows), **s}
-
-
-def paired_change(treatment: Mapping[int, Mapping], baseline: Mapping[int, Mapping], key: str) -> dict:
-    """Per-seed change of ``key`` in % on the seeds both have, with mean, std, 95 % CI, n."""
-    seeds = sorted(s for s in set(treatment) & set(baseline)
-                   if treatment[s].get(key) is not None and baseline[s].get(key))
-    change = [100.0 * (float(treatment[s][key]) / float(baseline[s][key]) - 1.0) for s in seeds]
-    st = mean_std(change)
-    ci = None
-    if st["n"] and st["n"] > 1:
-        h = half_width(st["std"], st["n"])
-        ci = [st["mean"] - h, st["mean"] + h]
-    return {"seeds": seeds, "change_pct": change, **st, "ci95": ci}
 
 
 def capture_ratio(lc: Mapping, oracle: Mapping) -> float | None:

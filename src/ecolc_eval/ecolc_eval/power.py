@@ -31,28 +31,15 @@ import sys
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
+from ecolc_eval.ci import CONFIDENCE, half_width, t_quantile  # noqa: F401 (used and re-exported)
+
 DEFAULT_METRIC = "energy_road_load_J"
 #: Experiments whose headline metric is another one.
 EXPERIMENT_METRIC = {"travel_time": "travel_time_s"}
 DEFAULT_AT_PAIRS = 100
 DEFAULT_HALF_WIDTHS_PP = (2.0, 3.0)
-CONFIDENCE = 0.95
 #: Pairs beyond which the search stops (the answer is then reported as ">N").
 MAX_PAIRS = 100_000
-
-
-def t_quantile(p: float, dof: int) -> float:
-    """Student t quantile (scipy)."""
-    from scipy.stats import t
-
-    return float(t.ppf(p, dof))
-
-
-def half_width(sd: float, n: int, confidence: float = CONFIDENCE) -> float:
-    """Half-width of the ``confidence`` CI of a mean of ``n`` values with spread ``sd``."""
-    if n < 2:
-        return math.inf
-    return t_quantile(0.5 + confidence / 2, n - 1) * sd / math.sqrt(n)
 
 
 def pairs_needed(sd: float, target: float, confidence: float = CONFIDENCE) -> int | None:
