@@ -31,6 +31,7 @@ import sys
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
+from ecolc_eval.analysis import x_text
 from ecolc_eval.ci import CONFIDENCE, half_width, t_quantile  # noqa: F401 (used and re-exported)
 
 DEFAULT_METRIC = "energy_road_load_J"
@@ -84,7 +85,7 @@ def rows(documents: Iterable[Mapping], metric: str | None = None,
             row = {"experiment": doc.get("experiment"), "roman": doc.get("roman"),
                    "treatment": comparison["treatment"], "baseline": comparison["baseline"],
                    "paper": bool(comparison.get("paper")), "metric": used,
-                   "x": x, "x_text": "-" if x is None else f"{x * float(doc.get('x_scale', 1.0)):g}",
+                   "x": x, "x_text": x_text(x, float(doc.get("x_scale", 1.0))),
                    "n": n, "mean_pct": entry.get("mean"), "sd_pp": sd,
                    "half_width_pp": half_width(sd, n), "at_pairs": at_pairs,
                    "half_width_at_pp": half_width(sd, at_pairs), "needed": {}, "needed_sd_upper": {}}
