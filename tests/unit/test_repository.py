@@ -122,3 +122,21 @@ def test_equations_table_names_existing_code_and_tests():
                 missing.append(f"{path}::{test}")
     assert checked > 40
     assert not missing, "docs/equations.md names what does not exist:\n" + "\n".join(missing)
+
+
+#: The vehicle's rclpy-free cores: every module but the node and its message conversion
+#: (tests/unit/test_node_conversions.py) has a test module named after it.
+CORE_PACKAGES = ("ecolc_model", "ecolc_estimator", "ecolc_predictor", "ecolc_controller")
+
+
+def test_every_core_module_has_a_test_module_named_after_it():
+    tests = {p.stem for p in (ROOT / "tests").glob("*/test_*.py")}
+    missing = []
+    for pkg in CORE_PACKAGES:
+        for path in sorted((ROOT / "src" / pkg / pkg).glob("*.py")):
+            if path.stem in ("__init__", "node", "convert"):
+                continue
+            stem = f"test_{path.stem}"
+            if stem not in tests and not any(t.startswith(stem + "_") for t in tests):
+                missing.append(f"{pkg}.{path.stem}")
+    assert not missing, "core modules without tests/*/test_<module>[_*].py: " + ", ".join(missing)
