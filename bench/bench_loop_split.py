@@ -83,7 +83,7 @@ def instrument() -> dict:
     wrap(sim.SumoSession, "step", "SUMO step (SumoSession.step)")
     for module_name, cls_name, method, label in (
             ("ecolc_estimator.estimator_core", "EstimatorCore", "cycle", "core estimator cycle"),
-            ("ecolc_predictor.cycle", "PredictorCycle", "run", "core predictor cycle"),
+            ("ecolc_predictor.predictor_cycle", "PredictorCycle", "run", "core predictor cycle"),
             ("ecolc_controller.controller_core", "ControllerCore", "step", "core controller step")):
         try:
             wrap(getattr(importlib.import_module(module_name), cls_name), method, label)

@@ -17,7 +17,7 @@ from ecolc_controller.supervisor import (FALLBACK, ControlSupervisor, InputAges,
                                          SupervisorParams)
 
 # The paper variant (eqobjective2's signed power, the cut-in replaces the leader, no
-# pace term): what these tests were written for; test_mpc_objective covers the rest.
+# pace term): what these tests were written for; test_mpc_problem_objective covers the rest.
 P = MpcParams(energy_objective="paper", cut_in_mode="replace", pace_weight=0.0)
 PT = dataclasses.replace(P, timeout_s=5.0)  # solve-time limits must not flake on a busy box
 DT = P.dt_s

@@ -17,7 +17,7 @@ from ecolc_controller.mpc_problem import build_problem
 from ecolc_controller.signal_plan import plan_signal
 
 # The paper variant (signed power, cut-in replaces the leader, no pace term): what these
-# hand-computed values are for; test_mpc_objective covers the traction objective.
+# hand-computed values are for; test_mpc_problem_objective covers the traction objective.
 P = MpcParams(energy_objective="paper", cut_in_mode="replace", pace_weight=0.0)
 DT = P.dt_s
 N = P.horizon_steps

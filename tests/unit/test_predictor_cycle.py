@@ -4,7 +4,7 @@ import math
 import numpy as np
 
 from ecolc_model.lane_change import LaneChangeEvent
-from ecolc_predictor.cycle import (STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, STATUS_SKIPPED,
+from ecolc_predictor.predictor_cycle import (STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, STATUS_SKIPPED,
                                    EstimateInput, PredictorCycle)
 from ecolc_model.ego import EgoState
 

@@ -169,7 +169,7 @@ def classify(run, truth: Truth, in_front: Sequence[tuple], events_meta: Sequence
 
 def replay_with_meta(run, lc):
     """:func:`lc_replay.replay` plus, per in-front event, its lanes, id and speed."""
-    from ecolc_predictor.cycle import PredictorCycle
+    from ecolc_predictor.predictor_cycle import PredictorCycle
 
     pred = replay(run, lc)
     # a second pass for the metadata (same deterministic cycle)

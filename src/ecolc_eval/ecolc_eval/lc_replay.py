@@ -4,7 +4,7 @@
 ``/traffic/estimate`` the predictor's inputs as the predictor node had them (the latest
 ``/v2v``, ``/ego/state`` and ``/spat`` before it, in bag order), the true cut-ins in front
 of the CAV (bridge summary ``cut_ins``) and what the recorded predictor said.
-:func:`replay` re-runs only :class:`ecolc_predictor.cycle.PredictorCycle` (the node's own
+:func:`replay` re-runs only :class:`ecolc_predictor.predictor_cycle.PredictorCycle` (the node's own
 code path) with other lane-change parameters over those inputs; this is cheap, so the
 calibration can try many parameter sets on runs recorded once. (The CAV's trajectory is
 the recorded one: a different predictor would have moved the CAV differently; the
@@ -32,7 +32,7 @@ from typing import List, Optional, Sequence
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
-from ecolc_predictor.cycle import EstimateInput, PredictorCycle
+from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
 from ecolc_predictor.prediction import PredictorSettings, SOURCE_PREDICTED_CUT_IN
 
 LEAD_MIN_S, LEAD_MAX_S, TOL_S, TOL_CELLS = 2.0, 6.0, 2.0, 1

@@ -14,7 +14,7 @@ from ecolc_model.signal import SpatInfo
 from ecolc_msgs import msg as m
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
-from ecolc_predictor.cycle import EstimateInput
+from ecolc_predictor.predictor_cycle import EstimateInput
 from ecolc_predictor.prediction import Prediction
 from ecolc_predictor.predictor_inputs import V2VInput
 

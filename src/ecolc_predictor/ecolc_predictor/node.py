@@ -13,7 +13,7 @@ estimate's. Parameter ``lane_change_model`` false gives the paper's baseline
 (``paper`` or ``lc2013``, see ``LaneChangeParams``). Malformed estimates (wrong array
 sizes, NaN) are dropped and counted on ``/diagnostics``; V2V reports are validated as in
 the estimator. Scheduling, validation, clipping, freshness and the report filter are
-:class:`ecolc_predictor.cycle.PredictorCycle` (shared with the evaluation); the V2V merge
+:class:`ecolc_predictor.predictor_cycle.PredictorCycle` (shared with the evaluation); the V2V merge
 and the oracle's lane changes are :mod:`ecolc_predictor.predictor_inputs`; this node only
 converts messages (:mod:`ecolc_predictor.convert`).
 
@@ -36,7 +36,7 @@ from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_msgs.msg import EgoState, SPaT, TrafficPrediction, TrafficState, V2VArray
 from ecolc_predictor import convert
-from ecolc_predictor.cycle import STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, PredictorCycle
+from ecolc_predictor.predictor_cycle import STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, PredictorCycle
 from ecolc_predictor.prediction import PredictorSettings
 from ecolc_predictor.predictor_inputs import FutureLaneChanges, merge_v2v
 
