@@ -1,14 +1,14 @@
-"""ecolc_model.vehicle (through the controller's names in ecolc_controller.road_load): road-load power and energy (eqobjective2's P terms) against hand-computed values."""
+"""ecolc_model.vehicle, the one vehicle description: road-load power and energy (eqobjective2's P terms) against hand-computed values."""
 import dataclasses
 
 import numpy as np
 import pytest
 
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.road_load import (RoadLoadParams, positive_traction_power_w,
-                                        traction_energy_j, traction_power_w)
+from ecolc_model.vehicle import (VehicleParams, positive_traction_power_w, traction_energy_j,
+                                 traction_power_w)
 
-P = RoadLoadParams()
+P = VehicleParams()
 # hand computation at v = 10 m/s:
 #   aero  = 0.5 * 1.2041 * 0.30 * 2.3 * 10^3   = 415.4145 W
 #   roll  = 0.008 * 1550 * 9.81 * 10            = 1216.44 W
@@ -66,4 +66,4 @@ def test_energy_rejects_mismatched_lengths():
 
 
 def test_mpc_uses_the_same_vehicle():
-    assert MpcParams().road_load == RoadLoadParams()
+    assert MpcParams().road_load == VehicleParams()
