@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import math
 import tempfile
 import time
 from dataclasses import dataclass, field, replace
@@ -41,9 +40,8 @@ from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchResult, MatchT
 from ecolc_model import cell_model as cm
 from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
-from ecolc_model.reports import V2VReport
 from ecolc_model.ego import EgoState
-from ecolc_predictor.cycle import EstimateInput, PredictorCycle
+from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
 from ecolc_predictor.prediction import PredictorSettings
 
 
@@ -112,13 +110,6 @@ class RunResult:
     sim_steps: int = 0
 
 
-def _received(r, vehicle_id: Optional[str] = None) -> V2VReport:
-    return V2VReport(vehicle_id or r.vehicle_id, int(r.lane), float(r.position_m), float(r.speed_mps),
-                          float(r.accel_mps2), float(getattr(r, "stamp_s", math.nan)), bool(r.has_leader),
-                          float(r.gap_m) if r.has_leader else math.nan,
-                          float(r.leader_speed_mps) if r.has_leader else math.nan)
-
-
 def estimate_input(t_s: float, est, cell_length_m: float) -> EstimateInput:
     """The estimator core's output as the predictor receives it (``/traffic/estimate``)."""
     n_lanes, n_cells = est.rho_veh_per_m.shape
@@ -131,13 +122,6 @@ def ego_input(ego: Optional[EgoState], t_s: float, vehicle_id: str) -> Optional[
     if ego is None:
         return None
     return dataclasses.replace(ego, vehicle_id=vehicle_id, time_s=t_s)
-
-
-def _ego_report(ego, t_s: float, vehicle_id: str) -> V2VReport:
-    return V2VReport(vehicle_id, int(ego.lane), float(ego.position_m), float(ego.speed_mps),
-                          float(ego.accel_mps2), t_s, bool(ego.has_leader),
-                          float(ego.gap_m) if ego.has_leader else math.nan,
-                          float(ego.leader_speed_mps) if ego.has_leader else math.nan)
 
 
 @dataclass
@@ -221,10 +205,10 @@ class AccuracyRun:
                     if step.spat is not None:
                         res.spat_checked += 1
                         res.spat_mismatches += int(self._spat_disagrees(step.spat, signal, plan_end_s))
-                    v2v = [_received(r) for r in step.v2v]
+                    v2v = list(step.v2v)     # V2VReport, as the nodes receive them
                     received = list(v2v)
-                    if step.ego is not None:
-                        received.append(_ego_report(step.ego, t, cav_id))
+                    if step.ego is not None:   # the CAV's own report, as the estimator node adds it
+                        received.append(ego_input(step.ego, t, cav_id).report())
                     w2 = time.perf_counter()
                     est = core.cycle(t, received, signal)
                     w3 = time.perf_counter()
