@@ -102,6 +102,36 @@ def test_vectorised_matches_filterpy_reference_loops(lane_blocks):
         np.testing.assert_allclose(fast.P, ref.P, atol=1e-10)
 
 
+@pytest.mark.parametrize("params", [UKFParams(), UKFParams.paper(), UKFParams(alpha=0.5)],
+                         ids=["linear_H", "nonlinear_spacing", "negative_centre_weight"])
+def test_deferred_sigma_redraw_is_bit_identical_to_redrawing_at_predict(params, monkeypatch):
+    """filterpy redraws the sigma points from the prior at the end of predict; the
+    vectorised filter defers that to a nonlinear update when the prior is positive
+    definite by construction (every Wc >= 0, Q diagonal > 0). The posterior must be
+    the same to the bit whichever measurement model runs, and with a negative centre
+    weight (alpha < 1) the redraw must still happen at predict."""
+    rng = np.random.default_rng(4)
+    truth = _truth(30, n_lanes=2, n_cells=12)
+    sig = cm.SignalTiming(8, ((0.0, 100.0),))
+    deferred = TrafficUKF(2, 12, P, params)
+    eager = TrafficUKF(2, 12, P, params)
+    for f in eager.filters:
+        monkeypatch.setattr(f, "_prior_is_positive_definite", lambda: False)
+    assert all(f._wc_non_negative for f in deferred.filters) == (params.alpha >= 1.0)
+    for i in range(20, 28):
+        reps = _reports(rng, *truth[i], n_cv=5)
+        for u in (deferred, eager):
+            u.predict(0.5, signal=sig, t_s=i * 0.5)
+        if params.alpha >= 1.0:
+            assert all(f._sigmas_stale for f in deferred.filters)
+        else:
+            assert not any(f._sigmas_stale for f in deferred.filters)
+        for u in (deferred, eager):
+            u.update(reps if i % 3 else [])          # some cycles without reports
+        assert np.array_equal(deferred.x, eager.x)
+        assert np.array_equal(deferred.P, eager.P)
+
+
 def test_lane_blocks_and_joint_filter_agree_closely():
     rng = np.random.default_rng(5)
     truth = _truth(40, n_lanes=2, n_cells=12)

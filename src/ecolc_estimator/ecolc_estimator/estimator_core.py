@@ -97,11 +97,12 @@ class EstimatorCore:
             self.ukf.predict(dt_s, signal=signal, t_s=t_s - dt_s)
         n_meas = self.ukf.update(accepted)   # no measurements: the prior is kept
         self.last_t_s = t_s
-        nonfinite = not all(np.all(np.isfinite(a)) for a in (self.ukf.rho, self.ukf.v, self.ukf.rho_var, self.ukf.v_var))
+        fields = self.ukf.fields()      # new arrays, not views of the filter's state
+        nonfinite = not all(np.all(np.isfinite(a)) for a in fields)
         if nonfinite:
             # Never publish or keep a corrupted state: start afresh from the prior.
             self.ukf = self._new_ukf()
             self.n_resets += 1
-        return Estimate(t_s, self.ukf.rho.copy(), self.ukf.v.copy(), self.ukf.rho_var.copy(),
-                        self.ukf.v_var.copy(), n_meas, rejected, predict_only=n_meas == 0,
+            fields = self.ukf.fields()
+        return Estimate(t_s, *fields, n_meas, rejected, predict_only=n_meas == 0,
                         reset=reset, nonfinite_reset=nonfinite)
