@@ -1,10 +1,8 @@
 """``ecolc_predictor`` node: 10 s traffic prediction with lane changes for the controller.
 
-Subscribes ``/traffic/estimate``, ``/ego/state``, ``/spat`` and ``/v2v``; every
-prediction period (1 s of ROS time, docs/method.md) publishes ``/traffic/prediction``
-(``ecolc_msgs/TrafficPrediction``): predicted cell states, predicted lane changes,
-and the preceding-vehicle trajectory with sigma, in which a predicted cut-in
-between the CAV and its leader replaces the leader from its predicted time on.
+Subscribes ``/traffic/estimate``, ``/ego/state``, ``/spat`` and ``/v2v``; every period
+(1 s of ROS time, docs/method.md) publishes ``/traffic/prediction``: predicted cell states,
+lane changes, the preceding vehicle's trajectory with sigma and a predicted cut-in's.
 
 A cycle runs on the estimate stamped ``n × period_s`` (the first estimate too), so in
 lockstep the controller knows which prediction to wait for. The prediction's stamp is the
