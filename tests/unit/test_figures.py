@@ -172,6 +172,34 @@ def test_pair_travel_time_and_trajectory_figures(tmp_path):
     assert is_png(figures.render(trajectory, tmp_path)[0])
 
 
+def test_trajectory_experiment_draws_the_time_space_diagram_of_each_plot_seed_run(tmp_path):
+    """(vi): one time-space PNG per recorded run of the plot seed, drawn from its bag; a run
+    whose bag is not on disk, and a run without a track (not the plot seed), get none."""
+    times = [0.5 * k for k in range(40)]
+    track = {"time_s": times, "position_m": [12.0 * t for t in times], "speed_mps": [12.0] * 40,
+             "red_intervals_s": [], "stop_line_m": 500.0}
+    for name in ("lc", "nolc"):
+        (tmp_path / name / "bag").mkdir(parents=True)
+    runs = [{"controller": "eco-lc", "seed": 1, "track": track, "out_dir": str(tmp_path / "lc"),
+             "cut_ins": [{"time_s": 3.0, "position_m": 40.0, "to_lane": 1}], "energy_road_load_J": 2e5},
+            {"controller": "eco-nolc", "seed": 1, "track": track, "out_dir": str(tmp_path / "nolc")},
+            {"controller": "krauss", "seed": 1, "track": track, "out_dir": str(tmp_path / "gone")},
+            {"controller": "eco-lc", "seed": 2, "track": {}, "out_dir": str(tmp_path / "lc")}]
+    doc = {"experiment": "trajectory", "kind": "trajectory", "title": "t", "runs": runs}
+    read = []
+
+    def fake_read_run(bag):
+        read.append(Path(bag))
+        return {"vehicles": {"cav": {"type": 3, "t": times[:3], "x": [0, 6, 12], "lane": [1, 1, 1],
+                                     "v": [12, 12, 12]}},
+                "cav_id": "cav", "stop_line_m": 45.0, "signal": [], "predicted": []}
+
+    paths = figures.time_space_of_plot_seed(doc, tmp_path, read_run=fake_read_run)
+    assert [p.name for p in paths] == ["trajectory_time_space_eco-lc.png", "trajectory_time_space_eco-nolc.png"]
+    assert read == [tmp_path / "lc" / "bag", tmp_path / "nolc" / "bag"]
+    assert all(is_png(p) for p in paths)
+
+
 def test_unknown_figure_kind_is_an_error(tmp_path):
     with pytest.raises(ValueError, match="no figure"):
         figures.render({"experiment": "x", "kind": "pie"}, tmp_path)

@@ -4,8 +4,9 @@ Every function takes an experiment's results document (the content of
 ``results/<experiment>.json``, see :mod:`ecolc_eval.reproduce`) and writes one PNG:
 bars or lines of means with the seeds' standard deviation as error bars, the energy
 benefit in % (positive = the treatment uses less energy, the paper's convention in its
-figures), travel time per volume, and the CAV's trajectory and speed with the lane
-changes in front of it marked. :func:`render` draws all figures of one experiment.
+figures), travel time per volume, the CAV's trajectory and speed with the lane
+changes in front of it marked, and the time-space diagram of experiment (vi)'s runs.
+:func:`render` draws all figures of one experiment.
 """
 from __future__ import annotations
 
@@ -263,6 +264,28 @@ def trajectory_and_speed(doc: Mapping, path: Path) -> Path:
     return _save(fig, path)
 
 
+def time_space_of_plot_seed(doc: Mapping, out_dir: Path, read_run=None) -> list[Path]:
+    """Experiment (vi): the time-space diagram (:func:`ecolc_eval.plot_run.plot`: every
+    vehicle by lane, the CAV highlighted, red/yellow at the stop line, true and predicted
+    cut-ins, the CAV's speed) of each run of the plot seed, drawn from its bag, one PNG per
+    controller. Runs without a bag on disk (a cache from elsewhere) are left out."""
+    from ecolc_eval import plot_run
+
+    read_run = read_run or plot_run.read_run
+    paths = []
+    for run in doc.get("runs", []):
+        bag = Path(run["out_dir"]) / "bag" if run.get("out_dir") else None
+        if bag is None or not (run.get("track") or {}).get("time_s") or not bag.exists():
+            continue
+        title = f"{_name(run['controller'])}, seed {run['seed']}"
+        if run.get(ENERGY_METRIC) is not None:
+            title += f" ({run[ENERGY_METRIC] / 1e3:.1f} kJ)"
+        paths.append(plot_run.plot(read_run(bag), {"cut_ins": run.get("cut_ins") or []},
+                                   out_dir / f"{doc['experiment']}_time_space_{run['controller']}.png",
+                                   title=title))
+    return paths
+
+
 def render(doc: Mapping, out_dir: Path) -> list[Path]:
     """All figures of one experiment's results document into ``out_dir``; their paths."""
     name, kind, out_dir = doc["experiment"], doc["kind"], Path(out_dir)
@@ -275,5 +298,5 @@ def render(doc: Mapping, out_dir: Path) -> list[Path]:
     if kind == "travel_time":
         return [travel_time_per_x(doc, out_dir / f"{name}.png")]
     if kind == "trajectory":
-        return [trajectory_and_speed(doc, out_dir / f"{name}.png")]
+        return [trajectory_and_speed(doc, out_dir / f"{name}.png")] + time_space_of_plot_seed(doc, out_dir)
     raise ValueError(f"{name}: no figure for kind {kind!r}")

@@ -85,4 +85,6 @@ def trajectory_run(outcome, keep_track: bool = True) -> dict:
         if track else None
     run["solve_time_s"] = track.get("solve_time_s", [])
     run["track"] = track if keep_track else {}
+    if keep_track:
+        run["out_dir"] = str(outcome.out_dir)     # its bag: the time-space figure
     return run
