@@ -49,8 +49,9 @@ def test_writes_json_png_and_report(first_call):
         assert doc["experiment"] == name and doc["quick"] is True
         assert doc["n_runs"] == doc["n_ok"] == doc["n_valid"] > 0
     pngs = sorted(p.name for p in results.glob("*.png"))
-    assert pngs == ["speed_control_vs_krauss.png", "trajectory.png", "volume_sweep_benefit.png",
-                    "volume_sweep_energy.png"]
+    # (vi) also gets the time-space diagram of each recorded run of its plot seed
+    assert pngs == ["speed_control_vs_krauss.png", "trajectory.png", "trajectory_time_space_glosa.png",
+                    "trajectory_time_space_krauss.png", "volume_sweep_benefit.png", "volume_sweep_energy.png"]
     assert all((results / p).read_bytes().startswith(PNG_MAGIC) for p in pngs)
     info = json.loads((results / "reproduce_run.json").read_text())
     assert info["n_configs"] == 10 and info["n_executed"] == 10 and info["n_failed"] == 0
@@ -88,6 +89,7 @@ def test_report_has_the_papers_rows_beside_ours(first_call):
     assert "python -m ecolc_eval.reproduce --quick" in report
     assert "Estimated wall time of the full run" in report
     assert "![trajectory.png](trajectory.png)" in report
+    assert "![trajectory_time_space_krauss.png](trajectory_time_space_krauss.png)" in report
 
 
 def test_second_call_takes_every_run_from_the_cache(first_call):
