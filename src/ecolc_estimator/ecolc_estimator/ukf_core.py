@@ -353,7 +353,7 @@ class _TrafficFilter(UnscentedKalmanFilter):
         elif z is None or not self._vectorised:
             super().update(z, R=R, UT=UT, hx=hx, **hx_args)
         else:
-            if getattr(self, "_sigmas_stale", False):
+            if self._sigmas_stale:      # deferred at predict (finish_predict)
                 self.sigmas_f = self._sigma_points(self.x, self.P)
                 self._sigmas_stale = False
             hx = self.hx if hx is None else hx
