@@ -5,9 +5,11 @@ version of the default scenario, about 1.5 s each.
 """
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -76,7 +78,29 @@ def test_tiny_sweep_gives_plausible_metrics(first_sweep, cache_dir):
         assert document["wall_time_s"] > 0
         assert document["summary"]["seed"] == outcome.config.seed
         assert "single_run: ok" in (outcome.out_dir / LOG_FILE).read_text()
+        assert outcome.lockstep_timeouts == 0   # read from the run's bridge summary: held
     assert outcomes[0].metrics != outcomes[1].metrics   # the seeds draw different traffic
+
+
+def test_runs_that_broke_lockstep_are_named_in_a_warning(first_sweep, cache_dir, tmp_path):
+    configs, outcomes, _ = first_sweep
+    assert sweep_module.lockstep_warning(outcomes) == ""
+    failed = dataclasses.replace(outcomes[1], status="failed", lockstep_timeouts=5)
+    assert sweep_module.lockstep_warning([failed]) == ""      # a failed run is reported as failed
+    # the same finished runs, one of them with a broken lockstep in its bridge summary
+    copy = tmp_path / "cache"
+    shutil.copytree(cache_dir, copy)
+    metrics_path = copy / outcomes[0].config_hash / METRICS_FILE
+    document = json.loads(metrics_path.read_text())
+    document["summary"]["bridge"]["lockstep_timeouts"] = 2
+    metrics_path.write_text(json.dumps(document))
+    stream = io.StringIO()
+    again = run_sweep(configs, copy, workers=1, progress=False, stream=stream)
+    assert all(o.cached for o in again)
+    assert [o.lockstep_timeouts for o in again] == [2, 0]
+    text = stream.getvalue()
+    assert "WARNING: 1 run(s) broke lockstep" in text
+    assert f"{configs[0].label()}: 2 step(s)" in text and configs[1].label() not in text
 
 
 def test_second_call_runs_nothing(first_sweep, cache_dir, monkeypatch):

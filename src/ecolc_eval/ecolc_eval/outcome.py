@@ -22,6 +22,22 @@ def log_tail(out_dir: Path, n_lines: int = LOG_TAIL_LINES) -> str:
     return "\n".join(lines[-n_lines:])
 
 
+def lockstep_timeouts_of(document: dict) -> int | None:
+    """How often the run's bridge stepped on without its answers (``lockstep_timeouts``).
+
+    A lockstep run is deterministic only while the bridge waits for every answer of a
+    step; a step whose answers came later than the bridge's ``lockstep_timeout_s`` (wall
+    seconds) was taken with the last command held, so the run's result depends on the
+    machine's load. Read from the run's bridge summary; None when the run has none (a
+    failed run, a controller without the bridge's summary) or the count is malformed.
+    """
+    bridge = (document.get("summary") or {}).get("bridge")
+    count = bridge.get("lockstep_timeouts") if isinstance(bridge, dict) else None
+    if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+        return None
+    return count
+
+
 @dataclass
 class RunOutcome:
     """One run of a sweep: finished now, found in the cache, or failed."""
@@ -35,6 +51,12 @@ class RunOutcome:
     wall_time_s: float
     error: str | None = None
     log_tail: str = ""
+    lockstep_timeouts: int | None = None   # see lockstep_timeouts_of; None: not known
+
+    @property
+    def lockstep_broken(self) -> bool:
+        """True when a step of this run went on without its answers (load-dependent result)."""
+        return bool(self.lockstep_timeouts)
 
     @property
     def ok(self) -> bool:
@@ -50,7 +72,8 @@ class RunOutcome:
                    exit_code=document.get("exit_code"),
                    wall_time_s=float(document.get("wall_time_s") or 0.0),
                    error=document.get("error"),
-                   log_tail="" if status == "ok" else log_tail(out_dir))
+                   log_tail="" if status == "ok" else log_tail(out_dir),
+                   lockstep_timeouts=lockstep_timeouts_of(document))
 
     def to_dict(self) -> dict:
         """Plain JSON data for a results file."""
@@ -58,4 +81,4 @@ class RunOutcome:
                 "config_hash": self.config_hash, "status": self.status, "cached": self.cached,
                 "out_dir": str(self.out_dir), "metrics": self.metrics,
                 "exit_code": self.exit_code, "wall_time_s": self.wall_time_s,
-                "error": self.error}
+                "error": self.error, "lockstep_timeouts": self.lockstep_timeouts}

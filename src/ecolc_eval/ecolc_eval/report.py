@@ -268,6 +268,25 @@ def accuracy_value(accuracy: Mapping, quantity: str, cells: str) -> str | None:
 
 
 # -- sections ------------------------------------------------------------------------------
+def lockstep_lines(info: Mapping) -> list[str]:
+    """Whether every run kept lockstep (results independent of the machine's load).
+
+    Nothing for run facts written before this was recorded (no ``lockstep_broken`` key).
+    """
+    if "lockstep_broken" not in info:
+        return []
+    broken = list(info.get("lockstep_broken") or [])
+    unknown = int(info.get("lockstep_unknown") or 0)
+    tail = f" ({unknown} run(s) without a bridge summary not checked)" if unknown else ""
+    if not broken:
+        return [f"- Lockstep held in every finished run: no step went on without its answers "
+                f"(the bridge's `lockstep_timeout_s`), so no result depends on the machine's load{tail}"]
+    shown = ", ".join(broken[:10]) + (f" and {len(broken) - 10} more" if len(broken) > 10 else "")
+    return [f"- **Warning**: {len(broken)} run(s) broke lockstep (a step went on without its "
+            f"answers, later than the bridge's `lockstep_timeout_s`), so their results depend on "
+            f"the machine's load; rerun them on a quieter machine: {shown}{tail}"]
+
+
 def header_section(info: Mapping) -> str:
     mode = ("QUICK (3 seeds, coarse sweeps)" if info.get("quick") else
             "full (20 seeds; 100 seed pairs for the headline comparisons (i) and (iii) at "
@@ -292,6 +311,7 @@ def header_section(info: Mapping) -> str:
         lines.append(f"- Estimated wall time of the full run (`python -m ecolc_eval.reproduce`, "
                      f"{info.get('full_n_configs')} distinct runs, {info.get('workers')} in parallel, "
                      f"from the per-run times above): **{fmt_duration(info['full_estimate_s'])}**")
+    lines += lockstep_lines(info)
     if info.get("code_changed_during_run"):
         lines.append(f"- **Warning**: the source code of the {', '.join(info['code_changed_during_run'])} "
                      f"runs changed while the sweep ran (another edit or commit); runs after "

@@ -148,6 +148,29 @@ def format_failures(outcomes: Iterable[RunOutcome], detailed: int = MAX_DETAILED
     return "\n\n".join(blocks)
 
 
+def lockstep_warning(outcomes: Iterable[RunOutcome], shown: int = MAX_DETAILED_FAILURES) -> str:
+    """A warning naming the finished runs whose lockstep was broken ("" if none was).
+
+    Such a run stepped on without its answers at least once (the bridge's
+    ``lockstep_timeout_s``, wall seconds), so its result depends on how loaded the
+    machine was: rerun it on a quieter machine, or raise ``lockstep_timeout_s``.
+    """
+    broken, seen = [], set()
+    for outcome in outcomes:
+        if outcome.ok and outcome.lockstep_broken and outcome.config_hash not in seen:
+            seen.add(outcome.config_hash)
+            broken.append(outcome)
+    if not broken:
+        return ""
+    lines = [f"WARNING: {len(broken)} run(s) broke lockstep: a step went on without its answers "
+             f"(later than the bridge's lockstep_timeout_s), so their results depend on the "
+             f"machine's load; rerun them on a quieter machine (delete their cache folders):"]
+    lines += [f"  {o.config.label()}: {o.lockstep_timeouts} step(s) ({o.out_dir})" for o in broken[:shown]]
+    if len(broken) > shown:
+        lines.append(f"  ... and {len(broken) - shown} more")
+    return "\n".join(lines)
+
+
 def run_sweep(configs: Iterable[RunConfig], cache_dir: str | Path, workers: int | None = None,
               scheduler=None, progress: bool = True, *, timeout_s: float = DEFAULT_TIMEOUT_S,
               ignore_code_changes: bool = False, stream=None,
@@ -193,7 +216,10 @@ def run_sweep(configs: Iterable[RunConfig], cache_dir: str | Path, workers: int 
     failures = format_failures(ordered)
     if failures:
         stream.write(f"\n{failures}\n")
-        stream.flush()
+    warning = lockstep_warning(ordered)
+    if warning:
+        stream.write(f"\n{warning}\n")
+    stream.flush()
     return ordered
 
 
