@@ -75,3 +75,13 @@ def test_pace_pareto_default_runs_are_the_combined_default_runs():
     assert MpcParams().pace_weight not in weights and 5.0 in weights and 20.0 in weights
     assert shipped_default("mpc.pace_weight") == MpcParams().pace_weight
     assert {c.controller for c in pareto if c.node_params} == set(MPC)
+
+
+def test_shipped_default_100_is_combined_default_with_100_seeds():
+    combined = {canonical_json(c.to_dict()) for c in _configs("combined_default")}
+    configs = _configs("shipped_default_100")
+    assert {c.seed for c in configs} == set(range(1, 101))
+    assert len(configs) == 4 * 100
+    first_20 = {canonical_json(c.to_dict()) for c in configs if c.seed <= 20}
+    assert first_20 == combined      # its seeds 1-20 are combined_default's runs (one cache entry)
+    assert all(c.node_params == {} and c.mpr == 0.7 for c in configs)   # shipped controller

@@ -1,0 +1,16 @@
+# The shipped defaults (traction objective, pace weight 10, probabilistic cut-in, lc2013
+# lane-change model with its calibrated probabilities) on 100 evaluation seeds: the
+# combined_default grid with the seed count the power analysis asks for (a 95 % CI of
+# about +-2 pp for eco-lc vs eco-nolc at the measured spread). Seeds 1-20 are
+# combined_default's runs. Nothing is chosen from this grid.
+#   python -m ecolc_eval.sweep experiments/shipped_default_100.yaml --workers 2 --output results/shipped_default_100_runs.json
+#   python -m ecolc_eval.pareto results/shipped_default_100_runs.json --out results/shipped_default_100
+name: shipped_default_100
+description: "shipped defaults, eco-lc vs eco-nolc, Krauss and GLOSA, seeds 1-100"
+scenario: default
+controllers: [eco-nolc, eco-lc, krauss, glosa]
+seeds: 100
+mprs: [0.7]
+volumes_vphpl: [1300]
+quick:
+  seeds: 3
