@@ -55,8 +55,11 @@ class RunOutcome:
 
     @property
     def lockstep_broken(self) -> bool:
-        """True when a step of this run went on without its answers (load-dependent result)."""
-        return bool(self.lockstep_timeouts)
+        """True when this finished run took a step without its answers (load-dependent result).
+
+        A failed run is reported as failed, not here.
+        """
+        return self.status == "ok" and bool(self.lockstep_timeouts)
 
     @property
     def ok(self) -> bool:

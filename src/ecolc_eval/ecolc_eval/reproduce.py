@@ -221,7 +221,7 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
         "n_cached": sum(o.cached for o in outcomes), "n_failed": sum(not o.ok for o in outcomes),
         "run_wall_s": per_controller, "full_n_configs": len(full_configs),
         "full_estimate_s": estimate_wall_s(full_configs, per_controller, parallel),
-        "lockstep_broken": sorted({o.config.label() for o in outcomes if o.ok and o.lockstep_broken}),
+        "lockstep_broken": sorted({o.config.label() for o in outcomes if o.lockstep_broken}),
         "lockstep_unknown": sum(o.ok and o.lockstep_timeouts is None for o in outcomes),
         "figures": figures, "host": socket.gethostname(),
         "code_changed_during_run": changed,

@@ -124,16 +124,22 @@ def _cached_outcome(config: RunConfig, config_hash: str, cache_dir: Path,
     return RunOutcome.from_document(config, config_hash, folder, document, cached=True)
 
 
+def distinct(outcomes: Iterable[RunOutcome], keep) -> list[RunOutcome]:
+    """The outcomes for which ``keep(outcome)`` holds, each configuration once (first kept)."""
+    kept, seen = [], set()
+    for outcome in outcomes:
+        if keep(outcome) and outcome.config_hash not in seen:
+            seen.add(outcome.config_hash)
+            kept.append(outcome)
+    return kept
+
+
 def format_failures(outcomes: Iterable[RunOutcome], detailed: int = MAX_DETAILED_FAILURES) -> str:
     """Each failed run with its error, configuration, folder and the tail of its log.
 
     The first ``detailed`` failures are shown in full, the others with their error only.
     """
-    failed, seen = [], set()
-    for outcome in outcomes:
-        if not outcome.ok and outcome.config_hash not in seen:
-            seen.add(outcome.config_hash)
-            failed.append(outcome)
+    failed = distinct(outcomes, lambda o: not o.ok)
     blocks = []
     for outcome in failed[:detailed]:
         tail = "\n".join("    " + line for line in outcome.log_tail.splitlines())
@@ -155,11 +161,7 @@ def lockstep_warning(outcomes: Iterable[RunOutcome], shown: int = MAX_DETAILED_F
     ``lockstep_timeout_s``, wall seconds), so its result depends on how loaded the
     machine was: rerun it on a quieter machine, or raise ``lockstep_timeout_s``.
     """
-    broken, seen = [], set()
-    for outcome in outcomes:
-        if outcome.ok and outcome.lockstep_broken and outcome.config_hash not in seen:
-            seen.add(outcome.config_hash)
-            broken.append(outcome)
+    broken = distinct(outcomes, lambda o: o.lockstep_broken)
     if not broken:
         return ""
     lines = [f"WARNING: {len(broken)} run(s) broke lockstep: a step went on without its answers "
