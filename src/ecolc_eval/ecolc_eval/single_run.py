@@ -153,7 +153,7 @@ def main(argv=None) -> int:
     parser.add_argument("--timeout-s", type=float, default=3600.0, help="wall-time limit")
     parser.add_argument("--config-hash", default=None,
                         help="cache key computed by the caller (default: computed here)")
-    parser.add_argument("--executor", choices=("events", "single"), default=EXECUTOR,
+    parser.add_argument("--executor", choices=("events", "single", "loopback"), default=EXECUTOR,
                         help="the node graph's rclpy executor (same results; events is faster)")
     parser.add_argument("--no-log-file", action="store_true",
                         help=f"print to the terminal instead of OUT_DIR/{LOG_FILE}")

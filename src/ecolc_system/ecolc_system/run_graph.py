@@ -31,6 +31,7 @@ from pathlib import Path
 from rclpy.parameter import Parameter
 
 from ecolc_system.graph import InProcessGraph, start_when_matched, wait_recorded
+from ecolc_system.loopback import LoopbackError, LoopbackGraph
 from ecolc_system.launch_file import check_horizon, load_launch, node_class, resolved_params, vehicle_node_names
 
 CONTROLLERS = ("krauss", "glosa", "eco-nolc", "eco-lc", "eco-oracle")
@@ -221,7 +222,8 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
     V2V arrays carry HMAC tags under a per-launch key in the run folder (removed after
     the run); the bridge, estimator and predictor accept only their bound sources.
     ``executor`` is the graph's (:class:`~ecolc_system.graph.InProcessGraph`: ``single``
-    or ``events``).
+    or ``events``), or ``loopback``: the same nodes without DDS transport
+    (:class:`~ecolc_system.loopback.LoopbackGraph`; lockstep, not recorded).
     """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller '{controller}' is not one of {', '.join(CONTROLLERS)}")
@@ -243,6 +245,11 @@ def _run(scenario, controller, run_dir, record, overrides, node_params, domain_i
          wall_start, bag_path, key_file, executor="single") -> GraphRun:
     specs = graph_nodes(controller, run_dir, scenario=scenario, overrides=overrides, node_params=node_params,
                         record=record, bag_path=bag_path, key_file=key_file)
+    if executor == "loopback":
+        if record:
+            raise LoopbackError("a recorded run needs DDS (the recorder subscribes by discovery): "
+                                "use executor 'single'")
+        return _run_loopback(specs, run_dir, domain_id, timeout_s, wall_start)
     with InProcessGraph(domain_id=domain_id, executor=executor, count_published=record) as graph:
         nodes = {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
                  for spec in specs}
@@ -279,3 +286,19 @@ def _run(scenario, controller, run_dir, record, overrides, node_params, domain_i
     return GraphRun(run_dir=run_dir, summary=bridge.summary or {}, bag_path=bag_path,
                     exit_code=bridge.exit_code or (EXIT_TIMED_OUT if timed_out else 0), wall_time_s=time.monotonic() - wall_start,
                     topic_counts=counts)
+
+
+def _run_loopback(specs, run_dir, domain_id, timeout_s, wall_start) -> GraphRun:
+    """The same nodes on :class:`~ecolc_system.loopback.LoopbackGraph`: messages handed over
+    in process, no DDS transport, no executor (docs/evaluation_runner.md)."""
+    with LoopbackGraph(domain_id=domain_id) as graph:
+        nodes = {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
+                 for spec in specs}
+        bridge = nodes["sumo_bridge"]
+        timed_out = not graph.run_bridge(bridge, timeout_s=timeout_s)
+        if timed_out:
+            logging.getLogger(__name__).error(
+                "run did not finish within %.0f s wall time: interrupted (exit code %d)", timeout_s, EXIT_TIMED_OUT)
+    return GraphRun(run_dir=run_dir, summary=bridge.summary or {}, bag_path=None,
+                    exit_code=bridge.exit_code or (EXIT_TIMED_OUT if timed_out else 0),
+                    wall_time_s=time.monotonic() - wall_start)

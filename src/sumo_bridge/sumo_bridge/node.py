@@ -250,7 +250,25 @@ class SumoBridge(Node):
         self._wait_started = time.monotonic()
 
     # -- stepping ----------------------------------------------------------------------
-    def _tick(self) -> None:
+    @property
+    def awaiting(self) -> bool:
+        """A lockstep step waits for its answers (command, estimate, prediction)."""
+        return self._awaiting_ns is not None
+
+    def lockstep_wait_left_s(self) -> float:
+        """Wall time left before the awaited answers time out [s] (inf: none awaited)."""
+        if self._awaiting_ns is None:
+            return math.inf
+        return max(0.0, self.lockstep_timeout_s - (time.monotonic() - self._wait_started))
+
+    def poll(self, wait_expired: bool = False) -> None:
+        """What the stepping timer does, for a caller that drives the bridge itself
+        (:class:`ecolc_system.loopback.LoopbackGraph`): start SUMO once started, take the
+        next step unless answers are awaited; ``wait_expired``: the awaited answers count
+        as timed out now (the lockstep timeout: counted, the last command holds)."""
+        self._tick(wait_expired)
+
+    def _tick(self, wait_expired: bool = False) -> None:
         if self.finished:
             return
         if self._session is None:
@@ -258,7 +276,7 @@ class SumoBridge(Node):
                 self._start_session()
             return
         if self._awaiting_ns is not None:
-            if time.monotonic() - self._wait_started < self.lockstep_timeout_s:
+            if not wait_expired and time.monotonic() - self._wait_started < self.lockstep_timeout_s:
                 return
             self._stats["lockstep_timeouts"] += 1
             self.diagnostics.count("lockstep_timeouts")

@@ -1,0 +1,226 @@
+"""The direct lockstep path (:class:`ecolc_system.loopback.LoopbackGraph`): real nodes,
+messages handed over in process instead of by DDS.
+
+Two kinds of test: the loopback's own rules on small nodes (CDR round trip, order,
+timers, what it refuses), and the identity it exists for — every controller's run on
+the loopback has the metrics and the bridge summary of the same run on the DDS graph
+with the single-threaded executor (the tests' and demo's), on several seeds.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from std_msgs.msg import Float32, String
+
+from ecolc_eval import single_run
+from ecolc_eval.metrics import METRICS_FILE
+from ecolc_eval.run_config import RunConfig
+from ecolc_system.loopback import LoopbackError, LoopbackGraph
+from sumo_bridge.scenario import default_scenario_path
+
+pytestmark = [pytest.mark.dds]
+
+#: A short, thin default scenario (as in test_worker.py): a few vehicles, done by ~70 s.
+TINY_OVERRIDES = {"simulation.end_s": 120, "demand.window_s": 10}
+
+
+# -- the loopback's rules, on small nodes ---------------------------------------------
+class Echo(Node):
+    """Answers every /ping with a /pong of the same text (and keeps what it saw)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("echo", **kwargs)
+        self.seen = []
+        self.pub = self.create_publisher(String, "/pong", 10)
+        self.create_subscription(String, "/ping", self._on_ping, 10)
+        self.create_subscription(Float32, "/number", lambda m: self.seen.append(m.data), 10)
+
+    def _on_ping(self, msg):
+        self.seen.append(msg.data)
+        self.pub.publish(String(data="re " + msg.data))
+
+
+class Caller(Node):
+    """Publishes /ping and /number; records /pong."""
+
+    def __init__(self, **kwargs):
+        super().__init__("caller", **kwargs)
+        self.pongs = []
+        self.ping = self.create_publisher(String, "/ping", 10)
+        self.number = self.create_publisher(Float32, "/number", 10)
+        self.unheard = self.create_publisher(String, "/nobody", 10)
+        self.create_subscription(String, "/pong", lambda m: self.pongs.append(m.data), 10)
+
+
+class Driver(Node):
+    """A stand-in bridge: ``steps`` lockstep steps, each a /ping that waits for a /pong
+    (``awaiting``) that may never come; counts the timeouts as the bridge does."""
+
+    clock_mode = "lockstep"
+
+    def __init__(self, steps: int, timeout_s: float = 30.0, **kwargs):
+        super().__init__("driver", **kwargs)
+        self.steps, self.timeout_s = steps, timeout_s
+        self.step, self.summary, self.awaiting, self.timeouts, self.started = 0, None, False, 0, False
+        self.ping = self.create_publisher(String, "/ping", 10)
+        self.create_subscription(String, "/pong", self._on_pong, 10)
+
+    def start(self):
+        self.started = True
+
+    def _on_pong(self, _msg):
+        self.awaiting = False
+
+    def lockstep_wait_left_s(self):
+        return self.timeout_s if self.awaiting else math.inf
+
+    def interrupt(self):
+        self.summary = {"interrupted": True}
+
+    def poll(self, wait_expired: bool = False):
+        if self.awaiting:
+            if not wait_expired:
+                return
+            self.timeouts += 1
+        if self.step == self.steps:
+            self.summary = {"steps": self.step, "timeouts": self.timeouts}
+            return
+        self.step += 1
+        self.awaiting = True
+        self.ping.publish(String(data=f"step {self.step}"))
+
+
+def test_a_subscriber_gets_the_bytes_dds_would_carry_in_publication_order():
+    with LoopbackGraph() as graph:
+        echo, caller = graph.add(Echo), graph.add(Caller)
+        caller.number.publish(Float32(data=0.1))
+        caller.ping.publish(String(data="a"))
+        caller.ping.publish(String(data="b"))
+        caller.unheard.publish(String(data="lost"))
+        assert graph.deliver_all() == 5              # 3 published + 2 answers, each taken once
+        # float32 on the wire: the subscriber sees 0.1 rounded, as after DDS
+        assert echo.seen == [pytest.approx(0.10000000149011612, abs=0.0), "a", "b"]
+        assert echo.seen[0] != 0.1
+        assert caller.pongs == ["re a", "re b"]      # answers after what they answer, in order
+        assert "/nobody" not in graph.delivered     # no subscriber: never serialized or queued
+
+
+def test_the_driver_steps_when_every_answer_is_in_and_times_out_only_when_nothing_else_can():
+    with LoopbackGraph() as graph:
+        echo, driver = graph.add(Echo), graph.add(Driver, 3)
+        assert graph.run_bridge(driver, timeout_s=10.0)
+        assert driver.started and driver.summary == {"steps": 3, "timeouts": 0}
+        assert echo.seen == ["step 1", "step 2", "step 3"]
+    with LoopbackGraph() as graph:                  # nobody answers: each step times out at once
+        driver = graph.add(Driver, 2)
+        assert graph.run_bridge(driver, timeout_s=10.0)
+        assert driver.summary == {"steps": 2, "timeouts": 2}
+
+
+class Waiter(Node):
+    """On /ping, waits (a wall-clock one-shot of ``wait_s``) before it answers /pong."""
+
+    def __init__(self, wait_s: float, **kwargs):
+        super().__init__("waiter", **kwargs)
+        self.wait_s, self.timer, self.fired = wait_s, None, 0
+        self.pub = self.create_publisher(String, "/pong", 10)
+        self.create_subscription(String, "/ping", self._on_ping, 10)
+
+    def _on_ping(self, _msg):
+        self.timer = self.create_timer(self.wait_s, self._done, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _done(self):
+        self.fired += 1
+        self.timer.cancel()
+        self.destroy_timer(self.timer)
+        self.pub.publish(String(data="late"))
+
+
+@pytest.mark.parametrize("wait_s, driver_timeout_s, expected_timeouts", [(5.0, 30.0, 0), (30.0, 5.0, 2)])
+def test_a_wall_clock_wait_ends_at_once_if_it_is_due_before_the_bridge_gives_up(wait_s, driver_timeout_s,
+                                                                               expected_timeouts):
+    with LoopbackGraph() as graph:
+        waiter = graph.add(Waiter, wait_s)
+        driver = graph.add(Driver, 2, timeout_s=driver_timeout_s)
+        assert graph.run_bridge(driver, timeout_s=5.0)   # no wait is slept: well within 5 s
+        assert driver.summary == {"steps": 2, "timeouts": expected_timeouts}
+        assert waiter.fired == (2 if expected_timeouts == 0 else 0)
+
+
+def test_what_the_loopback_cannot_run_is_refused_with_the_reason():
+    class Realtime(Driver):
+        clock_mode = "realtime"
+
+    class WithInfo(Node):
+        def __init__(self, **kwargs):
+            super().__init__("with_info", **kwargs)
+            self.create_subscription(String, "/ping", lambda msg, info: None, 10)
+
+    with LoopbackGraph() as graph:
+        with pytest.raises(LoopbackError, match="lockstep"):
+            graph.run_bridge(graph.add(Realtime, 1))
+        with pytest.raises(LoopbackError, match="message info"):
+            graph.add(WithInfo)
+    from ecolc_system.run_graph import run_scenario
+    with pytest.raises(LoopbackError, match="recorded run needs DDS"):
+        run_scenario(None, "krauss", "/tmp/never", record=True, executor="loopback")
+
+
+# -- identity with the DDS graph ------------------------------------------------------
+def tiny(seed: int, controller: str, **changes) -> RunConfig:
+    fields = dict(scenario_path=str(default_scenario_path()), seed=seed, controller=controller,
+                  volume_vphpl=400, overrides=TINY_OVERRIDES)
+    fields.update(changes)
+    return RunConfig(**fields)
+
+
+def result_of(out_dir) -> tuple[dict, dict]:
+    """(metrics, bridge summary without its wall-time figures) of a finished run folder."""
+    document = json.loads((out_dir / METRICS_FILE).read_text())
+    assert document["status"] == "ok", document["error"]
+    summary = document["summary"]
+    bridge = {k: v for k, v in summary.pop("bridge").items()
+              if k not in ("wall_time_s", "sim_seconds_per_wall_second")}
+    return document["metrics"], {**{k: v for k, v in summary.items() if "wall" not in k}, "bridge": bridge}
+
+
+def both(config: RunConfig, tmp_path, name: str):
+    for executor in ("single", "loopback"):
+        assert single_run.run(config, tmp_path / f"{name}-{executor}", executor=executor) == 0
+    return result_of(tmp_path / f"{name}-single"), result_of(tmp_path / f"{name}-loopback")
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("config", [
+    tiny(1, "krauss"),
+    tiny(2, "glosa"),
+    tiny(1, "eco-lc"),
+    tiny(3, "eco-lc", mpr=0.5),
+    tiny(2, "eco-nolc", mpr=0.5),
+    tiny(5, "eco-lc", volume_vphpl=None, overrides={},
+         node_params={"PredictorNode": {"lane_change.threshold": 2.5}}),   # the default scenario
+    tiny(4, "eco-nolc", volume_vphpl=None, overrides={}),
+], ids=["krauss", "glosa", "eco-lc-tiny", "eco-lc-tiny-mpr50", "eco-nolc-tiny", "eco-lc-default",
+        "eco-nolc-default"])
+def test_a_run_on_the_loopback_equals_the_same_run_over_dds(config, tmp_path):
+    (dds_metrics, dds_summary), (lb_metrics, lb_summary) = both(config, tmp_path, "run")
+    assert lb_metrics == dds_metrics
+    assert lb_summary == dds_summary
+    assert lb_metrics["travel_time_s"] > 0
+    assert lb_summary["bridge"]["lockstep_timeouts"] == 0
+
+
+@pytest.mark.sumo
+def test_an_oracle_run_on_the_loopback_equals_the_same_run_over_dds(tmp_path):
+    told = tiny(6, "eco-lc", volume_vphpl=None, overrides={})
+    assert single_run.run(told, tmp_path / "told", executor="loopback") == 0
+    events = (tmp_path / "told" / "lane_changes.json").resolve()
+    assert json.loads(events.read_text()), "the default scenario has lane changes to tell"
+    oracle = tiny(6, "eco-oracle", volume_vphpl=None, overrides={},
+                  node_params={"SumoBridge": {"oracle_events_file": str(events)}})
+    (dds_metrics, dds_summary), (lb_metrics, lb_summary) = both(oracle, tmp_path, "oracle")
+    assert lb_metrics == dds_metrics and lb_summary == dds_summary
