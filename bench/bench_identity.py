@@ -4,13 +4,17 @@ and by a reference checkout (e.g. main's code before a runner change) in the sam
 every metric compared for exact equality.
 
     python bench/bench_identity.py [--reference DIR] [--seeds 1 2] [--workers 1]
-                                   [--fresh-process-reference] [--no-save]
+                                   [--fresh-process-reference] [--reference-executor NAME]
+                                   [--no-save]
 
 ``DIR`` is another checkout with its environment built (``make setup`` there); without
 it (``make bench``) the reference is this checkout with a child process per run. Each side
 runs ``python -m ecolc_eval.sweep GRID --workers N --cache <its own empty cache>`` under
 its own ``tools/env.sh`` (with ``--fresh-process-reference`` the reference side starts a
-child process per run, the runner before persistent workers). Configurations (default
+child process per run, the runner before persistent workers; with
+``--reference-executor events`` it runs its graphs over DDS on that rclpy executor,
+``ECOLC_RUN_EXECUTOR``, instead of the runner's default loopback: without ``--reference``
+this checks the loopback against the DDS graph). Configurations (default
 scenario, 70 % MPR, 1300 veh/h/lane, lockstep): Krauss, eco-nolc and eco-lc (threshold
 2.5) on each seed, and eco-lc on one more grid point (30 % MPR, 2000 veh/h/lane,
 threshold 2.0) on the first seed. Every key of each run's ``metrics`` (energies, travel
@@ -50,12 +54,14 @@ def grids(seeds: list[int]) -> dict[str, dict]:
 
 
 def run_side(checkout: Path, grid_files: list[Path], cache: Path, workers: int,
-             fresh_process: bool, log: Path) -> float:
-    """Run the grids with ``checkout``'s code; returns the wall time [s]."""
+             fresh_process: bool, log: Path, executor: str | None = None) -> float:
+    """Run the grids with ``checkout``'s code (``executor``: its runs' ``ECOLC_RUN_EXECUTOR``,
+    None: the checkout's default); returns the wall time [s]."""
     t0 = time.monotonic()
+    env = f"ECOLC_RUN_EXECUTOR={executor} " if executor else ""
     with open(log, "ab") as out:
         for grid in grid_files:
-            cmd = (f"source {checkout}/tools/env.sh && cd {checkout} && exec python -m ecolc_eval.sweep "
+            cmd = (f"source {checkout}/tools/env.sh && cd {checkout} && {env}exec python -m ecolc_eval.sweep "
                    f"{grid} --workers {workers} --cache {cache} --no-progress"
                    + (" --fresh-process" if fresh_process else ""))
             subprocess.run(["bash", "-c", cmd], stdout=out, stderr=subprocess.STDOUT, check=False)
@@ -110,10 +116,13 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--fresh-process-reference", action="store_true",
                         help="the reference side starts a child process per run")
+    parser.add_argument("--reference-executor", choices=("loopback", "events", "single"), default=None,
+                        help="the reference side's ECOLC_RUN_EXECUTOR (e.g. events: the DDS graph)")
     parser.add_argument("--no-save", action="store_true", help="do not write results/bench.json")
     args = parser.parse_args()
     if args.reference is None:
-        args.reference, args.fresh_process_reference = REPO, True
+        args.reference = REPO
+        args.fresh_process_reference = args.fresh_process_reference or args.reference_executor is None
     reference = args.reference.resolve()
     if not (reference / "tools" / "env.sh").is_file():
         print(f"error: {reference}: no tools/env.sh (not a checkout)", file=sys.stderr)
@@ -128,12 +137,14 @@ def main() -> int:
         (tmp / "ref").mkdir()
         (tmp / "new").mkdir()
         wall_ref = run_side(reference, files, tmp / "ref", args.workers, args.fresh_process_reference,
-                            tmp / "ref.log")
+                            tmp / "ref.log", executor=args.reference_executor)
         wall_new = run_side(REPO, files, tmp / "new", args.workers, False, tmp / "new.log")
         rows = compare(read_cache(tmp / "ref"), read_cache(tmp / "new"))
         if any(r["differ"] is None for r in rows):
             sys.stdout.write((tmp / "ref.log").read_text()[-3000:] + (tmp / "new.log").read_text()[-3000:])
-    print(f"# {machine_line()}; reference {reference}; this checkout {REPO}")
+    print(f"# {machine_line()}; reference {reference}"
+          + (f" on ECOLC_RUN_EXECUTOR={args.reference_executor}" if args.reference_executor else "")
+          + f"; this checkout {REPO}")
     print("| run | road-load energy, reference [J] | this checkout [J] | metrics compared | differing |")
     print("| --- | --- | --- | --- | --- |")
     for r in rows:
@@ -148,6 +159,7 @@ def main() -> int:
     if not args.no_save:
         write_section("bench_identity", {"machine": machine(), "reference": str(reference),
                                          "fresh_process_reference": args.fresh_process_reference,
+                                         "reference_executor": args.reference_executor,
                                          "rows": rows, "identical": identical,
                                          "sweep_wall_s": {"reference": wall_ref, "new": wall_new}})
     return 0 if identical else 1

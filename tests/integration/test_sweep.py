@@ -242,3 +242,12 @@ def test_domain_leases_are_exclusive():
     with lease_domain(3) as first, lease_domain(3) as second:
         assert first.domain_id != second.domain_id
         assert {first.domain_id, second.domain_id} <= set(PREFERRED_DOMAINS) | set(range(1, 101))
+
+
+def test_long_runs_are_started_first_and_otherwise_in_their_order():
+    def work(index, controller):
+        return (index, f"h{index}", RunConfig(scenario_path="default", seed=index, controller=controller))
+
+    todo = [work(0, "krauss"), work(1, "eco-lc"), work(2, "glosa"), work(3, "eco-nolc"), work(4, "eco-oracle"),
+            work(5, "krauss")]
+    assert [w[0] for w in sweep_module.longest_first(todo)] == [1, 3, 4, 0, 2, 5]

@@ -99,21 +99,34 @@ def test_a_worker_killed_during_a_run_is_reported_and_replaced(tmp_path):
 @pytest.mark.parametrize("config", [
     tiny(1, "eco-lc"),
     tiny(2, "eco-nolc", mpr=0.5),
-    tiny(5, "eco-lc", volume_vphpl=None, overrides={},
-         node_params={"PredictorNode": {"lane_change.threshold": 2.5}}),   # the default scenario
-], ids=["eco-lc-tiny", "eco-nolc-tiny", "eco-lc-default"])
-def test_events_executor_gives_the_single_threaded_executors_metrics(config, tmp_path):
-    """The evaluation runner's executor (``single_run.EXECUTOR``) changes no result."""
+], ids=["eco-lc-tiny", "eco-nolc-tiny"])
+def test_the_events_executor_gives_the_runners_metrics(config, tmp_path):
+    """The evaluation runner's default (``single_run.EXECUTOR``, the loopback of
+    test_loopback.py) and the DDS graph on rclpy's ``EventsExecutor`` (what
+    ``ECOLC_RUN_EXECUTOR=events`` selects) give the same results, run by a worker."""
     from ecolc_eval import single_run
 
-    assert single_run.EXECUTOR == "events"
+    assert single_run.EXECUTOR == "loopback"
     with WorkerPool() as pool:
-        events = run(config, tmp_path / "events", pool=pool)
-    assert events.ok, events.error
-    code = single_run.run(config, tmp_path / "single", executor="single")
+        default = run(config, tmp_path / "default", pool=pool)
+    assert default.ok, default.error
+    assert ", loopback -> " in (default.out_dir / LOG_FILE).read_text()
+    code = single_run.run(config, tmp_path / "events", executor="events")
     assert code == 0
-    single = json.loads((tmp_path / "single" / METRICS_FILE).read_text())
-    assert single["status"] == "ok"
-    assert single["metrics"] == events.metrics
-    assert events.metrics["energy_battery_consumed_J"] > 0
-    assert summary_of(tmp_path / "single") == summary_of(events.out_dir)
+    events = json.loads((tmp_path / "events" / METRICS_FILE).read_text())
+    assert events["status"] == "ok"
+    assert events["metrics"] == default.metrics
+    assert default.metrics["energy_battery_consumed_J"] > 0
+    assert summary_of(tmp_path / "events") == summary_of(default.out_dir)
+
+
+def test_the_executor_comes_from_the_environment_and_a_wrong_one_fails_the_run(tmp_path, monkeypatch):
+    from ecolc_eval import single_run
+
+    monkeypatch.setenv("ECOLC_RUN_EXECUTOR", "events")
+    assert single_run.default_executor() == "events"
+    monkeypatch.setenv("ECOLC_RUN_EXECUTOR", "grpc")
+    code = single_run.run(tiny(1, "krauss"), tmp_path / "bad")
+    document = json.loads((tmp_path / "bad" / METRICS_FILE).read_text())
+    assert code == single_run.EXIT_EXCEPTION and document["status"] == "failed"
+    assert "ECOLC_RUN_EXECUTOR='grpc' is not one of loopback, events, single" in document["error"]

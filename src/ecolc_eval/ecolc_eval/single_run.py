@@ -4,11 +4,15 @@
 
 ``CONFIG_JSON`` is a JSON file (or inline JSON text) of ``RunConfig.to_dict()``. The run
 goes through the real node graph (:func:`ecolc_system.run_graph.run_scenario`) in
-lockstep, on a DDS domain leased for this run (:mod:`ecolc_eval.domain_lease`;
-``--domain-id`` forces one), spun by rclpy's ``EventsExecutor`` (:data:`EXECUTOR`; the
-same results as the single-threaded executor of tests and demo, with less loop time
-(loop CPU 2.5 instead of 3.0 s, docs/evaluation_runner.md); ``--executor single`` for
-the other). A recorded run uses the single-threaded
+lockstep. By default (:data:`EXECUTOR`, ``loopback``) its nodes hand their messages to
+each other in process (:class:`ecolc_system.loopback.LoopbackGraph`: the same nodes and
+CDR bytes, no DDS transport, no executor; metric for metric the DDS graph's results,
+tests/integration/test_loopback.py, with less CPU, docs/evaluation_runner.md).
+``--executor events`` or ``single`` (or the environment variable
+``ECOLC_RUN_EXECUTOR``, which reaches the workers of a sweep) runs it over DDS instead,
+spun by rclpy's ``EventsExecutor`` or the single-threaded executor of tests and demo.
+The run's DDS domain is leased for the run (:mod:`ecolc_eval.domain_lease`;
+``--domain-id`` forces one). A recorded run always uses the single-threaded
 executor: with the recorder, which subscribes to topics from its discovery timer, a
 graph on the ``EventsExecutor`` stalled before the bridge's first step (observed with
 rclpy 7.1.5, not investigated further). It writes into ``OUT_DIR``:
@@ -41,8 +45,18 @@ from ecolc_eval.run_config import RunConfig
 #: loads without ROS; tests/unit/test_run_graph_params.py checks they agree).
 EXIT_OK, EXIT_EXCEPTION, EXIT_BRIDGE_ERROR, EXIT_TIMEOUT = 0, 1, 2, 3
 
-#: The node graph's executor in evaluation runs (``ecolc_system.graph.InProcessGraph``).
-EXECUTOR = "events"
+#: How evaluation runs spin their node graph (``ecolc_system.run_graph.run_scenario``):
+#: ``loopback`` (no DDS transport), or ``events`` / ``single`` (rclpy executors over DDS).
+EXECUTORS = ("loopback", "events", "single")
+EXECUTOR = "loopback"
+
+
+def default_executor() -> str:
+    """``ECOLC_RUN_EXECUTOR`` if set (one of :data:`EXECUTORS`), else :data:`EXECUTOR`."""
+    value = os.environ.get("ECOLC_RUN_EXECUTOR", "").strip() or EXECUTOR
+    if value not in EXECUTORS:
+        raise ValueError(f"ECOLC_RUN_EXECUTOR='{value}' is not one of {', '.join(EXECUTORS)}")
+    return value
 
 
 def describe_exception(exc: BaseException, config: RunConfig) -> str:
@@ -78,8 +92,9 @@ def _run_key(config: RunConfig) -> str | None:
 
 def run(config: RunConfig, out_dir: Path, *, config_hash: str | None = None,
         domain_id: int | None = None, domain_hint: int = 0, timeout_s: float = 3600.0,
-        executor: str = EXECUTOR) -> int:
-    """Run ``config`` into ``out_dir``, write ``metrics.json``; return the exit code."""
+        executor: str | None = None) -> int:
+    """Run ``config`` into ``out_dir``, write ``metrics.json``; return the exit code.
+    ``executor``: one of :data:`EXECUTORS` (None: :func:`default_executor`)."""
     wall_start = time.monotonic()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -92,15 +107,15 @@ def run(config: RunConfig, out_dir: Path, *, config_hash: str | None = None,
 
             lease = lease_domain(domain_hint)
             domain_id = lease.domain_id
+        executor = "single" if config.record else (executor or default_executor())
         print(f"single_run: {config.label()} (hash {config_hash[:12]}) on DDS domain "
-              f"{domain_id} -> {out_dir}", flush=True)
+              f"{domain_id}, {executor} -> {out_dir}", flush=True)
         from ecolc_system.run_graph import run_scenario
 
         result = run_scenario(config.scenario_path, config.controller, out_dir,
                               record=config.record, overrides=config.to_overrides(),
                               node_params=config.node_params, domain_id=domain_id,
-                              timeout_s=timeout_s,
-                              executor="single" if config.record else executor)
+                              timeout_s=timeout_s, executor=executor)
         summary = result.summary or {}
         error, exit_code = _run_error(summary, result.exit_code, timeout_s)
     except Exception as exc:  # noqa: BLE001 - every failure becomes a failed-run record
@@ -153,8 +168,10 @@ def main(argv=None) -> int:
     parser.add_argument("--timeout-s", type=float, default=3600.0, help="wall-time limit")
     parser.add_argument("--config-hash", default=None,
                         help="cache key computed by the caller (default: computed here)")
-    parser.add_argument("--executor", choices=("events", "single", "loopback"), default=EXECUTOR,
-                        help="the node graph's rclpy executor (same results; events is faster)")
+    parser.add_argument("--executor", choices=EXECUTORS, default=None,
+                        help="how the node graph runs: loopback (no DDS; the default), or over DDS with "
+                             "rclpy's events or single-threaded executor (same results); default "
+                             "$ECOLC_RUN_EXECUTOR or loopback")
     parser.add_argument("--no-log-file", action="store_true",
                         help=f"print to the terminal instead of OUT_DIR/{LOG_FILE}")
     args = parser.parse_args(argv)

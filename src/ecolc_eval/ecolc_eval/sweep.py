@@ -48,6 +48,17 @@ MAX_DETAILED_FAILURES = 10
 #: (run index, config hash, config) of a run still to do.
 _Work = tuple[int, str, RunConfig]
 
+#: Controllers whose runs take the longest (the vehicle's nodes run; measured about 7x a
+#: Krauss or GLOSA run, docs/evaluation_runner.md): started first.
+_LONG_RUNS = ("eco-nolc", "eco-lc", "eco-oracle")
+
+
+def longest_first(todo: Sequence[_Work]) -> list[_Work]:
+    """The runs to do, long ones first, otherwise in their order: the last runs to finish
+    are then short ones, so the workers idle less at the end of a sweep (a schedule,
+    no result depends on it)."""
+    return sorted(todo, key=lambda work: work[2].controller not in _LONG_RUNS)
+
 
 def default_cache_dir() -> Path:
     """``$ECOLC_CACHE``, else ``results/cache`` of the checkout (or of the current folder)."""
@@ -206,6 +217,7 @@ def run_sweep(configs: Iterable[RunConfig], cache_dir: str | Path, workers: int 
             todo.append((index, config_hash, config))
     bar = ProgressBar(len(outcomes) + len(todo), cached=len(outcomes), stream=stream,
                       enabled=progress)
+    todo = longest_first(todo)
     results = (_run_dask(todo, cache_dir, scheduler, timeout_s, persistent) if scheduler is not None
                else _run_local(todo, cache_dir, workers, timeout_s, persistent))
     try:
