@@ -64,10 +64,14 @@ class Driver(Node):
 
     def __init__(self, steps: int, timeout_s: float = 30.0, **kwargs):
         super().__init__("driver", **kwargs)
-        self.steps, self.timeout_s = steps, timeout_s
+        self.n_steps, self.timeout_s = steps, timeout_s
         self.step, self.summary, self.awaiting, self.timeouts, self.started = 0, None, False, 0, False
         self.ping = self.create_publisher(String, "/ping", 10)
         self.create_subscription(String, "/pong", self._on_pong, 10)
+
+    @property
+    def steps(self):
+        return self.step
 
     def start(self):
         self.started = True
@@ -86,7 +90,7 @@ class Driver(Node):
             if not wait_expired:
                 return
             self.timeouts += 1
-        if self.step == self.steps:
+        if self.step == self.n_steps:
             self.summary = {"steps": self.step, "timeouts": self.timeouts}
             return
         self.step += 1
@@ -149,6 +153,59 @@ def test_a_wall_clock_wait_ends_at_once_if_it_is_due_before_the_bridge_gives_up(
         assert graph.run_bridge(driver, timeout_s=5.0)   # no wait is slept: well within 5 s
         assert driver.summary == {"steps": 2, "timeouts": expected_timeouts}
         assert waiter.fired == (2 if expected_timeouts == 0 else 0)
+
+
+class Chain(Node):
+    """On /ping, waits through a chain of wall-clock one-shots (each started when the one
+    before fired), then answers /pong; ``every_s`` > 0: also a periodic wall-clock timer
+    that never answers."""
+
+    def __init__(self, chain_s=(), every_s: float = 0.0, **kwargs):
+        super().__init__("chain", **kwargs)
+        self.chain_s, self.fired, self.ticks, self._timer = tuple(chain_s), [], 0, None
+        self.pub = self.create_publisher(String, "/pong", 10)
+        if self.chain_s:
+            self.create_subscription(String, "/ping", lambda _msg: self._next(0), 10)
+        if every_s > 0:
+            self.create_timer(every_s, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _tick(self):
+        self.ticks += 1
+
+    def _next(self, i: int):
+        if i == len(self.chain_s):
+            self.pub.publish(String(data="done"))
+            return
+
+        def fired():
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            self.fired.append(self.chain_s[i])
+            self._next(i + 1)
+
+        self._timer = self.create_timer(self.chain_s[i], fired, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+@pytest.mark.parametrize("chain_s, expected_timeouts", [((5.0, 6.0), 0), ((5.0, 8.0), 1)],
+                         ids=["done-at-11s", "due-at-13s"])
+def test_the_time_skipped_to_a_wait_counts_for_the_waits_after_it(chain_s, expected_timeouts):
+    """The bridge waits 12 s; the chain answers at 5 + 6 = 11 s (in time) or would at
+    5 + 8 = 13 s (too late: the bridge times out first), though 8 s < 12 s."""
+    with LoopbackGraph() as graph:
+        chain = graph.add(Chain, chain_s)
+        driver = graph.add(Driver, 1, timeout_s=12.0)
+        assert graph.run_bridge(driver, timeout_s=5.0)
+        assert driver.summary == {"steps": 1, "timeouts": expected_timeouts}
+        assert chain.fired == [5.0, 6.0][:2 - expected_timeouts]
+
+
+def test_a_periodic_wall_clock_timer_fires_as_often_as_the_bridge_would_wait_for_it():
+    with LoopbackGraph() as graph:
+        chain = graph.add(Chain, (), every_s=1.0)
+        driver = graph.add(Driver, 2, timeout_s=5.0)
+        assert graph.run_bridge(driver, timeout_s=5.0)   # bounded: no real wall time waited
+        assert driver.summary == {"steps": 2, "timeouts": 2}
+        assert 8 <= chain.ticks <= 12                    # about 5 per 5 s wait
 
 
 def test_what_the_loopback_cannot_run_is_refused_with_the_reason():

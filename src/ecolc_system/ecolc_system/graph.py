@@ -17,8 +17,10 @@ in rclpy since 7.1 under ``rclpy.experimental``): it dispatches each callback as
 event arrives instead of rebuilding a wait set per callback (eco-lc loop CPU 2.5
 instead of 3.0 s, docs/evaluation_runner.md). Lockstep runs give the same results with either (the bridge
 waits for every answer of a step before it advances; checked metric by metric in
-``tests/integration/test_worker.py``); the evaluation runner uses it, tests and the
-demo keep the single-threaded executor.
+``tests/integration/test_worker.py``); the evaluation runner uses it over DDS
+(``ECOLC_RUN_EXECUTOR=events``), tests and the demo keep the single-threaded executor.
+The evaluation runner's default needs no executor at all:
+:class:`ecolc_system.loopback.LoopbackGraph` hands the same nodes' messages over in process.
 
 This module imports rclpy lazily so that ``ecolc_model``'s algorithm modules stay
 usable without ROS.

@@ -24,8 +24,9 @@ estimator's period) fire once the queue is empty and ``/clock`` has made them du
 executor takes them after the samples of the same wait. Wall-clock one-shot timers (the
 estimator's ego wait, the controller's prediction wait) and the bridge's lockstep
 timeout are what happens when nothing else can: when the queue is empty and the bridge
-still waits, the one due first fires at once instead of after its wall time. So the
-only difference from the DDS graph is time: no wait is ever slept.
+still waits, the one due first fires at once instead of after its wall time, and the
+time so skipped counts for every other wait (a wait started after it, a periodic timer's
+next period). So the only difference from the DDS graph is time: no wait is ever slept.
 
 No recorder (a bag needs DDS subscribers), no ``realtime`` clock mode, no callbacks with
 message info: :class:`LoopbackError` says so at start.
@@ -44,6 +45,24 @@ from ecolc_system.graph import INFRASTRUCTURE_TOPICS, pick_domain_id
 
 class LoopbackError(ValueError):
     """The graph cannot run on the loopback (a node or mode it does not support)."""
+
+
+class _WallSkips:
+    """Wall time the loopback skipped instead of waiting it through [ns], and what each
+    wait has left after it: a wait's wall-clock time left minus what was skipped since it
+    was first seen. (A periodic rcl timer keeps its schedule on the wall clock when it is
+    fired early, so what was skipped since it was first seen applies to its later periods
+    too.)"""
+
+    def __init__(self):
+        self.total_ns = 0.0
+        self._since: dict = {}     # wait (timer, or the bridge's step) -> total_ns when first seen
+
+    def left_ns(self, wait, wall_left_ns: float) -> float:
+        return max(0.0, wall_left_ns - (self.total_ns - self._since.setdefault(wait, self.total_ns)))
+
+    def skip(self, ns: float) -> None:
+        self.total_ns += max(0.0, ns)
 
 
 class LoopbackGraph:
@@ -141,10 +160,17 @@ class LoopbackGraph:
     def run_bridge(self, bridge, timeout_s: float = 3600.0) -> bool:
         """Run the lockstep graph driven by ``bridge`` (a ``SumoBridge`` made with
         ``start_paused`` in ``lockstep`` clock mode) until it wrote its summary; False if
-        ``timeout_s`` of wall time passed first (the bridge is then interrupted)."""
+        ``timeout_s`` of wall time passed first (the bridge is then interrupted).
+
+        Wall time that nobody waits through is skipped: when the graph is quiet and the
+        bridge waits, the wall-clock timer due first (of the vehicle nodes' and the
+        bridge's own lockstep timeout) is due now, and the time skipped to it counts for
+        every other wait (``_WallSkips``), so waits end in the order they would on a
+        wall clock and a periodic wall-clock timer fires a bounded number of times."""
         if bridge.clock_mode != "lockstep":
             raise LoopbackError(f"the loopback runs lockstep graphs only, not clock_mode '{bridge.clock_mode}'")
         deadline = time.monotonic() + timeout_s
+        skips = _WallSkips()
         bridge.start()
         bridge.poll()                         # starts SUMO
         while bridge.summary is None:
@@ -157,12 +183,15 @@ class LoopbackGraph:
                 bridge.poll()                 # nothing to wait for: the next step
                 continue
             # Quiet and the bridge waits: what would end the wait on a wall clock ends it now.
-            waits = [(t.time_until_next_call() or 0, t) for t in self._timers(bridge, steady=True)]
-            bridge_ns = bridge.lockstep_wait_left_s() * 1e9
-            first = min(waits, key=lambda w: w[0], default=(math.inf, None))
-            if first[1] is not None and first[0] <= bridge_ns:
-                self._fire(first[1])
+            bridge_left_ns = skips.left_ns(("bridge", bridge.steps), bridge.lockstep_wait_left_s() * 1e9)
+            timers = [(skips.left_ns(t, t.time_until_next_call() or 0), t)
+                      for t in self._timers(bridge, steady=True)]
+            left_ns, timer = min(timers, key=lambda w: w[0], default=(math.inf, None))
+            if timer is not None and left_ns <= bridge_left_ns:
+                skips.skip(left_ns)
+                self._fire(timer)
             else:
+                skips.skip(bridge_left_ns)
                 bridge.poll(wait_expired=True)
         return True
 

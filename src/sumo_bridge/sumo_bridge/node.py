@@ -255,6 +255,11 @@ class SumoBridge(Node):
         """A lockstep step waits for its answers (command, estimate, prediction)."""
         return self._awaiting_ns is not None
 
+    @property
+    def steps(self) -> int:
+        """Simulation steps taken so far."""
+        return self._stats["steps"]
+
     def lockstep_wait_left_s(self) -> float:
         """Wall time left before the awaited answers time out [s] (inf: none awaited)."""
         if self._awaiting_ns is None:
