@@ -13,7 +13,10 @@ import math
 
 import pytest
 from rclpy.clock import Clock, ClockType
+from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float32, String
 
 from ecolc_eval import single_run
@@ -206,6 +209,44 @@ def test_a_periodic_wall_clock_timer_fires_as_often_as_the_bridge_would_wait_for
         assert graph.run_bridge(driver, timeout_s=5.0)   # bounded: no real wall time waited
         assert driver.summary == {"steps": 2, "timeouts": 2}
         assert 8 <= chain.ticks <= 12                    # about 5 per 5 s wait
+
+
+class SimTicker(Node):
+    """``use_sim_time``: a 1 s timer on ROS time, and a log of it and of /ping."""
+
+    def __init__(self, **kwargs):
+        super().__init__("ticker", parameter_overrides=[Parameter("use_sim_time", value=True)], **kwargs)
+        self.log = []
+        self.pub = self.create_publisher(String, "/pong", 10)
+        self.create_timer(1.0, lambda: self.log.append(f"tick {self.get_clock().now().nanoseconds * 1e-9:g}"))
+        self.create_subscription(String, "/ping", self._on_ping, 10)
+
+    def _on_ping(self, msg):
+        self.log.append(msg.data)
+        self.pub.publish(String(data="ok"))
+
+
+class ClockDriver(Driver):
+    """A :class:`Driver` whose steps are 0.5 s of ``/clock``, published before the /ping."""
+
+    def __init__(self, steps: int, **kwargs):
+        super().__init__(steps, **kwargs)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", 10)
+
+    def poll(self, wait_expired: bool = False):
+        if not self.awaiting and self.step < self.n_steps:
+            t_ns = (self.step + 1) * 500_000_000
+            self.clock_pub.publish(ClockMsg(clock=TimeMsg(sec=t_ns // 10**9, nanosec=t_ns % 10**9)))
+        super().poll(wait_expired)
+
+
+def test_a_timer_on_ros_time_fires_when_clock_makes_it_due_after_the_steps_other_messages():
+    with LoopbackGraph() as graph:
+        ticker = graph.add(SimTicker)
+        driver = graph.add(ClockDriver, 4)
+        assert graph.run_bridge(driver, timeout_s=5.0)
+        assert driver.summary == {"steps": 4, "timeouts": 0}
+        assert ticker.log == ["step 1", "step 2", "tick 1", "step 3", "step 4", "tick 2"]
 
 
 def test_what_the_loopback_cannot_run_is_refused_with_the_reason():

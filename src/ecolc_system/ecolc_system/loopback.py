@@ -42,6 +42,9 @@ from typing import Callable
 
 from ecolc_system.graph import INFRASTRUCTURE_TOPICS, pick_domain_id
 
+#: rclpy's TimeSource subscribes to it (``use_sim_time``); the bridge publishes it each step.
+CLOCK_TOPIC = "/clock"
+
 
 class LoopbackError(ValueError):
     """The graph cannot run on the loopback (a node or mode it does not support)."""
@@ -85,7 +88,8 @@ class LoopbackGraph:
         self.nodes: list = []
         self._subscribers: dict[str, list] = defaultdict(list)   # topic -> subscriptions, graph order
         self._queue: deque = deque()                              # (topic, CDR bytes)
-        self.delivered: dict[str, int] = defaultdict(int)          # topic -> messages taken by subscriptions
+        self.delivered: dict[str, int] = defaultdict(int)          # topic -> messages delivered
+        self.n_delivered = 0
 
     # -- building --------------------------------------------------------------------
     def add(self, node_factory: Callable, *args, **kwargs):
@@ -118,22 +122,30 @@ class LoopbackGraph:
         return publish
 
     # -- running ---------------------------------------------------------------------
-    def deliver_all(self) -> int:
-        """Hand every queued message (and what their callbacks publish) to its
-        subscriptions, in publication order; returns how many were handed over."""
+    def deliver_next(self) -> str | None:
+        """Hand the oldest queued message to every subscription of its topic (what their
+        callbacks publish is queued behind the rest); returns its topic, None if the
+        queue was empty."""
         from rclpy.serialization import deserialize_message
 
+        if not self._queue:
+            return None
+        topic, data = self._queue.popleft()
+        taken = {}      # msg_type -> the message, one deserialization per type
+        for sub in self._subscribers[topic]:
+            msg = taken.get(sub.msg_type)
+            if msg is None:
+                msg = taken[sub.msg_type] = deserialize_message(data, sub.msg_type)
+            sub.callback(msg)
+        self.delivered[topic] += 1
+        self.n_delivered += 1
+        return topic
+
+    def deliver_all(self) -> int:
+        """Deliver until the queue is empty; returns how many messages were delivered."""
         n = 0
-        while self._queue:
-            topic, data = self._queue.popleft()
-            taken = {}      # msg_type -> the message, one deserialization per type
-            for sub in self._subscribers[topic]:
-                msg = taken.get(sub.msg_type)
-                if msg is None:
-                    msg = taken[sub.msg_type] = deserialize_message(data, sub.msg_type)
-                sub.callback(msg)
-                n += 1
-            self.delivered[topic] += 1
+        while self.deliver_next() is not None:
+            n += 1
         return n
 
     def _timers(self, driver, steady: bool) -> list:
@@ -173,11 +185,20 @@ class LoopbackGraph:
         skips = _WallSkips()
         bridge.start()
         bridge.poll()                         # starts SUMO
+        timers_after = None    # delivery count after which the ROS-time timers /clock made due fire
         while bridge.summary is None:
             if time.monotonic() > deadline:
                 bridge.interrupt()
                 return False
-            if self.deliver_all() or self._fire_due_ros_timers(bridge):
+            topic = self.deliver_next()
+            if topic == CLOCK_TOPIC and timers_after is None:
+                # as an executor: the timers made due by /clock run after the samples
+                # that waited beside it (the rest of the bridge's step)
+                timers_after = self.n_delivered + len(self._queue)
+            if topic is not None and (timers_after is None or self.n_delivered < timers_after):
+                continue
+            timers_after = None
+            if self._fire_due_ros_timers(bridge) or self._queue:
                 continue
             if not bridge.awaiting:
                 bridge.poll()                 # nothing to wait for: the next step
