@@ -20,8 +20,9 @@ deterministic under every interleaving DDS may produce, and the queue gives one 
 
 Timers: the bridge, the graph's driver (:meth:`LoopbackGraph.run_bridge`), is never
 ticked by its timer. The vehicle nodes' timers on ROS time (``use_sim_time``: the
-estimator's period) fire once the queue is empty and ``/clock`` has made them due, as an
-executor takes them after the samples of the same wait. Wall-clock one-shot timers (the
+estimator's period) fire once ``/clock`` has made them due and the messages queued with
+that ``/clock`` (the rest of the bridge's step) are delivered, as the single-threaded
+executor takes them in the wait after those samples. Wall-clock one-shot timers (the
 estimator's ego wait, the controller's prediction wait) and the bridge's lockstep
 timeout are what happens when nothing else can: when the queue is empty and the bridge
 still waits, the one due first fires at once instead of after its wall time, and the
