@@ -168,7 +168,9 @@ class SumoBridge(Node):
         if self.wait_for_prediction:
             self.create_subscription(TrafficPrediction, "/traffic/prediction", self._on_prediction, DATA_QOS,
                                      callback_group=group)
-        self._timer = self.create_timer(STEP_TIMER_S, self._tick, callback_group=group)
+        # (a no-argument callback: an rclpy that hands a timer callback its TimerInfo
+        # must not fill poll's wait_expired)
+        self._timer = self.create_timer(STEP_TIMER_S, lambda: self._tick(), callback_group=group)
         self._timer_s = STEP_TIMER_S
         self.get_logger().info(
             f"scenario '{self.scenario.name}' (seed {self.scenario.seed}), cav_mode={self.cav_mode}, "
