@@ -1,15 +1,18 @@
 """Run a lockstep node graph in one process with its messages handed over directly, not by DDS.
 
-The evaluation runner's fast path (docs/evaluation_runner.md, "Direct lockstep path"):
-the same node objects as :class:`~ecolc_system.graph.InProcessGraph` (built by
+The evaluation runner's fast path (docs/evaluation_runner.md, "Fifth pass"): the same
+node objects as :class:`~ecolc_system.graph.InProcessGraph` (built by
 :func:`ecolc_system.run_graph.run_scenario` from the launch file, with the same
 parameters), but no executor spins them. Each message a node publishes is serialized to
 CDR exactly as ``publish`` does (:func:`rclpy.serialization.serialize_message`), queued,
-and handed to every subscription of its topic in the graph, deserialized per
-subscription as an executor's ``take`` does: a subscriber sees the same bytes, so the
-same float32 rounding, as over DDS. Topics nobody in the graph subscribes to
-(``/sim/ground_truth``, ``/diagnostics``) are not serialized at all; ``/rosout`` and
-``/parameter_events`` stay on DDS.
+and deserialized as an executor's ``take`` does: a subscriber sees the values the bytes
+carry (float32 rounding, array types), as over DDS. One message object per delivery and
+message type goes to every subscription of the topic: the nodes read their inputs and
+never modify them (a callback that did would pass its change on to the next
+subscriber). Topics nobody in the graph subscribes to (``/sim/ground_truth``,
+``/diagnostics``) are not serialized at all; ``/rosout`` and ``/parameter_events`` stay
+on DDS. A node must create its publishers and subscriptions in its constructor (they
+are put on the loopback by :meth:`LoopbackGraph.add`); timers may come and go.
 
 Order (why the results equal the DDS graph's): one FIFO queue. A node's callbacks run in
 the order its messages were published, which is the order a lockstep step's messages
