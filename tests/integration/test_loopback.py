@@ -23,13 +23,9 @@ from ecolc_eval import single_run
 from ecolc_eval.metrics import METRICS_FILE
 from ecolc_eval.run_config import RunConfig
 from ecolc_system.loopback import LoopbackError, LoopbackGraph
-from sumo_bridge.scenario import default_scenario_path
+from helpers.tiny_runs import summary_of, tiny
 
 pytestmark = [pytest.mark.dds]
-
-#: A short, thin default scenario (as in test_worker.py): a few vehicles, done by ~70 s.
-TINY_OVERRIDES = {"simulation.end_s": 120, "demand.window_s": 10}
-
 
 # -- the loopback's rules, on small nodes ---------------------------------------------
 class Echo(Node):
@@ -269,21 +265,11 @@ def test_what_the_loopback_cannot_run_is_refused_with_the_reason():
 
 
 # -- identity with the DDS graph ------------------------------------------------------
-def tiny(seed: int, controller: str, **changes) -> RunConfig:
-    fields = dict(scenario_path=str(default_scenario_path()), seed=seed, controller=controller,
-                  volume_vphpl=400, overrides=TINY_OVERRIDES)
-    fields.update(changes)
-    return RunConfig(**fields)
-
-
 def result_of(out_dir) -> tuple[dict, dict]:
     """(metrics, bridge summary without its wall-time figures) of a finished run folder."""
     document = json.loads((out_dir / METRICS_FILE).read_text())
     assert document["status"] == "ok", document["error"]
-    summary = document["summary"]
-    bridge = {k: v for k, v in summary.pop("bridge").items()
-              if k not in ("wall_time_s", "sim_seconds_per_wall_second")}
-    return document["metrics"], {**{k: v for k, v in summary.items() if "wall" not in k}, "bridge": bridge}
+    return document["metrics"], summary_of(out_dir)
 
 
 def both(config: RunConfig, tmp_path, name: str):

@@ -23,21 +23,12 @@ from ecolc_eval.domain_lease import PREFERRED_DOMAINS, lease_domain
 from ecolc_eval.metrics import LOG_FILE, METRICS_FILE
 from ecolc_eval.run_config import RunConfig
 from ecolc_eval.sweep import run_sweep
-from sumo_bridge.scenario import default_scenario_path
+from helpers.tiny_runs import tiny
 
 pytestmark = [pytest.mark.sumo, pytest.mark.dds]
 
-#: Few vehicles (400 veh/h/lane over 10 s), stop at 120 s (the CAV is done by ~70 s).
-TINY_OVERRIDES = {"simulation.end_s": 120, "demand.window_s": 10}
 SEGMENT_M = 700.0
 SPEED_LIMIT_MPS = 15.0
-
-
-def tiny(seed: int, controller: str = "krauss", **changes) -> RunConfig:
-    fields = dict(scenario_path=str(default_scenario_path()), seed=seed, controller=controller,
-                  volume_vphpl=400, overrides=TINY_OVERRIDES)
-    fields.update(changes)
-    return RunConfig(**fields)
 
 
 def metrics_mtimes(outcomes) -> dict:

@@ -19,32 +19,12 @@ import pytest
 from ecolc_eval.execute import WorkerPool, execute_run
 from ecolc_eval.metrics import LOG_FILE, METRICS_FILE
 from ecolc_eval.run_config import RunConfig
-from sumo_bridge.scenario import default_scenario_path
+from helpers.tiny_runs import summary_of, tiny
 
 pytestmark = [pytest.mark.sumo, pytest.mark.dds]
 
-#: A short, thin default scenario (as in test_sweep.py): a few vehicles, done by ~70 s.
-TINY_OVERRIDES = {"simulation.end_s": 120, "demand.window_s": 10}
-
-
-def tiny(seed: int, controller: str, **changes) -> RunConfig:
-    fields = dict(scenario_path=str(default_scenario_path()), seed=seed, controller=controller,
-                  volume_vphpl=400, overrides=TINY_OVERRIDES)
-    fields.update(changes)
-    return RunConfig(**fields)
-
-
 def run(config: RunConfig, cache_dir, **kwargs):
     return execute_run(config.to_dict(), config.config_hash(), cache_dir, **kwargs)
-
-
-def summary_of(out_dir) -> dict:
-    """The bridge summary of a run folder without its wall-time figures (the rest is the
-    run's result)."""
-    summary = json.loads((out_dir / METRICS_FILE).read_text())["summary"]
-    bridge = {k: v for k, v in summary.pop("bridge").items()
-              if k not in ("wall_time_s", "sim_seconds_per_wall_second")}
-    return {**{k: v for k, v in summary.items() if "wall" not in k}, "bridge": bridge}
 
 
 def test_a_run_does_not_depend_on_what_ran_before_it_in_the_worker(tmp_path):

@@ -83,7 +83,9 @@ class LoopbackGraph:
 
     def __init__(self, domain_id: int | None = None):
         import rclpy
+        from rclpy.serialization import deserialize_message
 
+        self._deserialize = deserialize_message     # bound once: called per delivered message
         # The nodes still need a context (parameters, clocks, graph queries); its DDS
         # participant carries only /rosout and /parameter_events.
         self.domain_id = pick_domain_id() if domain_id is None else int(domain_id)
@@ -130,8 +132,6 @@ class LoopbackGraph:
         """Hand the oldest queued message to every subscription of its topic (what their
         callbacks publish is queued behind the rest); returns its topic, None if the
         queue was empty."""
-        from rclpy.serialization import deserialize_message
-
         if not self._queue:
             return None
         topic, data = self._queue.popleft()
@@ -139,7 +139,7 @@ class LoopbackGraph:
         for sub in self._subscribers[topic]:
             msg = taken.get(sub.msg_type)
             if msg is None:
-                msg = taken[sub.msg_type] = deserialize_message(data, sub.msg_type)
+                msg = taken[sub.msg_type] = self._deserialize(data, sub.msg_type)
             sub.callback(msg)
         self.delivered[topic] += 1
         self.n_delivered += 1

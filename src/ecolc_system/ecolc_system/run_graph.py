@@ -241,6 +241,17 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
             key_file.unlink(missing_ok=True)
 
 
+def _add_nodes(graph, specs) -> dict:
+    """Node name -> the node, each spec's class added to ``graph`` with its parameters and remaps."""
+    return {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
+            for spec in specs}
+
+
+def _log_timed_out(timeout_s: float) -> None:
+    logging.getLogger(__name__).error(
+        "run did not finish within %.0f s wall time: interrupted (exit code %d)", timeout_s, EXIT_TIMED_OUT)
+
+
 def _run(scenario, controller, run_dir, record, overrides, node_params, domain_id, timeout_s,
          wall_start, bag_path, key_file, executor="single") -> GraphRun:
     specs = graph_nodes(controller, run_dir, scenario=scenario, overrides=overrides, node_params=node_params,
@@ -251,8 +262,7 @@ def _run(scenario, controller, run_dir, record, overrides, node_params, domain_i
                                 "use executor 'single'")
         return _run_loopback(specs, run_dir, domain_id, timeout_s, wall_start)
     with InProcessGraph(domain_id=domain_id, executor=executor, count_published=record) as graph:
-        nodes = {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
-                 for spec in specs}
+        nodes = _add_nodes(graph, specs)
         recorder, bridge = nodes.get("ecolc_recorder"), nodes["sumo_bridge"]
         since = {}
 
@@ -268,8 +278,7 @@ def _run(scenario, controller, run_dir, record, overrides, node_params, domain_i
         graph.spin_until(lambda: bridge.summary is not None, timeout_s=timeout_s, poll_s=0.005)
         timed_out = not bridge.finished
         if timed_out:
-            logging.getLogger(__name__).error(
-                "run did not finish within %.0f s wall time: interrupted (exit code %d)", timeout_s, EXIT_TIMED_OUT)
+            _log_timed_out(timeout_s)
             bridge.interrupt()
         graph.spin_until(lambda: bridge.summary is not None, timeout_s=30.0, poll_s=0.005)
         counts = {}
@@ -292,13 +301,10 @@ def _run_loopback(specs, run_dir, domain_id, timeout_s, wall_start) -> GraphRun:
     """The same nodes on :class:`~ecolc_system.loopback.LoopbackGraph`: messages handed over
     in process, no DDS transport, no executor (docs/evaluation_runner.md)."""
     with LoopbackGraph(domain_id=domain_id) as graph:
-        nodes = {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
-                 for spec in specs}
-        bridge = nodes["sumo_bridge"]
-        timed_out = not graph.run_bridge(bridge, timeout_s=timeout_s)
+        bridge = _add_nodes(graph, specs)["sumo_bridge"]
+        timed_out = not graph.run_bridge(bridge, timeout_s=timeout_s)   # it interrupts the bridge
         if timed_out:
-            logging.getLogger(__name__).error(
-                "run did not finish within %.0f s wall time: interrupted (exit code %d)", timeout_s, EXIT_TIMED_OUT)
+            _log_timed_out(timeout_s)
     return GraphRun(run_dir=run_dir, summary=bridge.summary or {}, bag_path=None,
                     exit_code=bridge.exit_code or (EXIT_TIMED_OUT if timed_out else 0),
                     wall_time_s=time.monotonic() - wall_start)
