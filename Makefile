@@ -1,6 +1,7 @@
 # ecolc — the two commands of the README:
 #   make demo   set up (if needed) and run the shipped default scenario end to end
 #   make test   set up (if needed) and run the whole test suite
+#   make lint   the linter (ruff.toml), which CI runs before the tests
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
 ENV := source tools/env.sh &&
@@ -8,11 +9,12 @@ SCENARIO ?= scenarios/default.yaml
 CONTROLLER ?= auto
 PYTEST_ARGS ?=
 
-.PHONY: help setup demo test reproduce bench lock clean test-native
+.PHONY: help setup demo test lint reproduce bench lock clean test-native
 
 help:
 	@echo "make demo    set up and run the default scenario (bag + summary under runs/)"
 	@echo "make test    set up and run the test suite"
+	@echo "make lint    run the linter (ruff, configured in ruff.toml)"
 	@echo "make reproduce [QUICK=1]  the paper's results into results/ (REPORT.md, JSON, PNG)"
 	@echo "make bench   run the benchmark scripts (numbers printed)"
 	@echo "make setup   only set up .venv and build ros2_ws"
@@ -25,6 +27,10 @@ demo: setup
 
 test: setup
 	@$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+# Defects only (pyflakes, pycodestyle's statement errors, bugbear; ruff.toml), no formatting.
+lint: setup
+	@$(ENV) ruff check --no-cache .
 
 # The paper's numerical results into results/ (JSON, PNG, REPORT.md); QUICK=1: 3 seeds, coarse sweeps.
 reproduce: setup

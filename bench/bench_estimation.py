@@ -154,8 +154,10 @@ def main() -> int:
         _, w2, c2 = timed(lambda: cm.rollout(rho0, v0, P, horizon_s=10.0, dt_s=1.0,
                                               t0_s=t_now + k, signal=SIGNAL))
         if k >= 3:
-            pred_t.append(w1); pred_c.append(c1)
-            base_t.append(w2); base_c.append(c2)
+            pred_t.append(w1)
+            pred_c.append(c1)
+            base_t.append(w2)
+            base_c.append(c2)
             n_events.append(len(out.events))
 
     res = {name: stats(ts, cpu[name]) for name, ts in times.items()}

@@ -156,7 +156,7 @@ def same(a, b, path="msg"):
 def start_source(ros_graph, name="bag_test_source"):
     node = ros_graph.add(Node, name)
     pubs = {}
-    for topic, (type_name, factory) in TOPICS.items():
+    for topic, (_type_name, factory) in TOPICS.items():
         pubs[topic] = node.create_publisher(type(factory(0)), topic, DEEP_QOS)
     return node, pubs
 

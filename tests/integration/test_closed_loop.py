@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import pytest
-from rclpy.node import Node
 
-from ecolc_common.qos import LOSSLESS_QOS
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds
 from ecolc_msgs.msg import AccelCommand, GroundTruth, SPaT, VehicleTruth

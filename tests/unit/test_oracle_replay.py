@@ -1,7 +1,6 @@
 """ecolc_eval.oracle_replay: how an oracle run's foresight is scored and compared."""
 from __future__ import annotations
 
-import math
 
 import pytest
 

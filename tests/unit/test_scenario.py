@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -120,7 +121,7 @@ def test_partial_file_and_overrides(tmp_path):
     assert s.vehicle_types.cv.tau_s == 0.8 and s.vehicle_types.cv.sigma == 0.0
     assert s.with_overrides({"seed": 8}).seed == 8
     assert "index out of range" in _error(None, {"demand.volumes_vphpl.5": 1})
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         s.seed = 3  # frozen
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import Sequence
 
 from ecolc_common.cli import debug_requested, entry_point, print_user_error

@@ -145,7 +145,6 @@ def main(argv=None) -> int:
     ap.add_argument("--record-only", action="store_true", help="record the calibration runs, do not fit")
     args = ap.parse_args(argv)
     from ecolc_eval.lc_runs import run_all, run_ok
-    from ecolc_model.params import LaneChangeParams
 
     wall0 = time.monotonic()
     # held-out runs first, then the fit seeds (a recording cut short still has both splits)

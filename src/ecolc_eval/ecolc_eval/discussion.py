@@ -21,7 +21,7 @@ they are stated as causes to check, not as measured effects.
 from __future__ import annotations
 
 import math
-from typing import Mapping, Sequence
+from typing import Mapping
 
 from ecolc_eval import paper
 from ecolc_eval.analysis import find_change, find_point, mean_std

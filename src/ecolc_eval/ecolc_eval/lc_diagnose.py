@@ -236,7 +236,7 @@ def main(argv=None) -> int:
             r["seed"] = s
             recs.append(r)
         for vid, chs in truth.changes.items():
-            for (tc, a, b, _x) in chs:
+            for (tc, _a, b, _x) in chs:
                 # the state of the step before the change (SUMO decided on it)
                 accepted.append(gap_ratios(truth, truth.cv_ids, tc - 0.5, vid, b))
         for m in missed(run, pred.in_front):

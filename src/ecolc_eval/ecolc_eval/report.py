@@ -166,8 +166,8 @@ def _trajectory_rows(doc: Mapping | None) -> list[list[str]]:
                  paper.TRAJECTORY_ARRIVAL_S, delta, doc)]
     totals = (doc.get("cut_in_prediction") or {}).get("eco-lc")
     if totals and "true_cut_ins" in totals:
-        rows.append(_row("vi+", f"true cut-ins in front of the CAV anticipated by the LC prediction "
-                         f"(recorded eco-lc runs, ≤ 6 s ahead, ± 2 s)", "(not in the paper)",
+        rows.append(_row("vi+", "true cut-ins in front of the CAV anticipated by the LC prediction "
+                         "(recorded eco-lc runs, ≤ 6 s ahead, ± 2 s)", "(not in the paper)",
                          f"{totals['anticipated']} of {totals['true_cut_ins']} in {totals['runs']} runs; "
                          f"{totals['predicted_in_front']} predicted in front, {totals['confirmed']} "
                          f"confirmed; {totals['cut_in_planned_cycles']} of {totals['prediction_cycles']} "

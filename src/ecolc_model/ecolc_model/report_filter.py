@@ -30,7 +30,7 @@ import math
 from collections import Counter
 from dataclasses import dataclass
 
-from ecolc_model.reports import V2VReport, VehicleReport
+from ecolc_model.reports import VehicleReport
 
 
 @dataclass(frozen=True)

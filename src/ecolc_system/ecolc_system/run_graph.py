@@ -21,7 +21,6 @@ Controllers (docs/method.md, Evaluation protocol):
 """
 from __future__ import annotations
 
-import importlib
 import logging
 import math
 import time
