@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""CPU share of the bridge in real-time mode (issue 12: it used to poll at 1 kHz).
+"""CPU share of the bridge in real-time mode (it used to poll at 1 kHz).
 
 Runs the bridge executable as its own process (``tools/run sumo_bridge bridge``) in
 ``clock_mode:=realtime`` with SUMO driving the CAV (``cav_mode:=krauss``) on the

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the estimation and prediction cores (issue 3, "Performance").
+"""Benchmark of the estimation and prediction cores.
 
 Prints, for the default scenario (2 lanes x 57 cells of 15 m):
 

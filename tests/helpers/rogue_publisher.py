@@ -1,4 +1,4 @@
-"""A rogue publisher in its own OS process (issue 12's attacker), on ROS_DOMAIN_ID.
+"""A rogue publisher in its own OS process (the attacker of docs/fault_injection.md), on ROS_DOMAIN_ID.
 
     python tests/helpers/rogue_publisher.py --count N [--commands] [--v2v]
         [--wait-for TOPIC=NODE ...]

@@ -1,5 +1,5 @@
 """The bridge's command gate in a lockstep run: the controller goes silent for 10 s
-and comes back (issue 12). A commander node holds the speed (0 m/s^2), stops answering
+and comes back. A commander node holds the speed (0 m/s^2), stops answering
 at t = 20 s and answers again from t = 30 s. Hand-computed expectation: its last command
 is stamped 19.5 s; with ``gate.command_timeout_s`` 1 s the safe action (-2 m/s^2, i.e.
 -1 m/s per 0.5 s step, down to 0) applies for the steps from t = 21.0 to 29.5 s (18

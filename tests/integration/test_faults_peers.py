@@ -1,4 +1,4 @@
-"""Fault injection: the estimator and then the predictor killed mid-run (issue 6).
+"""Fault injection: the estimator and then the predictor killed mid-run (docs/fault_injection.md).
 
 One closed-loop eco-lc run in lockstep with a recorder: the estimator is taken out
 of the graph (``graph.remove``: destroyed, like a crashed process) at t ≈ 20 s and a

@@ -1,4 +1,4 @@
-"""Fault injection on SPaT: missing, late or contradicting itself (issue 6).
+"""Fault injection on SPaT: missing, late or contradicting itself (docs/fault_injection.md).
 
 The controller node is driven by direct calls of its callbacks (no DDS, so every
 step is deterministic): a fake ego vehicle approaches the stop line at 500 m while

@@ -1,4 +1,4 @@
-"""Fault injection: SUMO failing mid-run (issue 6, docs/fault_injection.md).
+"""Fault injection: SUMO failing mid-run (docs/fault_injection.md).
 
 ``SumoSession.step`` is patched to fail at step N, once as SUMO's own errors surface
 (the session closes and raises ``SimulationError``) in an in-process eco-lc run with

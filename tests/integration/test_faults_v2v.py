@@ -1,5 +1,5 @@
 """Fault injection on V2V: loss, delay and jitter, duplicates, reordering, stale
-reports, bad values and impossible jumps (issue 6, docs/fault_injection.md).
+reports, bad values and impossible jumps (docs/fault_injection.md).
 
 The impairments (:mod:`ecolc_system.impairments`) run in a relay node between the
 bridge (its ``/v2v`` remapped to ``/v2v_raw``) and the vehicle nodes. Node-level tests

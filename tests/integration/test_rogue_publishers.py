@@ -1,4 +1,4 @@
-"""Rogue publishers from outside the process (issue 12).
+"""Rogue publishers from outside the process (docs/fault_injection.md).
 
 The closed loop (bridge, estimator, predictor, controller; lockstep, authentication on,
 as ``run_scenario`` and ``add_eco_graph`` launch it) runs once clean and once while a

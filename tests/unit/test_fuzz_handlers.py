@@ -1,4 +1,4 @@
-"""Message handlers fuzzed with hypothesis: no exception escapes a callback (issue 6).
+"""Message handlers fuzzed with hypothesis: no exception escapes a callback (docs/fault_injection.md).
 
 Every subscription callback of the estimator, predictor, controller, bridge and V2V
 relay nodes is called directly (the nodes are built in an rclpy Context but never

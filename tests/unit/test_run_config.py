@@ -113,7 +113,7 @@ def test_involved_packages_follow_the_controller():
     eco = code_version_module.involved_packages(code_version_module.ROOT_PACKAGES["eco-lc"])
     assert {"sumo_bridge", "ecolc_system", "ecolc_eval", "ecolc_common"} <= set(krauss)
     # the bridge's energy model is the vehicle description of ecolc_model: the road no
-    # longer imports the vehicle (issue 11 item 4)
+    # longer imports the vehicle
     assert "ecolc_model" in krauss and "ecolc_controller" not in krauss
     assert "ecolc_estimator" not in krauss and "ecolc_estimator" in eco
 

@@ -1,4 +1,4 @@
-"""A status change is logged once when it changes, not on every step (issue 12)."""
+"""A status change is logged once when it changes, not on every step."""
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter, StatusLog
 
 

@@ -1,5 +1,5 @@
 """Estimator and predictor nodes: V2V only from the bound source, authenticated; a
-second array of one step merged by vehicle id (callbacks called directly, issue 12)."""
+second array of one step merged by vehicle id (callbacks called directly)."""
 from __future__ import annotations
 
 import pytest

@@ -1,4 +1,4 @@
-"""Accuracy of estimation and prediction against SUMO (issue 3, part 6), as JSON.
+"""Accuracy of estimation and prediction against SUMO, as JSON.
 
     python -m ecolc_eval.accuracy [--quick] [--out results/accuracy.json] [--jobs N]
 

@@ -1,4 +1,4 @@
-"""Pure helpers of the accuracy measurement (issue 3, part 6): ground truth on the
+"""Pure helpers of the accuracy measurement (:mod:`ecolc_eval.accuracy`): ground truth on the
 cell grid, RMSE accumulators, true lane changes and the matching of predicted lane
 changes to them. No SUMO, no rclpy: everything takes plain records.
 

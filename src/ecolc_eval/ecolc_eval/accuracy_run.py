@@ -1,4 +1,4 @@
-"""One accuracy run (issue 3, part 6): SUMO + the vehicle's estimation and prediction
+"""One accuracy run (:mod:`ecolc_eval.accuracy`): SUMO + the vehicle's estimation and prediction
 cores, no rclpy.
 
 Per simulation step (0.5 s, the estimator period) the run feeds the V2V reports and

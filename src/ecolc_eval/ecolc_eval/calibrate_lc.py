@@ -1,4 +1,4 @@
-"""Calibrate the lane-change model on seeds disjoint from the evaluation seeds (issue 9 §3).
+"""Calibrate the lane-change model on seeds disjoint from the evaluation seeds.
 
     python -m ecolc_eval.calibrate_lc [--workers 2] [--out results/lc_calibration.json]
                                      [--runs-dir runs/lc_calibration] [--rounds 1] [--record-only]

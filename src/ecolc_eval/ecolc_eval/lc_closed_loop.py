@@ -1,4 +1,4 @@
-"""Closed-loop per-event LC metrics and eco-lc vs eco-nolc energy on the evaluation seeds (issue 9 §4).
+"""Closed-loop per-event LC metrics and eco-lc vs eco-nolc energy on the evaluation seeds.
 
     python -m ecolc_eval.lc_closed_loop [--workers 1] [--runs-dir runs/lc_eval]
                                        [--calibration results/lc_calibration.json]

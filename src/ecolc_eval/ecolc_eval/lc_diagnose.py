@@ -1,4 +1,4 @@
-"""Why in-front lane-change predictions are false (issue 9): each predicted in-front
+"""Why in-front lane-change predictions are false: each predicted in-front
 change of a replay (:mod:`ecolc_eval.lc_replay`) classified against the recorded ground
 truth (``/sim/ground_truth`` of the bag), and each missed true cut-in against what the
 predictor said about that vehicle.

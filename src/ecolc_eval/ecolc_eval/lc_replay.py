@@ -11,7 +11,7 @@ the recorded one: a different predictor would have moved the CAV differently; th
 calibration is open loop, the closed-loop check is ``closed_loop`` in
 ``results/lc_calibration.json``.)
 
-Scores (:func:`in_front_scores`, issue 9 §4): a true cut-in at ``t`` (position ``x``) is
+Scores (:func:`in_front_scores`): a true cut-in at ``t`` (position ``x``) is
 *anticipated* when a prediction issued between ``t - lead_max_s`` and ``t - lead_min_s``
 (2-6 s before) had a lane change in front of the CAV predicted within ``tol_s`` (2 s) of
 ``t`` and within ``tol_cells`` (1) cells of ``x``; a predicted in-front change is

@@ -1,6 +1,6 @@
 """The per-run evaluation metrics (docs/method.md), picked out of a bridge summary, and the metrics.json document.
 
-The bridge's ``summary.json`` holds most of them today (energy, travel time, stops, gaps,
+The bridge's ``summary.json`` holds most of them (energy, travel time, stops, gaps,
 collisions, SUMO interventions, lane changes in front of the CAV); the lane-change
 prediction scores, cell-state RMSE and compute time per cycle will join it under the
 prefixes of :data:`METRIC_PREFIXES`. Whatever of them a summary has is copied; the whole

@@ -1,4 +1,4 @@
-"""The ceiling of lane-change prediction: an oracle by record and replay (issue 9 §5).
+"""The ceiling of lane-change prediction: an oracle by record and replay.
 
     python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
                                        [--starts eco-nolc eco-lc] [--setting shipped|paper]

@@ -1,4 +1,4 @@
-"""REPORT.md's section on the oracle ceiling (issue 9 §5), from ``results/oracle.json``
+"""REPORT.md's section on the oracle ceiling, from ``results/oracle.json``
 (:mod:`ecolc_eval.oracle_replay`)."""
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any, Mapping, Sequence
 
 from ecolc_eval.markdown import fmt_num as _num, md_table
 
-ORACLE_SECTION_HEAD = "### The ceiling: eco-oracle, told the true lane changes of the next 6 s (issue 9)"
+ORACLE_SECTION_HEAD = "### The ceiling: eco-oracle, told the true lane changes of the next 6 s"
 #: the paper's eco-lc vs eco-nolc at 1300 veh/h/lane, 70 % MPR, threshold 2.5
 PAPER_LC_GAIN_PCT = -9.2
 METRIC_NAMES = {"energy_road_load_J": "road-load energy", "travel_time_s": "travel time",

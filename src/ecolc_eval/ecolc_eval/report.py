@@ -441,7 +441,7 @@ def accuracy_section(accuracy: Mapping | None, path_text: str) -> str:
     return "\n".join(parts)
 
 
-LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers (issue 9)"
+LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers"
 
 
 def lc_prediction_section(calibration: Mapping | None) -> str:
@@ -501,7 +501,7 @@ def lc_prediction_section(calibration: Mapping | None) -> str:
     for name in ("before_paper", "after_lc2013"):
         sc = closed.get(name)
         if sc:
-            prow.append(["previous session (before the controller merge)", name,
+            prow.append(["before the controller merge", name,
                          f"1-20 ({sc.get('runs')} runs)"] + cells(sc))
     if prow:
         parts.append("Closed loop (eco-lc, 1300 veh/h/lane, 70 % MPR; what the predictor published in the "

@@ -49,7 +49,7 @@ class CellModelParams:
         (linear stability needs c0 >= c rho_jam / rho, up to v0 + c = 25 m/s)
         but raises saturation flow to ~0.75 veh/s, needs two sub-steps at 0.5 s
         and oscillates at 625. Re-calibrate against SUMO with the accuracy
-        command (issue 3, part 6).
+        command (``python -m ecolc_eval.accuracy``).
     epsilon_veh_per_m:
         Epsilon [veh/m] added to rho_j in the denominators of eq. (eqmodifyv)
         ("a small value to avoid a zero denominator"). The paper gives no value;

@@ -1,6 +1,6 @@
 """Run a lockstep node graph in one process with its messages handed over directly, not by DDS.
 
-The evaluation runner's fast path (docs/evaluation_runner.md, "Fifth pass"): the same
+The evaluation runner's fast path (docs/evaluation_runner.md, "The loopback"): the same
 node objects as :class:`~ecolc_system.graph.InProcessGraph` (built by
 :func:`ecolc_system.run_graph.run_scenario` from the launch file, with the same
 parameters), but no executor spins them. Each message a node publishes is serialized to
