@@ -13,6 +13,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap and mcap-ros2-support come from pip (requirements.lock); no rosdep keys. -->
+  <exec_depend>python3-mcap-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

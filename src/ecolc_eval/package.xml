@@ -16,6 +16,13 @@
   <exec_depend>ecolc_model</exec_depend>
   <exec_depend>ecolc_msgs</exec_depend>
   <exec_depend>ecolc_predictor</exec_depend>
+  <exec_depend>ecolc_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-libsumo-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

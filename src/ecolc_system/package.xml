@@ -13,6 +13,11 @@
   <exec_depend>ecolc_common</exec_depend>
   <exec_depend>ecolc_msgs</exec_depend>
   <exec_depend>sumo_bridge</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

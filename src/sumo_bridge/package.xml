@@ -14,6 +14,11 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-libsumo-pip</exec_depend>
+  <exec_depend>python3-eclipse-sumo-pip</exec_depend>
+  <exec_depend>python3-traci-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
