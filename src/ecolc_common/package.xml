@@ -3,7 +3,7 @@
 <package format="3">
   <name>ecolc_common</name>
   <version>0.1.0</version>
-  <description>rclpy helpers shared by every ecolc node: QoS profiles, time conversion, diagnostics.</description>
+  <description>Shared by the ecolc packages: rclpy helpers of the nodes (QoS, parameters, diagnostics), message conversions used by several packages, and pure helpers the rclpy-free cores import (schedule, source gate, message authentication, command-line errors).</description>
   <maintainer email="ecolc@example.org">ecolc developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -1,1 +1,23 @@
-"""rclpy helpers shared by every ecolc node (QoS, time, diagnostics)."""
+"""What more than one ecolc package shares below the node graph, in three kinds.
+
+rclpy helpers of the nodes (they work on a node or on ROS messages):
+
+- ``node_util``: parameters declared from dataclass defaults, the nodes' ``main()`` loop
+- ``qos``: the QoS profile of every topic
+- ``diagnostics``: the /diagnostics counters and level of a node
+- ``input_gate``: a node's bound-source parameter and gate for a subscribed topic
+
+Message <-> core-type conversions shared by several packages:
+
+- ``ego_conv``: ``ecolc_msgs/EgoState`` -> :class:`ecolc_model.ego.EgoState`
+- ``spat_conv``: ``ecolc_msgs/SPaT`` -> :class:`ecolc_model.signal.SpatInfo` intervals
+- ``timeconv``: ROS time messages <-> float seconds
+
+Pure helpers without ROS, which the rclpy-free cores (estimator, predictor, controller
+cycles) and the evaluation import too:
+
+- ``schedule``: periodic work on the grid of ROS time (``is_due``, ``on_grid``)
+- ``source_gate``: accept an input only from its bound source; merge arrays by vehicle id
+- ``msg_auth``: the per-launch key and the tags of ``/ego/accel_cmd`` and ``/v2v``
+- ``cli``: command-line entry points whose user errors read as one line (``UserError``)
+"""
