@@ -30,8 +30,7 @@ DIARY = re.compile(r"\b(?:today|tonight|yesterday|this (?:morning|afternoon|even
 #: (file, word) pairs whose text is rewritten with a change under way elsewhere; each goes
 #: when that change lands. Any other occurrence in these files still fails.
 PENDING = {
-    ("docs/evaluation_runner.md", None),                         # rewritten as a description
-    ("src/ecolc_estimator/ecolc_estimator/ukf_core.py", "issue 3"),  # UKFParams' docstring
+    ("src/ecolc_estimator/ecolc_estimator/ukf_core.py", "issue 3"),   # UKFParams' docstring
 }
 
 
@@ -73,7 +72,7 @@ def test_no_issue_number_or_diary_word_in_the_product():
     for path in product_files():
         rel = path.relative_to(ROOT).as_posix()
         for lineno, word in offending_lines(path.read_text(encoding="utf-8")):
-            if (rel, None) in PENDING or (rel, word) in PENDING:
+            if (rel, word) in PENDING:
                 continue
             offenders.append(f"{path.relative_to(ROOT)}:{lineno}: {word!r}")
     assert len(product_files()) > 100
