@@ -34,8 +34,10 @@ import numpy as np  # noqa: E402
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(_HERE, "..", "src", "ecolc_controller"))
 
-from ecolc_controller.mpc import (GREEN, RED, YELLOW, EcoMpc, MpcInput,  # noqa: E402
-                                  PhaseInterval, PrecedingTrajectory, SpatInfo)
+from ecolc_controller.mpc import EcoMpc  # noqa: E402
+from ecolc_controller.mpc_types import MpcInput  # noqa: E402
+from ecolc_model.preceding import PrecedingTrajectory  # noqa: E402
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo  # noqa: E402
 from ecolc_controller.mpc_params import MpcParams  # noqa: E402
 
 sys.path.insert(0, _HERE)

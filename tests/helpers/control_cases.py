@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecolc_controller.mpc import MpcInput, PrecedingTrajectory
+from ecolc_controller.mpc_types import MpcInput
+from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.plan_check import PlanCheckParams
 from ecolc_model.ego import EgoState

@@ -13,10 +13,11 @@ from typing import Dict, List
 
 import pytest
 
+from ecolc_model.signal import PhaseInterval
 from sumo_bridge.metrics import CavMetrics
-from sumo_bridge.records import PhaseInterval
+from sumo_bridge.records import StepResult
 from sumo_bridge.scenario import load_scenario
-from sumo_bridge.sim import SimulationError, StepResult, SumoSession
+from sumo_bridge.sim import SimulationError, SumoSession
 from sumo_bridge.spat import classify_signal, phase_intervals
 
 STOP_LINE_M = 500.0

@@ -230,3 +230,18 @@ def test_rollout_shapes_times_and_bounds_with_bad_input():
     assert np.isfinite(out.rho).all() and np.isfinite(out.v).all()
     assert out.rho.min() >= 0 and out.rho.max() <= P.rho_jam_veh_per_m
     assert out.v.min() >= 0 and out.v.max() <= P.v0_mps
+
+
+def test_signal_timing_at_stop_line_from_a_spat():
+    """A SPaT's red periods (yellow counted as red) at the stop-line cell of the grid."""
+    from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
+
+    spat = SpatInfo(500.0, (PhaseInterval(GREEN, 0.0, 10.0), PhaseInterval(YELLOW, 10.0, 13.0),
+                            PhaseInterval(RED, 13.0, 40.0), PhaseInterval(GREEN, 40.0, 70.0)))
+    sig = cm.SignalTiming.at_stop_line(spat.stop_line_m, spat.red_intervals(), 0.0, 15.0)
+    assert sig == cm.SignalTiming(33, ((10.0, 13.0), (13.0, 40.0)))
+    assert not sig.is_red(9.9) and sig.is_red(10.0) and sig.is_red(39.9) and not sig.is_red(40.0)
+    # the grid's origin moves the cell: (500 - 30) / 15 = 31.3 -> the cell ending beyond it, 31
+    assert cm.SignalTiming.at_stop_line(500.0, [(13.0, 40.0)], 30.0, 15.0).stop_line_cell == 31
+    # a stop line on a cell boundary is the end of the cell before it
+    assert cm.SignalTiming.at_stop_line(495.0, (), 0.0, 15.0) == cm.SignalTiming(32, ())

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from ecolc_controller.controller_core import ControllerCore, ControlStep
-from ecolc_controller.mpc_types import MpcInput, PrecedingTrajectory, compose_cut_in
+from ecolc_controller.mpc_types import MpcInput, compose_cut_in
+from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_controller.supervisor import FALLBACK, OPTIMAL, ControlDecision
 from ecolc_model.ego import EgoState
 from helpers.control_cases import FRESH, PT, SUP

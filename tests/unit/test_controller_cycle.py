@@ -9,7 +9,8 @@ import numpy as np
 
 from ecolc_controller.controller_core import ControllerCore, ControlStep
 from ecolc_controller.controller_cycle import REPLAN, STEP, WAIT, ControllerCycle, PredictionInput
-from ecolc_controller.mpc_types import RED, PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import RED, PhaseInterval, SpatInfo
 from ecolc_controller.supervisor import FALLBACK, ControlDecision
 from ecolc_model.ego import EgoState
 

@@ -6,9 +6,10 @@ import pytest
 from scipy.optimize import approx_fprime, check_grad, linprog
 
 from ecolc_controller import mpc as mpc_module
-from ecolc_controller.mpc import (GREEN, RED, STATUS_BAD_INPUT, STATUS_NOT_SOLVED,
-                                  STATUS_TIMEOUT, YELLOW, EcoMpc, MpcInput, PhaseInterval,
-                                  PrecedingTrajectory, SpatInfo)
+from ecolc_controller.mpc import STATUS_BAD_INPUT, STATUS_NOT_SOLVED, STATUS_TIMEOUT, EcoMpc
+from ecolc_controller.mpc_types import MpcInput
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
 from ecolc_controller.plan_check import PlanCheckParams

@@ -11,7 +11,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ecolc_controller.mpc import GREEN, RED, YELLOW, MpcInput, PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_controller.mpc_types import MpcInput
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
 from ecolc_controller.signal_plan import plan_signal

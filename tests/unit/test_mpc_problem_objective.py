@@ -13,7 +13,8 @@ import pytest
 from ecolc_controller.mpc import EcoMpc
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
-from ecolc_controller.mpc_types import MpcInput, PrecedingTrajectory, compose_cut_in
+from ecolc_controller.mpc_types import MpcInput, compose_cut_in
+from ecolc_model.preceding import PrecedingTrajectory
 
 ENERGY_ONLY = dict(w_accel=0.0, w_jerk=0.0, pace_weight=0.0)
 TRACTION = MpcParams(energy_objective="traction", recuperation_efficiency=0.0, **ENERGY_ONLY)

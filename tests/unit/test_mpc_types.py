@@ -10,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from ecolc_controller.mpc_types import (GREEN, RED, MpcInput, MpcResult, PhaseInterval,
-                                        PrecedingTrajectory, SpatInfo, compose_cut_in)
+from ecolc_controller.mpc_types import MpcInput, MpcResult, compose_cut_in
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, RED, PhaseInterval, SpatInfo
 
 T = np.array([0.0, 0.5, 1.0, 1.5])
 

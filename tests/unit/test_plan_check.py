@@ -3,7 +3,9 @@ import dataclasses
 
 import numpy as np
 
-from ecolc_controller.mpc import GREEN, RED, EcoMpc, MpcInput, PhaseInterval, SpatInfo
+from ecolc_controller.mpc import EcoMpc
+from ecolc_controller.mpc_types import MpcInput
+from ecolc_model.signal import GREEN, RED, PhaseInterval, SpatInfo
 from ecolc_controller.plan_check import check_plan
 from helpers.control_cases import PT, SUP, _ego
 

@@ -32,11 +32,8 @@ def test_presence_given_wins_and_sizes_are_checked():
         PrecedingTrajectory([], [], [], [])
 
 
-def test_predictor_and_controller_share_the_type_and_the_message_codes():
-    from ecolc_controller import mpc_types
+def test_the_source_codes_are_the_message_s():
     from ecolc_msgs.msg import PrecedingTrajectory as Msg
-    from ecolc_predictor import prediction
 
-    assert mpc_types.PrecedingTrajectory is PrecedingTrajectory
-    assert prediction.SOURCE_PREDICTED_CUT_IN == SOURCE_PREDICTED_CUT_IN
+    assert (SOURCE_NONE, SOURCE_MEASURED_LEADER, SOURCE_PREDICTED_CUT_IN) == (0, 1, 2)
     assert (Msg.SOURCE_NONE, Msg.SOURCE_MEASURED_LEADER, Msg.SOURCE_PREDICTED_CUT_IN) == (0, 1, 2)

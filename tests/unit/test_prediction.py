@@ -14,8 +14,8 @@ from ecolc_model.params import CellModelParams
 LaneChangeParams = partial(_params.LaneChangeParams, variant="paper")
 from ecolc_model.reports import VehicleReport
 from ecolc_model.ego import EgoState
-from ecolc_predictor.prediction import (SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN,
-                                        PredictorSettings, TrafficPredictorCore)
+from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN
+from ecolc_predictor.prediction import PredictorSettings, TrafficPredictorCore
 
 CELL = CellModelParams()
 N_CELLS = 57

@@ -10,11 +10,10 @@ import numpy as np
 from ecolc_model.reports import V2VReport, VehicleReport, report_columns
 
 
-def test_one_v2v_report_type_for_bridge_filter_and_nodes():
+def test_the_report_filter_has_no_report_type_of_its_own():
     from ecolc_model import report_filter
-    from sumo_bridge import records
 
-    assert records.V2VReport is V2VReport and not hasattr(report_filter, "ReceivedReport")
+    assert not hasattr(report_filter, "ReceivedReport")
 
 
 def test_from_msg_takes_any_object_with_the_fields_and_the_given_stamp():

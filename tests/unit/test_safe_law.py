@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ecolc_controller.mpc import GREEN, RED, YELLOW
+from ecolc_model.signal import GREEN, RED, YELLOW
 from ecolc_controller.safe_law import brake_safe_speed, can_stop_before, safe_acceleration, safe_law_plan
 from helpers.control_cases import DT, S
 

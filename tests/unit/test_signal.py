@@ -25,14 +25,6 @@ def test_validity_and_state_names():
         PhaseInterval("amber", 0.0, 1.0)
 
 
-def test_the_bridge_and_the_controller_share_the_type():
-    from ecolc_controller import mpc_types
-    from sumo_bridge import records
-
-    assert records.PhaseInterval is mpc_types.PhaseInterval is PhaseInterval
-    assert mpc_types.SpatInfo is SpatInfo
-
-
 def test_intervals_and_red_periods_for_the_traffic_model():
     spat = SpatInfo(400.0, (PhaseInterval(GREEN, 0.0, 10.0), PhaseInterval(YELLOW, 10.0, 13.0),
                             PhaseInterval(RED, 13.0, 40.0)), stamp_s=2.0)

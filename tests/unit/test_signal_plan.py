@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.mpc_types import GREEN, RED, YELLOW, PhaseInterval, PrecedingTrajectory, SpatInfo
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
 from ecolc_controller.signal_plan import extreme_positions, free_flow_arrival_s, green_windows, plan_signal
 
 P = MpcParams()

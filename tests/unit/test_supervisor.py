@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from ecolc_controller import mpc as mpc_module
-from ecolc_controller.mpc import GREEN, RED, EcoMpc, MpcInput, PhaseInterval, SpatInfo
+from ecolc_controller.mpc import EcoMpc
+from ecolc_controller.mpc_types import MpcInput
+from ecolc_model.signal import GREEN, RED, PhaseInterval, SpatInfo
 from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, ControlSupervisor, InputAges
 from helpers.control_cases import FRESH, PT, SUP, S, _ego, _solve
 

@@ -16,7 +16,9 @@ import numpy as np
 
 from ecolc_controller.mpc import EcoMpc
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.mpc_types import MpcInput, MpcResult, PrecedingTrajectory, SpatInfo, compose_cut_in
+from ecolc_controller.mpc_types import MpcInput, MpcResult, compose_cut_in
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import SpatInfo
 from ecolc_model.ego import EgoState
 from ecolc_controller.supervisor import (ControlDecision, ControlSupervisor, InputAges,
                                          SupervisorParams)

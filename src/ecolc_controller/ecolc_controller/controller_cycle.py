@@ -26,7 +26,8 @@ import numpy as np
 
 from ecolc_common.schedule import is_due, on_grid
 from ecolc_controller.controller_core import ControllerCore, ControlStep
-from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import SpatInfo
 from ecolc_controller.supervisor import InputAges
 from ecolc_model.ego import EgoState
 

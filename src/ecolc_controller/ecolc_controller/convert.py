@@ -9,7 +9,8 @@ import numpy as np
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds
 from ecolc_controller.controller_cycle import Command, PredictionInput
-from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import SpatInfo
 from ecolc_common.ego_conv import ego_state
 from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL
 from ecolc_model.ego import EgoState

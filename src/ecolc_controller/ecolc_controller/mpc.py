@@ -22,8 +22,9 @@ from scipy.optimize import minimize
 
 from .mpc_params import MpcParams
 from .mpc_problem import LinearDynamics, MpcProblem, build_problem
-from .mpc_types import (GREEN, RED, YELLOW, MpcInput, MpcResult, PhaseInterval,
-                        PrecedingTrajectory, SpatInfo)
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
+from .mpc_types import MpcInput, MpcResult
 
 __all__ = ["EcoMpc", "MpcInput", "MpcResult", "PrecedingTrajectory", "SpatInfo",
            "PhaseInterval", "GREEN", "YELLOW", "RED", "STATUS_TIMEOUT",

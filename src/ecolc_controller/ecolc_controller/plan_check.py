@@ -27,7 +27,8 @@ import numpy as np
 
 from ecolc_model.ego import EgoState
 
-from .mpc_types import GREEN, MpcResult, SpatInfo
+from ecolc_model.signal import GREEN, SpatInfo
+from .mpc_types import MpcResult
 
 __all__ = ["PlanCheckParams", "PlanCheck", "check_plan",
            "front_positions"]

@@ -27,7 +27,8 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from .mpc_params import MpcParams
-from .mpc_types import GREEN, PrecedingTrajectory, SpatInfo
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, SpatInfo
 
 __all__ = ["SignalPlan", "green_windows", "extreme_positions", "plan_signal",
            "free_flow_arrival_s"]

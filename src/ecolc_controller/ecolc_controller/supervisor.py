@@ -31,7 +31,8 @@ from typing import List, Optional
 
 import numpy as np
 
-from .mpc_types import MpcResult, SpatInfo
+from ecolc_model.signal import SpatInfo
+from .mpc_types import MpcResult
 from ecolc_model.ego import EgoState
 
 from .plan_check import PlanCheck, PlanCheckParams, check_plan

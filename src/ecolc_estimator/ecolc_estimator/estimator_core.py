@@ -72,10 +72,6 @@ class EstimatorCore:
         return TrafficUKF(self.grid.n_lanes, self.n_cells, self.cell_params, self.ukf_params,
                           origin_m=self.grid.origin_m)
 
-    def signal_timing(self, stop_line_m: float, red_intervals) -> cm.SignalTiming:
-        cell = cm.stop_line_cell_index(stop_line_m, self.grid.origin_m, self.cell_params.cell_length_m)
-        return cm.SignalTiming(cell, tuple(red_intervals))
-
     def cycle(self, t_s: float, reports: Sequence[V2VReport],
               signal: Optional[cm.SignalTiming] = None) -> Estimate:
         """Estimate at ``t_s`` from the reports received since the last cycle.

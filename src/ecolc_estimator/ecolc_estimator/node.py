@@ -31,6 +31,7 @@ from ecolc_estimator import convert
 from ecolc_estimator.cycle_trigger import COUNT, CYCLE, CycleTrigger
 from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
 from ecolc_estimator.ukf_core import UKFParams
+from ecolc_model.cell_model import SignalTiming
 from ecolc_model.params import CellModelParams
 from ecolc_model.report_filter import ReportLimits
 from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
@@ -116,8 +117,9 @@ class EstimatorNode(Node):
                     callback_group=self._group, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _run_cycle(self, t_s: float, reports) -> None:
-        signal = None if self._spat is None else self.core.signal_timing(self._spat.stop_line_m,
-                                                                         self._spat.red_intervals())
+        spat, core = self._spat, self.core
+        signal = None if spat is None else SignalTiming.at_stop_line(
+            spat.stop_line_m, spat.red_intervals(), core.grid.origin_m, core.cell_params.cell_length_m)
         est = self.core.cycle(t_s, reports, signal)
         self.n_cycles += 1
         self.pub.publish(convert.traffic_state_msg(est, self.core.grid, self.core.cell_params.cell_length_m))

@@ -166,7 +166,7 @@ class AccuracyRun:
         plan_end_s = spec.end_s + PLAN_MARGIN_S       # beyond every horizon and SPaT's 90 s
         red = signal_red_intervals(sig.green_s, sig.yellow_s, sig.red_s, sig.offset_s, plan_end_s)
         stop_line_m = scenario.geometry.approach_m + scenario.geometry.before_signal_m
-        signal = core.signal_timing(stop_line_m, red)
+        signal = cm.SignalTiming.at_stop_line(stop_line_m, red, grid.origin_m, self.cell.cell_length_m)
         cav_id = scenario.controlled_cav.vehicle_id
         settings = PredictorSettings(horizon_s=spec.horizon_s, dt_s=spec.prediction_dt_s)
         # the predictor node's own cycle (schedule, validation, clipping, freshness, report

@@ -96,7 +96,8 @@ def _summaries(dirs: dict, incomplete: list) -> dict:
 def write_report_section(cal: dict, report: str = "results/REPORT.md") -> None:
     """Replace (or append) only this issue's LC-prediction section of REPORT.md (the oracle
     is reported by ``ecolc_eval.oracle_replay``)."""
-    from ecolc_eval.report import LC_SECTION_HEAD, lc_prediction_section, replace_section
+    from ecolc_eval.markdown import replace_section
+    from ecolc_eval.report import LC_SECTION_HEAD, lc_prediction_section
 
     path = Path(report)
     text = path.read_text() if path.is_file() else ""

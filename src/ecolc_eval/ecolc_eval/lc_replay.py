@@ -33,7 +33,8 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
-from ecolc_predictor.prediction import PredictorSettings, SOURCE_PREDICTED_CUT_IN
+from ecolc_model.preceding import SOURCE_PREDICTED_CUT_IN
+from ecolc_predictor.prediction import PredictorSettings
 
 LEAD_MIN_S, LEAD_MAX_S, TOL_S, TOL_CELLS = 2.0, 6.0, 2.0, 1
 NEAR_S = 3.0    # lead split of the event probability (precision near / far)

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from ecolc_eval.analysis import x_text
-from ecolc_eval.ci import CONFIDENCE, half_width, t_quantile  # noqa: F401 (used and re-exported)
+from ecolc_eval.ci import CONFIDENCE, half_width, t_quantile
 
 DEFAULT_METRIC = "energy_road_load_J"
 #: Experiments whose headline metric is another one.

@@ -19,7 +19,7 @@ import math
 from typing import Any, Mapping, Sequence
 
 from ecolc_eval import paper
-from ecolc_eval.markdown import fmt_num as _num, md_table, replace_section  # noqa: F401 (re-exported)
+from ecolc_eval.markdown import fmt_num as _num, md_table
 from ecolc_eval.analysis import find_change, find_point, x_sort_key, x_text
 
 ENERGY = "energy_road_load_J"

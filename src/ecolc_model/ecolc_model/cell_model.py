@@ -101,6 +101,15 @@ class SignalTiming:
         """A signal that stays red for ever (handy for tests and worst cases)."""
         return SignalTiming(stop_line_cell, ((-math.inf, math.inf),))
 
+    @staticmethod
+    def at_stop_line(stop_line_m: float, red_intervals_s, origin_m: float,
+                     cell_length_m: float) -> "SignalTiming":
+        """The red periods of a signal whose stop line is at ``stop_line_m`` on a grid of
+        ``cell_length_m`` cells from ``origin_m``: the one conversion of a SPaT
+        (``SignalTiming.at_stop_line(spat.stop_line_m, spat.red_intervals(), ...)``) or a
+        fixed-time plan into the cell model's red-light treatment (eq. eqVe)."""
+        return SignalTiming(stop_line_cell_index(stop_line_m, origin_m, cell_length_m), tuple(red_intervals_s))
+
 
 class Rollout(NamedTuple):
     """Predicted states at ``times_s`` (one entry per output step, initial state excluded)."""

@@ -41,9 +41,6 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
 from ecolc_model.reports import VehicleReport
 
-#: The one preceding-trajectory type, built from samples with a SOURCE_* each.
-PrecedingPrediction = PrecedingTrajectory.from_sources
-
 
 @dataclass(frozen=True)
 class PredictorSettings:
@@ -181,7 +178,7 @@ class TrafficPredictorCore:
             in_front.append(flag)
             if flag and (cut_in is None or ev.time_s < cut_in[1].time_s):
                 cut_in = (int(round((ev.time_s - t0_s) / s.dt_s)), ev)
-        leader = PrecedingPrediction(times, pos, spd, sig, src) if leader_ok else None
+        leader = PrecedingTrajectory.from_sources(times, pos, spd, sig, src) if leader_ok else None
         if cut_in is None:
             return leader, None, 0.0, in_front
         k_ev, ev = cut_in
@@ -197,4 +194,4 @@ class TrafficPredictorCore:
             cpos[k], cspd[k], csrc[k] = x, speed, SOURCE_PREDICTED_CUT_IN
             csig[k] = math.sqrt(sigma0_sq + spread ** 2)
         probability = float(np.clip(getattr(ev, "probability", 1.0), 0.0, 1.0))
-        return leader, PrecedingPrediction(times, cpos, cspd, csig, csrc), probability, in_front
+        return leader, PrecedingTrajectory.from_sources(times, cpos, cspd, csig, csrc), probability, in_front

@@ -63,14 +63,6 @@ class CycleOutput:
     rejected: Dict[str, int] = field(default_factory=dict)
 
 
-def signal_from_spat(spat, origin_m: float, cell_length_m: float) -> Optional[cm.SignalTiming]:
-    """The cell model's red intervals from a parsed SPaT (``spat_intervals``) or None."""
-    if spat is None:
-        return None
-    cell = cm.stop_line_cell_index(spat.stop_line_m, origin_m, cell_length_m)
-    return cm.SignalTiming(cell, spat.red_intervals())
-
-
 class PredictorCycle:
     """The predictor node's decision logic between its messages and its core."""
 
@@ -129,7 +121,8 @@ class PredictorCycle:
             received.append(ego.report())
         reports, rejected = self._filter.filter(received, now_s=t_s)
         if spat is not None:
-            signal = signal_from_spat(spat, est.origin_m, est.cell_length_m)
+            signal = cm.SignalTiming.at_stop_line(spat.stop_line_m, spat.red_intervals(), est.origin_m,
+                                                  est.cell_length_m)
         pred = self.core.predict(t_s, rho, v, v_var, reports=reports, ego=ego_info, signal=signal,
                                  lane_change_override=lane_change_override)
         self.last_t_s = t_s

@@ -11,12 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
-from ecolc_model.ego import EgoState  # noqa: F401 (the one ego type)
+from ecolc_model.ego import EgoState   # the one ego type
 from ecolc_model.reports import V2VReport   # what one connected vehicle broadcasts (one type)
 from ecolc_model.signal import PhaseInterval   # one interval of the signal plan (one type)
 
-__all__ = ["V2VReport", "EgoState", "PhaseInterval", "Spat", "VehicleTruth", "StepResult",
-           "CAV_WAITING", "CAV_DRIVING", "CAV_DONE"]
+__all__ = ["Spat", "VehicleTruth", "StepResult", "CAV_WAITING", "CAV_DRIVING", "CAV_DONE"]
 
 CAV_WAITING = "waiting"
 CAV_DRIVING = "driving"

@@ -44,8 +44,7 @@ from . import sumo_xml
 from .demand import DemandError, PlannedVehicle, draw_vehicles
 from .scenario import ScenarioError, scenario_to_dict
 
-__all__ = ["RunFiles", "GenerationError", "generate_run_files", "find_sumo_binary",
-           "PlannedVehicle"]
+__all__ = ["RunFiles", "GenerationError", "generate_run_files", "find_sumo_binary"]
 
 NETCONVERT_TIMEOUT_S = 60.0
 

@@ -38,15 +38,16 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from ecolc_model.ego import EgoState
+from ecolc_model.reports import V2VReport
+
 from .metrics import CavMetrics, SegmentEnergy, road_load_model
-from .records import (CAV_DONE, CAV_DRIVING, CAV_WAITING, EgoState, PhaseInterval, Spat,
-                      StepResult, V2VReport, VehicleTruth)
+from .records import CAV_DONE, CAV_DRIVING, CAV_WAITING, Spat, StepResult, VehicleTruth
 from .run_files import RunFiles, find_sumo_binary, generate_run_files
 from .scenario import Scenario, load_scenario
 from .spat import classify_signal, phase_intervals
 
-__all__ = ["SumoSession", "SimulationError", "CAV_MODES", "V2VReport", "EgoState",
-           "PhaseInterval", "Spat", "VehicleTruth", "StepResult"]
+__all__ = ["SumoSession", "SimulationError", "CAV_MODES"]
 
 CAV_MODES = ("external", "krauss", "glosa")
 DEFAULT_OVERRIDE_TOLERANCE_MPS = 0.01

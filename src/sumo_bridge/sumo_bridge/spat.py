@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import List, Sequence, Tuple
 
-from .records import PhaseInterval
+from ecolc_model.signal import PhaseInterval
 
 __all__ = ["classify_signal", "phase_intervals"]
 

@@ -1,0 +1,71 @@
+"""One import path per name: a project class, function or constant is imported from the
+module that defines it, never through a module that only imported it itself (no
+re-exports), and no ``__all__`` lists an imported name."""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = {p.name for p in (ROOT / "src").iterdir() if (p / "package.xml").is_file()}
+
+#: Modules whose ``__all__`` still lists imported names, left to a rewrite under way
+#: elsewhere; every import through them is already fixed (checked below all the same).
+PENDING_ALL = {"ecolc_controller.mpc", "ecolc_controller.mpc_types", "ecolc_estimator.ukf_core"}
+
+
+def project_modules() -> dict[str, Path]:
+    return {f"{p.parent.name}.{p.stem}": p for p in (ROOT / "src").glob("*/*/*.py") if p.stem != "__init__"}
+
+
+def imported_names(path: Path, module: str) -> dict[str, str]:
+    """Name -> the project module it is imported from, for the top-level imports of ``path``."""
+    names = {}
+    pkg = module.split(".")[0]
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.ImportFrom) and node.module:
+            source = f"{pkg}.{node.module}" if node.level else node.module
+            if source.split(".")[0] in PACKAGES:
+                names |= {a.asname or a.name: source for a in node.names}
+    return names
+
+
+def dunder_all(path: Path) -> list[str]:
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "__all__" for t in node.targets):
+            return [ast.literal_eval(e) for e in node.value.elts]
+    return []
+
+
+def importing_files() -> list[Path]:
+    return sorted(p for d in ("src", "tests", "bench", "tools") for p in (ROOT / d).rglob("*.py"))
+
+
+def test_no_module_imports_a_name_through_a_module_that_only_imported_it():
+    modules = project_modules()
+    imported = {m: imported_names(p, m) for m, p in modules.items()}
+    assert imported["sumo_bridge.records"]["PhaseInterval"] == "ecolc_model.signal"
+    offenders = []
+    for path in importing_files():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not isinstance(node, ast.ImportFrom) or not node.module:
+                continue
+            source = node.module
+            if node.level:
+                source = f"{path.parent.name}.{node.module}"
+            for alias in node.names:
+                home = imported.get(source, {}).get(alias.name)
+                if home is not None:
+                    offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}: {alias.name} from {source} "
+                                     f"(defined in {home})")
+    assert not offenders, "import these from where they are defined:\n" + "\n".join(offenders)
+
+
+def test_no_dunder_all_lists_an_imported_name():
+    offenders = []
+    for module, path in project_modules().items():
+        if module in PENDING_ALL:
+            continue
+        own_imports = imported_names(path, module)
+        offenders += [f"{module}.__all__: {name}" for name in dunder_all(path) if name in own_imports]
+    assert not offenders, "__all__ re-exports imported names:\n" + "\n".join(offenders)
