@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, List, Mapping, Sequence, Tuple
+from typing import Dict, Iterable, List, Sequence, Tuple
 
 import numpy as np
 
@@ -292,8 +292,3 @@ def signal_red_intervals(green_s: float, yellow_s: float, red_s: float, offset_s
             out.append((start, end))
         k += 1
     return tuple(out)
-
-
-def mapping_rmse(acc: Mapping[str, SquaredError]) -> Dict[str, float]:
-    """``{name: rmse}`` of a mapping of accumulators."""
-    return {k: v.rmse for k, v in acc.items()}
