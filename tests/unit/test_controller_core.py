@@ -181,3 +181,62 @@ def test_an_accepted_plan_stays_the_warm_start():
     assert step.decision.mode == OPTIMAL
     a = step.result.accels_mps2
     np.testing.assert_allclose(core.mpc.warm_start(0.5), np.append(a[1:], a[-1]))
+
+
+# ------------------------------------------------------------- the safe set, closed loop
+def _follow(seconds, v0, gap0, vl):
+    """Closed loop behind a leader at constant speed ``vl``: the core re-plans every 1 s
+    (prediction: the measured leader at constant speed), holds in between; the road is
+    SUMO's Euler update.  Returns (modes, worst stopping room R [m], min gap [m])."""
+    from ecolc_controller.safe_set import stopping_room_m
+    core = ControllerCore(dataclasses.replace(PT, timeout_s=5.0))
+    ss = core.mpc.params.safe_set
+    x, v, xl = 0.0, v0, gap0
+    modes, rooms, gaps, accels = [], [], [], []
+    for k in range(int(seconds / 0.5)):
+        t = 0.5 * k
+        ego = EgoState(time_s=t, position_m=x, speed_mps=v, accel_mps2=0.0, has_leader=True,
+                       gap_m=xl - x, leader_speed_mps=vl)
+        replan = k % 2 == 0
+        step = core.step(t, ego, FRESH if replan else dataclasses.replace(FRESH, prediction_s=0.5),
+                         replan=replan, leader=_leader(t, xl, vl) if replan else None)
+        modes.append(step.decision.mode)
+        accels.append(step.decision.accel_mps2)
+        v = max(v + 0.5 * step.decision.accel_mps2, 0.0)
+        x += 0.5 * v
+        xl += 0.5 * vl
+        rooms.append(float(stopping_room_m(xl - x, v, vl, ss)))
+        gaps.append(xl - x)
+    _follow.last_accels = accels
+    return modes, min(rooms), min(gaps)
+
+
+def test_steady_following_from_the_limit_cycle_scene_never_falls_back():
+    """The scene where the limit cycle started: 10.9 m/s closing on a 10.36 m/s leader
+    14.2 m ahead.  Coasting for the 1 s of applied steps would end 3.2 m outside the safe
+    set; the MPC plans back inside it (about -1.2 m/s^2, not the -3.3 m/s^2 reflex of the
+    safe law).  For 60 s every command is an optimal plan or its held step."""
+    from ecolc_controller.safe_set import SafeSetParams, plan_in_safe_set
+    _, room = plan_in_safe_set(14.2, 10.36, np.array([0.5, 1.0]), np.array([5.45, 10.9]),
+                               np.array([10.9, 10.9]), SafeSetParams())
+    assert -3.5 < room < -3.0
+    modes, room, gap = _follow(60.0, 10.9, 14.2, 10.36)
+    assert set(modes) <= {OPTIMAL, "hold"}, sorted(set(modes))
+    assert room >= -1e-3 and gap >= 2.5
+
+
+def test_a_hard_cut_in_gets_the_safe_law_only_while_nothing_milder_is_safe():
+    """6 m behind an 8 m/s leader at 12 m/s (a hard cut-in, R < 0): the safe law brakes
+    while the safe set cannot be restored, then plans take over at once."""
+    modes, room, gap = _follow(30.0, 12.0, 6.0, 8.0)
+    first_plan = modes.index(OPTIMAL)
+    assert 0 < first_plan <= 4 and set(modes[:first_plan]) == {FALLBACK}
+    assert set(modes[first_plan:]) <= {OPTIMAL, "hold"}
+    assert gap >= 2.5
+
+
+def test_a_close_engagement_is_planned_not_braked_by_reflex():
+    """9 m behind a 10 m/s leader at 11 m/s: inside the set only with hard braking, which
+    the MPC plans itself (no fallback at all)."""
+    modes, room, gap = _follow(30.0, 11.0, 9.0, 10.0)
+    assert set(modes) <= {OPTIMAL, "hold"} and room >= -1e-3 and gap >= 2.5

@@ -13,7 +13,7 @@ from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
 from ecolc_controller.plan_check import PlanCheckParams
 from ecolc_model.ego import EgoState
-from ecolc_controller.supervisor import (FALLBACK, ControlSupervisor, InputAges,
+from ecolc_controller.supervisor import (FALLBACK, FILTERED, ControlSupervisor, InputAges,
                                          SupervisorParams)
 
 # The paper variant (eqobjective2's signed power, the cut-in replaces the leader, no
@@ -183,7 +183,9 @@ def test_leader_braking_hard_keeps_min_gap(prediction):
     gaps, modes = _closed_loop_leader(prediction)
     assert np.min(gaps) >= P.gap_min_m - 1e-6, (np.min(gaps), modes)
     if prediction == "constant_speed":
-        assert FALLBACK in modes  # the wrong prediction gave an unsafe plan: rejected
+        # the wrong prediction (and no measured leader in the MPC's input) gave an unsafe
+        # plan: rejected, and the filter or the safe law applied instead
+        assert FALLBACK in modes or FILTERED in modes
 
 
 def test_leader_absent_part_of_the_horizon():
@@ -270,12 +272,17 @@ def _independent_check(inp, res, p=P):
 
 
 def _is_feasible(inp):
-    """Every row of eqcons is linear in z: an LP decides feasibility exactly."""
+    """Every row of eqcons is linear in z: an LP decides feasibility exactly.  The
+    safe set's stopping-distance rows (a v^2 term) are soft here (no measured leader,
+    only the predicted one, with slack s2), so they never decide feasibility."""
     prob = build_problem(inp, P)
     if prob.signal is not None and prob.signal.status == "unavoidable":
         return False
-    G = prob.jacobian()
-    h = prob.constraints(np.zeros(prob.n_z))  # c(z) = G z + h
+    r = prob.rows.stacked()
+    linear = r["cq"] == 0.0
+    assert np.all(r["scol"][~linear] >= 0), "a hard quadratic row in a random instance"
+    G = prob.jacobian(np.zeros(prob.n_z))[linear]
+    h = prob.constraints(np.zeros(prob.n_z))[linear]  # c(z) = G z + h on the linear rows
     lo, hi = prob.bound_arrays()
     lp = linprog(np.zeros(prob.n_z), A_ub=-G, b_ub=h - 1e-6,
                  bounds=list(zip(lo, np.where(np.isfinite(hi), hi, None))), method="highs")

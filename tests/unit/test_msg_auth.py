@@ -17,7 +17,7 @@ KEY = bytes(range(32))
 def command(seq=0, accel=1.5, sec=12, nanosec=500_000_000):
     return NS(sequence=seq, tag=b"", header=NS(stamp=NS(sec=sec, nanosec=nanosec), frame_id=""),
               accel_mps2=accel, plan_dt_s=0.5, planned_accel_mps2=[accel, 0.0], mode=0, reason="",
-              solve_time_s=0.01)
+              cause="", solve_time_s=0.01)
 
 
 def report(vid, t, pos):
@@ -28,10 +28,10 @@ def report(vid, t, pos):
 
 def test_command_tag_is_hmac_sha256_of_the_documented_encoding():
     msg = command(seq=7)
-    payload = (b"ecolc/AccelCommand/1" + struct.pack("<Q", 7) + struct.pack("<iI", 12, 500_000_000)
+    payload = (b"ecolc/AccelCommand/2" + struct.pack("<Q", 7) + struct.pack("<iI", 12, 500_000_000)
                + struct.pack("<I", 0) + struct.pack("<d", 1.5) + struct.pack("<d", 0.5)
                + struct.pack("<I", 2) + struct.pack("<2d", 1.5, 0.0) + bytes([0])
-               + struct.pack("<I", 0) + struct.pack("<d", 0.01))
+               + struct.pack("<I", 0) + struct.pack("<I", 0) + struct.pack("<d", 0.01))
     assert msg_auth.accel_command_payload(msg) == payload
     assert msg_auth.compute_tag(KEY, payload) == hmac.new(KEY, payload, hashlib.sha256).digest()
 

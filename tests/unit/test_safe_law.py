@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from ecolc_controller.mpc import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
-from ecolc_controller.safe_law import brake_safe_speed, can_stop_before, safe_acceleration, safe_law_plan
+from ecolc_controller.safe_law import can_stop_before, safe_acceleration, safe_law_plan
+from ecolc_controller.safe_set import stopping_room_m
 from helpers.control_cases import DT, S
 
 
@@ -32,14 +33,25 @@ def test_free_road_speeds_up_to_v0_and_stays():
     assert np.all(np.diff(spd) >= -1e-9)
 
 
-def test_brake_safe_speed_condition():
-    # after the step the CAV can stop behind a worst-case-braking leader, keeping d_min
+def test_after_one_step_the_cav_is_inside_the_safe_set():
+    # the law's leader term keeps R >= 0 after the step (both discretisations)
     for gap, vl, v in ((30.0, 15.0, 15.0), (10.0, 5.0, 12.0), (6.0, 0.0, 2.0)):
-        v1 = brake_safe_speed(gap, vl, v, S)
+        a = safe_acceleration(v, gap, vl).accel_mps2
+        v1 = max(v + a * DT, 0.0)
         adv = max(v1, v) * DT
-        assert gap + vl ** 2 / (2 * S.leader_decel_mps2) - adv - v1 ** 2 / (
-            2 * S.ego_decel_mps2) >= S.gap_min_m - 1e-9
-    assert brake_safe_speed(1.0, 0.0, 5.0, S) == 0.0
+        if stopping_room_m(gap, v, vl, S.safe_set) >= 0.0:
+            assert stopping_room_m(gap - adv, v1, vl, S.safe_set) >= -1e-9
+    assert safe_acceleration(5.0, 1.0, 0.0).accel_mps2 == S.accel_min_mps2  # nothing is safe: brake
+
+
+def test_never_accelerates_toward_a_red_line_or_a_standing_queue():
+    # far from a red light a plain IDM would speed up (116 m, 8 m/s); the law holds
+    assert safe_acceleration(8.0, line_distance_m=116.0, line_state=RED).accel_mps2 <= 0.0
+    assert safe_acceleration(8.0, line_distance_m=116.0, line_state="unknown").accel_mps2 <= 0.0
+    assert safe_acceleration(8.0, line_distance_m=116.0, line_state=GREEN).accel_mps2 > 0.0
+    # a standing leader 100 m ahead: no acceleration; a moving one: IDM may accelerate
+    assert safe_acceleration(8.0, 100.0, 0.5).accel_mps2 <= 0.0
+    assert safe_acceleration(8.0, 100.0, 12.0).accel_mps2 > 0.0
 
 
 @pytest.mark.parametrize("decel", [3.0, 4.5])

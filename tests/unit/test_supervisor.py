@@ -7,7 +7,7 @@ import pytest
 
 from ecolc_controller import mpc as mpc_module
 from ecolc_controller.mpc import GREEN, RED, EcoMpc, MpcInput, PhaseInterval, SpatInfo
-from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL, ControlSupervisor, InputAges
+from ecolc_controller.supervisor import FALLBACK, FILTERED, HOLD, OPTIMAL, ControlSupervisor, InputAges
 from helpers.control_cases import FRESH, PT, SUP, S, _ego, _solve
 
 
@@ -23,19 +23,23 @@ def test_solver_failure_falls_back_then_recovers(monkeypatch):
         out.success, out.status, out.message = False, 4, "Inequality constraints incompatible"
         return out
     monkeypatch.setattr(mpc_module, "minimize", failing)
-    d = sup.decide(1.0, _ego(1.0, gap=40.0, vl=15.0), FRESH, _solve(mpc, 1.0))
-    assert d.mode == FALLBACK and "solver failed" in d.reason
+    res = _solve(mpc, 1.0)
+    d = sup.decide(1.0, _ego(1.0, gap=40.0, vl=15.0), FRESH, res)
+    # a minimal intervention on the rejected plan, not a reflex brake: the state is safe,
+    # so its first step is kept
+    assert d.mode == FILTERED and "solver failed" in d.reason and d.cause == "solver"
+    assert d.accel_mps2 == pytest.approx(res.accels_mps2[0])
     assert math.isfinite(d.accel_mps2) and d.planned_accels_mps2.size == 20
-    # no new plan on the intermediate step: nothing to hold while in fallback
+    # the filtered plan is held on the intermediate step, through the filter again
     d = sup.decide(1.5, _ego(1.5, gap=40.0, vl=15.0), FRESH, None)
-    assert d.mode == FALLBACK
+    assert d.mode == HOLD and d.accel_mps2 == pytest.approx(res.accels_mps2[1])
 
     monkeypatch.setattr(mpc_module, "minimize", real)
     d = sup.decide(2.0, _ego(2.0, gap=40.0, vl=15.0), FRESH, _solve(mpc, 2.0))
     assert d.mode == OPTIMAL
     d = sup.decide(2.5, _ego(2.5, gap=40.0, vl=15.0), FRESH, None)
     assert d.mode == HOLD and d.accel_mps2 == pytest.approx(sup._plan[1])
-    assert sup.n_fallback == 2
+    assert sup.n_fallback == 0 and sup.n_filtered == 1
 
 
 def test_solver_exception_falls_back(monkeypatch):
@@ -44,7 +48,7 @@ def test_solver_exception_falls_back(monkeypatch):
     monkeypatch.setattr(mpc_module, "minimize", boom)
     sup = ControlSupervisor(SUP)
     d = sup.decide(0.0, _ego(0.0), FRESH, EcoMpc(PT).solve(MpcInput(0.0, 0.0, 15.0)))
-    assert d.mode == FALLBACK and "synthetic" in d.reason
+    assert d.mode == FILTERED and "synthetic" in d.reason and d.cause == "solver"
 
 
 def test_stale_prediction_falls_back_and_recovers():

@@ -96,10 +96,11 @@ def accel_command_payload(msg) -> bytes:
     """Bytes an ``ecolc_msgs/AccelCommand`` tag covers: every field but the tag."""
     planned = list(msg.planned_accel_mps2)
     return b"".join([
-        b"ecolc/AccelCommand/1", struct.pack("<Q", int(msg.sequence)), _stamp(msg.header.stamp),
+        b"ecolc/AccelCommand/2", struct.pack("<Q", int(msg.sequence)), _stamp(msg.header.stamp),
         _text(msg.header.frame_id), _f64(msg.accel_mps2), _f64(msg.plan_dt_s),
         struct.pack("<I", len(planned)), struct.pack(f"<{len(planned)}d", *planned),
-        struct.pack("<B", int(msg.mode)), _text(msg.reason), _f64(msg.solve_time_s)])
+        struct.pack("<B", int(msg.mode)), _text(msg.reason), _text(msg.cause),
+        _f64(msg.solve_time_s)])
 
 
 def v2v_array_payload(msg) -> bytes:

@@ -9,6 +9,7 @@ positions as published by the predictor) and the signal plan
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -32,9 +33,10 @@ class ControllerCore:
     """MPC (eq. eqobjective2 s.t. eqcons) + supervisor, one instance per CAV."""
 
     def __init__(self, mpc_params: MpcParams = MpcParams(),
-                 supervisor_params: SupervisorParams = SupervisorParams()):
+                 supervisor_params: Optional[SupervisorParams] = None):
         self.mpc = EcoMpc(mpc_params)
-        self.supervisor = ControlSupervisor(supervisor_params)
+        self.supervisor = ControlSupervisor(supervisor_params if supervisor_params is not None
+                                            else SupervisorParams.from_mpc(mpc_params))
         self.last_applied_mps2 = 0.0
         self.solve_times_s: list[float] = []
 
@@ -53,9 +55,12 @@ class ControllerCore:
         if replan and ego.is_finite():
             if self.mpc.params.cut_in_mode == "replace":
                 leader, cut_in = compose_cut_in(leader, cut_in), None
+            measured = ego.has_leader and ego.leader_is_finite()
             inp = MpcInput(time_s=now_s, ego_position_m=ego.position_m, ego_speed_mps=ego.speed_mps,
                            last_accel_mps2=self.last_applied_mps2, leader=leader, spat=spat,
-                           cut_in=cut_in, cut_in_probability=float(cut_in_probability))
+                           cut_in=cut_in, cut_in_probability=float(cut_in_probability),
+                           measured_gap_m=ego.gap_m if measured else math.nan,
+                           measured_leader_speed_mps=ego.leader_speed_mps if measured else math.nan)
             result = self.mpc.solve(inp)
             self.solve_times_s.append(result.solve_time_s)
         decision = self.supervisor.decide(now_s, ego, ages, result, spat)

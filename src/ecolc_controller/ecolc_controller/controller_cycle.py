@@ -53,6 +53,7 @@ class Command:
     solve_time_s: float
     step: ControlStep
     cut_in_probability_invalid: bool = False
+    cause: str = ""
 
 
 class ControllerCycle:
@@ -119,4 +120,4 @@ class ControllerCycle:
                        planned_accels_mps2=[float(a) for a in np.nan_to_num(d.planned_accels_mps2)],
                        mode=d.mode, reason=d.reason,
                        solve_time_s=float(step.result.solve_time_s) if step.result is not None else 0.0,
-                       step=step, cut_in_probability_invalid=invalid)
+                       step=step, cut_in_probability_invalid=invalid, cause=d.cause)

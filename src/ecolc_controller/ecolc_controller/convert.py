@@ -11,12 +11,12 @@ from ecolc_common.timeconv import to_seconds
 from ecolc_controller.controller_cycle import Command, PredictionInput
 from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
 from ecolc_common.ego_conv import ego_state
-from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL
+from ecolc_controller.supervisor import FALLBACK, FILTERED, HOLD, OPTIMAL
 from ecolc_model.ego import EgoState
 from ecolc_msgs import msg as m
 
 MODE_CODE = {OPTIMAL: m.AccelCommand.MODE_OPTIMAL, FALLBACK: m.AccelCommand.MODE_FALLBACK,
-             HOLD: m.AccelCommand.MODE_HOLD}
+             HOLD: m.AccelCommand.MODE_HOLD, FILTERED: m.AccelCommand.MODE_FILTERED}
 
 
 def leader_from_msg(p: m.PrecedingTrajectory) -> Optional[PrecedingTrajectory]:
@@ -49,6 +49,6 @@ def spat_from_msg(msg: m.SPaT) -> tuple[Optional[SpatInfo], float, float]:
 def command_msg(cmd: Command, header, plan_dt_s: float) -> m.AccelCommand:
     out = m.AccelCommand(accel_mps2=cmd.accel_mps2, plan_dt_s=float(plan_dt_s),
                          planned_accel_mps2=cmd.planned_accels_mps2, mode=MODE_CODE[cmd.mode],
-                         reason=cmd.reason, solve_time_s=cmd.solve_time_s)
+                         reason=cmd.reason, cause=cmd.cause, solve_time_s=cmd.solve_time_s)
     out.header = header
     return out

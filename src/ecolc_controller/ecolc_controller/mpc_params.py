@@ -14,6 +14,8 @@ from typing import Any, Mapping
 from ecolc_model.vehicle import CAV as _RL
 from ecolc_model.vehicle import VehicleParams
 
+from .safe_set import SafeSetParams
+
 __all__ = ["MpcParams"]
 
 
@@ -40,6 +42,14 @@ class MpcParams:
     # trajectory.  The slack s2 of eqdmin may relax the headway and uncertainty part of
     # the minimum spacing, never the bumper-to-bumper minimum gap itself.
     gap_floor_m: float = 2.5
+    # Our addition, the safe set (ecolc_controller.safe_set): on the first
+    # ``safe_set_steps`` steps (the ones applied before the next re-plan, which the plan
+    # check inspects) the plan keeps the measured leader's worst-case gap >= d_min and
+    # can still stop d_min behind where that leader stops braking at
+    # ``leader_decel_mps2`` now (hard rows); beyond them the same stopping condition
+    # holds behind the predicted leader, softened by s2.
+    leader_decel_mps2: float = 4.5
+    safe_set_steps: int = 2
 
     # --- objective weights (eqobjective2; table tableparams; text after it)
     w_accel: float = 3000.0  # w1 on a^2
@@ -146,6 +156,10 @@ class MpcParams:
             raise ValueError("traction_smoothing_w must be > 0")
         if self.cut_in_mode not in ("replace", "probabilistic"):
             raise ValueError("cut_in_mode must be 'replace' or 'probabilistic'")
+        if not 1 <= self.safe_set_steps <= self.horizon_steps:
+            raise ValueError("safe_set_steps must be in [1, horizon_steps]")
+        if self.leader_decel_mps2 <= 0.0:
+            raise ValueError("leader_decel_mps2 must be > 0")
         if self.pace_weight < 0.0 or self.pace_headway_s < 0.0:
             raise ValueError("pace_weight and pace_headway_s must be >= 0")
 
@@ -182,6 +196,12 @@ class MpcParams:
     @property
     def ramp_up_rate_mps2(self) -> float:
         return self.speed_max_mps / self.ramp_up_time_s
+
+    @property
+    def safe_set(self) -> SafeSetParams:
+        """The invariant's constants: d_min, the leader's and the CAV's braking, dt."""
+        return SafeSetParams(gap_min_m=self.gap_min_m, leader_decel_mps2=self.leader_decel_mps2,
+                             ego_decel_mps2=-self.accel_min_mps2, dt_s=self.dt_s)
 
     @property
     def road_load(self) -> VehicleParams:

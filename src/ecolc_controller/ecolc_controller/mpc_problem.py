@@ -56,6 +56,7 @@ from ecolc_model.vehicle import traction_power_w
 
 from .mpc_params import MpcParams
 from .mpc_types import MpcInput
+from .safe_set import leader_advance_m, leader_stop_distance_m
 from .signal_plan import SignalPlan, plan_signal
 
 __all__ = ["LinearDynamics", "ConstraintRows", "MpcProblem", "build_problem"]
@@ -89,7 +90,10 @@ class LinearDynamics:
 
 @dataclass
 class ConstraintRows:
-    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cs z[scol] + c0 >= 0``."""
+    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cq v[kq]^2 + cs z[scol] + c0 >= 0``.
+
+    Every row is linear in z but for the optional ``cq v^2`` term, which only the
+    safe-set rows use (a stopping distance; with ``cq <= 0`` the row is convex)."""
 
     names: List[Tuple[str, int, int]] = field(default_factory=list)  # (block, start, stop)
     kx: List[np.ndarray] = field(default_factory=list)
@@ -97,12 +101,14 @@ class ConstraintRows:
     cx: List[np.ndarray] = field(default_factory=list)
     kv: List[np.ndarray] = field(default_factory=list)
     cv: List[np.ndarray] = field(default_factory=list)
+    kq: List[np.ndarray] = field(default_factory=list)
+    cq: List[np.ndarray] = field(default_factory=list)
     scol: List[np.ndarray] = field(default_factory=list)
     cs: List[np.ndarray] = field(default_factory=list)
     c0: List[np.ndarray] = field(default_factory=list)
     count: int = 0
 
-    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0,
+    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0, kq=0, cq=0.0,
             scol=-1, cs=0.0, c0=0.0) -> None:
         if m == 0:
             return
@@ -116,15 +122,17 @@ class ConstraintRows:
         self.cx.append(full(cx, float))
         self.kv.append(full(kv, int))
         self.cv.append(full(cv, float))
+        self.kq.append(full(kq, int))
+        self.cq.append(full(cq, float))
         self.scol.append(full(scol, int))
         self.cs.append(full(cs, float))
         self.c0.append(full(c0, float))
         self.count += m
 
     def stacked(self) -> Dict[str, np.ndarray]:
-        keys = ("kx", "tx", "cx", "kv", "cv", "scol", "cs", "c0")
+        keys = ("kx", "tx", "cx", "kv", "cv", "kq", "cq", "scol", "cs", "c0")
         if self.count == 0:
-            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "scol") else float)
+            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "kq", "scol") else float)
                     for k in keys}
         return {k: np.concatenate(getattr(self, k)) for k in keys}
 
@@ -155,6 +163,7 @@ class MpcProblem:
         self.v0 = float(inp.ego_speed_mps)
         self.a_prev = float(inp.last_accel_mps2)
         self._r = rows.stacked()
+        self._quad = np.nonzero(self._r["cq"] != 0.0)[0]  # rows with a v^2 term
         self._jac = self._build_jacobian()
         self._arrival = self._build_arrival()
 
@@ -300,8 +309,9 @@ class MpcProblem:
             return np.zeros(0)
         x, v = self.dyn.states(z[:self.n], self.x0, self.v0)
         zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
+        vq = v[r["kq"]]
         return (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
-                + r["cs"] * zs[r["scol"]] + r["c0"])
+                + r["cq"] * vq * vq + r["cs"] * zs[r["scol"]] + r["c0"])
 
     def _build_jacobian(self) -> np.ndarray:
         r = self._r
@@ -316,9 +326,24 @@ class MpcProblem:
         jac[np.nonzero(has)[0], r["scol"][has]] = r["cs"][has]
         return jac
 
+    @property
+    def is_linear(self) -> bool:
+        """True when every row is linear in z (the Jacobian does not depend on z)."""
+        return self._quad.size == 0
+
     def jacobian(self, z: Optional[np.ndarray] = None) -> np.ndarray:
-        """Constant analytic Jacobian of :meth:`constraints` (all rows are linear)."""
-        return self._jac
+        """Analytic Jacobian of :meth:`constraints`: the constant linear part, plus
+        ``2 cq v_kq dv_kq/da`` on the rows with a v^2 term (needs ``z`` then)."""
+        if self._quad.size == 0:
+            return self._jac
+        if z is None:
+            raise ValueError("the safe-set rows make the Jacobian depend on z")
+        _, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+        rows = self._quad
+        kq = self._r["kq"][rows]
+        jac = self._jac.copy()
+        jac[rows, :self.n] += (2.0 * self._r["cq"][rows] * v[kq])[:, None] * self.dyn.Sv[kq]
+        return jac
 
     def block(self, name: str) -> slice:
         for nm, start, stop in self.rows.names:
@@ -391,6 +416,52 @@ def _ramp_distance(v0_mps: float, p: MpcParams, k: np.ndarray) -> np.ndarray:
     return p.dt_s * np.cumsum(v)[k - 1]
 
 
+def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.ndarray,
+                       t_k: np.ndarray, off_s2: int, present: np.ndarray) -> None:
+    """The safe set of :mod:`ecolc_controller.safe_set` as rows.
+
+    Hard, on k = 1..safe_set_steps, against the measured leader braking at b_l from now
+    (gap0, v_l), in both discretisations (MPC ``x_k``; SUMO ``x_k + dt (v_k - v_0)``):
+
+        x0 + gap0 + adv_l(k dt) - d_min - x_k              >= 0    (worst-case gap)
+        x0 + gap0 + v_l^2/(2 b_l) - d_min - x_k - D(v_k)  >= 0    (stopping room)
+
+    with D(v) = v^2/(2 b_e) + v dt/2.  Soft (slack s2), on the later steps with a
+    predicted leader (rear x_p, speed v_p, sigma): x_p - beta sigma + v_p^2/(2 b_l) -
+    d_min - x_k - D(v_k) + s2_k >= 0.  The MPC row at k = 1 of the gap does not depend
+    on the plan and is left to the plan check.
+    """
+    ss = p.safe_set
+    dt, n_hard = p.dt_s, min(p.safe_set_steps, p.horizon_steps)
+    quad = -1.0 / (2.0 * ss.ego_decel_mps2)
+    if inp.has_measured_leader:
+        x0, v0 = inp.ego_position_m, inp.ego_speed_mps
+        kh = k[:n_hard]
+        vl = inp.measured_leader_speed_mps
+        front = x0 + inp.measured_gap_m - ss.gap_min_m
+        gap_c0 = front + leader_advance_m(vl, dt * kh, ss)
+        room_c0 = front + leader_stop_distance_m(vl, ss)
+        kg = kh[kh >= 2]
+        rows.add("safe_gap_mpc", kg.size, kx=kg, cx=-1.0, c0=gap_c0[kh >= 2])
+        rows.add("safe_gap_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, c0=gap_c0 + dt * v0)
+        rows.add("safe_room_mpc", kh.size, kx=kh, cx=-1.0, kv=kh, cv=-0.5 * dt, kq=kh, cq=quad,
+                 c0=room_c0)
+        rows.add("safe_room_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, kv=kh, cv=-0.5 * dt, kq=kh,
+                 cq=quad, c0=room_c0 + dt * v0)
+    traj = inp.leader
+    if traj is None or off_s2 < 0:
+        return
+    xp, vp, sp, _ = traj.sample(t_k)
+    later = present & (k > n_hard) & np.isfinite(vp)
+    if not np.any(later):
+        return
+    kl = k[later]
+    stop_l = np.maximum(vp[later], 0.0) ** 2 / (2.0 * ss.leader_decel_mps2)
+    rows.add("safe_room_predicted", kl.size, kx=kl, cx=-1.0, kv=kl, cv=-0.5 * dt, kq=kl, cq=quad,
+             scol=off_s2 + kl - 1, cs=p.slack_unit,
+             c0=xp[later] - p.confidence_beta * np.maximum(sp[later], 0.0) + stop_l - ss.gap_min_m)
+
+
 def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = None
                   ) -> MpcProblem:
     """Assemble the constraint rows of eqcons for one input."""
@@ -436,6 +507,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # hard floor (our addition): x_k <= x_p - gap_floor (x_1 does not depend on a)
     kf = kp[kp >= 2]
     rows.add("gap_floor", kf.size, kx=kf, cx=-1.0, c0=xp[kf - 1] - p.gap_floor_m)
+    _add_safe_set_rows(rows, inp, p, k, t_k, off_s2, present)
     if use_s3:
         kc = k[presc]
         rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-p.time_headway_min_s,

@@ -62,6 +62,11 @@ class MpcInput:
     cut_in: Optional[PrecedingTrajectory] = None
     cut_in_probability: float = 1.0
     spat: Optional[SpatInfo] = None  # None = no SPaT (or unknown signal)
+    # The CAV's own sensor on its leader now (bumper-to-bumper gap, speed): the safe
+    # set's hard rows (MpcParams.safe_set_steps) are written against it, as the plan
+    # check is.  NaN = no measured leader.
+    measured_gap_m: float = math.nan
+    measured_leader_speed_mps: float = math.nan
     # Last-cell ramp-up (text after eqspdspat): None = decide from the geometry
     # (green now and within last_cell_length_m of the stop line); True/False forces it.
     ramp_up: Optional[bool] = None
@@ -75,7 +80,13 @@ class MpcInput:
             ok = ok and self.cut_in.is_finite() and math.isfinite(self.cut_in_probability)
         if self.spat is not None:
             ok = ok and self.spat.is_valid()
+        if math.isfinite(self.measured_gap_m) != math.isfinite(self.measured_leader_speed_mps):
+            ok = False
         return ok
+
+    @property
+    def has_measured_leader(self) -> bool:
+        return math.isfinite(self.measured_gap_m) and math.isfinite(self.measured_leader_speed_mps)
 
 
 @dataclass

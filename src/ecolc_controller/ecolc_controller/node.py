@@ -7,7 +7,7 @@ step): the acceleration to apply, the plan, the mode and the solve time.
 Re-planning runs on the 1 s grid of ROS time (``replan_period_s``), where an ego state
 waits for the ``/traffic/prediction`` of its stamp at most ``prediction_wait_s`` of wall
 time; between re-plans the accepted plan is held; the supervisor falls back to the safe
-law of :mod:`ecolc_controller.safe_law` (mode FALLBACK, reason in the command and on
+law of :mod:`ecolc_controller.safe_law` (mode FALLBACK) or its safety filter (mode FILTERED; reason and cause in the command and on
 ``/diagnostics``) when a plan fails or inputs are missing or stale. These decisions and
 the safety rules (a malformed SPaT or ``map_stop_line_m``: unknown phases count as red; a
 non-finite command: comfort braking) are
@@ -18,7 +18,6 @@ With ``auth_key_file`` set, every command carries a sequence number and an HMAC 
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from collections import Counter
@@ -36,8 +35,7 @@ from ecolc_controller import convert
 from ecolc_controller.controller_core import ControllerCore
 from ecolc_controller.controller_cycle import REPLAN, STEP, ControllerCycle
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.plan_check import PlanCheckParams
-from ecolc_controller.supervisor import FALLBACK, OPTIMAL, SupervisorParams
+from ecolc_controller.supervisor import FALLBACK, FILTERED, OPTIMAL, SupervisorParams
 from ecolc_msgs.msg import AccelCommand, EgoState, SPaT, TrafficPrediction
 
 MPC_PARAMS = ("w_accel", "w_jerk", "time_headway_min_s", "gap_min_m", "confidence_beta",
@@ -58,10 +56,9 @@ class ControllerNode(Node):
         mpc_params = MpcParams(**declare_dataclass_params(self, "mpc", MpcParams, MPC_PARAMS))
         # One horizon with the predictor (launch/ecolc.launch.yaml: horizon_s), in MPC steps.
         mpc_params = mpc_params.with_horizon_s(self.declare_parameter("horizon_s", mpc_params.horizon_s).value)
-        # A plan the solver finished within its own time limit is not "too slow": one
-        # wall-clock limit (mpc.timeout_s), so a lockstep run can raise it as a whole.
-        check = dataclasses.replace(PlanCheckParams(), solve_timeout_s=mpc_params.timeout_s)
-        self.core = ControllerCore(mpc_params, SupervisorParams(check=check))
+        # The supervisor's horizon, step, SPaT range, safe set and solver time limit are
+        # the MPC's (one wall-clock limit, mpc.timeout_s, so a lockstep run can raise it).
+        self.core = ControllerCore(mpc_params, SupervisorParams.from_mpc(mpc_params))
         self.cycle = ControllerCycle(self.core, replan_period_s, map_stop_line_m)
         key_file = self.declare_parameter("auth_key_file", "").value
         self._signer = (msg_auth.Signer(msg_auth.load_key(key_file), msg_auth.accel_command_payload)
@@ -130,8 +127,8 @@ class ControllerNode(Node):
         self.pub.publish(self._signer.sign(out) if self._signer is not None else out)
         self.n_commands += 1
         self.modes[cmd.mode] += 1
-        if cmd.mode == FALLBACK:
-            self.diagnostics.set_level(WARN, f"fallback: {cmd.reason}")
+        if cmd.mode in (FALLBACK, FILTERED):
+            self.diagnostics.set_level(WARN, f"{cmd.mode}: {cmd.reason}")
         elif cmd.mode == OPTIMAL:
             self.diagnostics.set_level(OK, "optimal control")
         for mode, n in self.modes.items():

@@ -6,10 +6,12 @@ re-plan (``applied_steps``, 2 x 0.5 s by default):
 * it came out of the solver converged (or, optionally, feasible after SLSQP's
   iteration limit / line-search stop), in time, finite, and within every constraint
   and bound up to ``constraint_tol``;
-* the bumper-to-bumper gap to the *measured* leader stays >= d_min on every applied
-  step even if that leader brakes at its maximum right now, and at the end of the
-  applied steps the CAV is still in a safe state (it can stop behind the leader's
-  worst-case stopping point with ``|a_min|``, keeping d_min);
+* it stays inside the safe set of :mod:`safe_set` behind the *measured* leader: the
+  bumper-to-bumper gap stays >= d_min on every applied step even if that leader brakes
+  at its maximum right now, and every applied state can still stop (``|a_min|``, the
+  discrete stopping distance) d_min behind that leader's worst-case stopping point.
+  The MPC carries the same rows as hard constraints, so a converged plan passes; the
+  tolerance is the solver's ``constraint_tol``;
 * it does not cross the stop line while the known phase at the crossing is not green
   (yellow and unknown count as red), anywhere in the horizon.
 
@@ -21,15 +23,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 
 from ecolc_model.ego import EgoState
 
 from .mpc_types import GREEN, MpcResult, SpatInfo
+from .safe_set import SafeSetParams, plan_in_safe_set
 
-__all__ = ["PlanCheckParams", "PlanCheck", "check_plan",
+__all__ = ["PlanCheckParams", "PlanCheck", "check_plan", "signal_crossing",
            "front_positions"]
 
 _CONVERGED_ENOUGH = (8, 9)  # SLSQP: positive directional derivative, iteration limit
@@ -38,9 +41,7 @@ _CONVERGED_ENOUGH = (8, 9)  # SLSQP: positive directional derivative, iteration 
 @dataclass(frozen=True)
 class PlanCheckParams:
     applied_steps: int = 2
-    gap_min_m: float = 2.5  # d_min
-    leader_decel_mps2: float = 4.5
-    ego_decel_mps2: float = 4.5
+    safe_set: SafeSetParams = SafeSetParams()
     solve_timeout_s: float = 0.5
     constraint_tol: float = 1e-3
     accept_unconverged: bool = True
@@ -52,6 +53,7 @@ class PlanCheck:
     ok: bool
     reason: str = ""
     min_gap_m: float = math.inf  # worst-case gap to the measured leader, applied steps
+    cause: str = ""  # machine-readable class of ``reason`` (empty when ok)
 
 
 def front_positions(result: MpcResult) -> np.ndarray:
@@ -79,32 +81,26 @@ def _solver_ok(result: MpcResult, p: PlanCheckParams) -> Optional[str]:
 
 
 def _leader_check(result: MpcResult, ego: EgoState, p: PlanCheckParams):
-    """(reason or None, min worst-case gap) against the measured leader."""
+    """(reason or None, cause, min worst-case gap) against the measured leader."""
     if not ego.has_leader:
-        return None, math.inf
+        return None, "", math.inf
     if not ego.leader_is_finite():
-        return "measured leader not finite", -math.inf
+        return "measured leader not finite", "leader_invalid", -math.inf
     n_ap = max(1, min(p.applied_steps, result.accels_mps2.size))
     x = front_positions(result)
     tau = result.times_s[1:n_ap + 1] - result.times_s[0]
     adv = x[1:n_ap + 1] - x[0]
-    vl, bl = max(ego.leader_speed_mps, 0.0), p.leader_decel_mps2
-    t_stop = vl / bl
-    tau_c = np.minimum(tau, t_stop)
-    lead_adv = vl * tau_c - 0.5 * bl * tau_c ** 2
-    gaps = ego.gap_m + lead_adv - adv
-    min_gap = float(np.min(gaps))
-    if min_gap < p.gap_min_m - 1e-6:
-        return (f"gap to measured leader {min_gap:.2f} m < {p.gap_min_m:.2f} m "
-                "on an applied step (leader braking hard)"), min_gap
-    if p.check_safe_state:
-        v_end = result.speeds_mps[n_ap]
-        room = (ego.gap_m + vl * vl / (2.0 * bl) - adv[-1]
-                - v_end * v_end / (2.0 * p.ego_decel_mps2))
-        if room < p.gap_min_m - 1e-6:
-            return (f"unsafe state after the applied steps (stopping room {room:.2f} m "
-                    f"< {p.gap_min_m:.2f} m)"), min_gap
-    return None, min_gap
+    ss = p.safe_set
+    min_gap, min_room = plan_in_safe_set(ego.gap_m, ego.leader_speed_mps, tau, adv,
+                                         result.speeds_mps[1:n_ap + 1], ss)
+    tol = p.constraint_tol
+    if min_gap < ss.gap_min_m - tol:
+        return (f"gap to measured leader {min_gap:.2f} m < {ss.gap_min_m:.2f} m "
+                "on an applied step (leader braking hard)"), "leader_gap", min_gap
+    if p.check_safe_state and min_room < -tol:
+        return (f"unsafe state on the applied steps (stopping room "
+                f"{min_room + ss.gap_min_m:.2f} m < {ss.gap_min_m:.2f} m)"), "stopping_room", min_gap
+    return None, "", min_gap
 
 
 def _crossing_time(x: np.ndarray, t: np.ndarray, line: float) -> Optional[float]:
@@ -118,21 +114,44 @@ def _crossing_time(x: np.ndarray, t: np.ndarray, line: float) -> Optional[float]
     return float(t[k - 1] + frac * (t[k] - t[k - 1]))
 
 
-def _signal_check(result: MpcResult, spat: Optional[SpatInfo]) -> Optional[str]:
-    if spat is None or not spat.is_valid():
-        return None
+def _red_crossing(times_s: np.ndarray, positions_m: np.ndarray, speeds_mps: np.ndarray,
+                  spat: SpatInfo) -> Optional[Tuple[float, str]]:
+    """(time, phase) of a crossing of the stop line on a phase that is not green, in
+    either discretisation, or None."""
     line = spat.stop_line_m
-    x_mpc = result.positions_m
-    dt = np.diff(result.times_s)
-    x_sumo = x_mpc[0] + np.concatenate(([0.0], np.cumsum(result.speeds_mps[1:] * dt)))
-    for x in (x_mpc, x_sumo):
-        t_cross = _crossing_time(x, result.times_s, line)
+    dt = np.diff(times_s)
+    x_sumo = positions_m[0] + np.concatenate(([0.0], np.cumsum(speeds_mps[1:] * dt)))
+    for x in (positions_m, x_sumo):
+        t_cross = _crossing_time(x, times_s, line)
         if t_cross is None:
             continue
         state = spat.state_at(t_cross)
         if state != GREEN:
-            return f"plan crosses the stop line at t={t_cross:.2f} s on {state or 'unknown'}"
+            return t_cross, state or "unknown"
     return None
+
+
+def signal_crossing(accels_mps2: np.ndarray, t0_s: float, x0_m: float, v0_mps: float,
+                    dt_s: float, spat: Optional[SpatInfo]) -> Optional[float]:
+    """When the acceleration sequence, rolled out from (x0, v0) in the plan's model
+    (eqdynamcisspd, eqxstate; speed kept >= 0), crosses the stop line on a phase that is
+    not green; None when it does not (or there is no valid SPaT)."""
+    if spat is None or not spat.is_valid():
+        return None
+    a = np.asarray(accels_mps2, dtype=float)
+    v = np.maximum(v0_mps + dt_s * np.concatenate(([0.0], np.cumsum(a))), 0.0)
+    x = x0_m + dt_s * np.concatenate(([0.0], np.cumsum(v[:-1])))
+    hit = _red_crossing(t0_s + dt_s * np.arange(a.size + 1), x, v, spat)
+    return None if hit is None else hit[0]
+
+
+def _signal_check(result: MpcResult, spat: Optional[SpatInfo]) -> Optional[str]:
+    if spat is None or not spat.is_valid():
+        return None
+    hit = _red_crossing(result.times_s, result.positions_m, result.speeds_mps, spat)
+    if hit is None:
+        return None
+    return f"plan crosses the stop line at t={hit[0]:.2f} s on {hit[1]}"
 
 
 def check_plan(result: Optional[MpcResult], ego: EgoState,
@@ -142,15 +161,15 @@ def check_plan(result: Optional[MpcResult], ego: EgoState,
     try:
         why = _solver_ok(result, p)
         if why:
-            return PlanCheck(False, why)
+            return PlanCheck(False, why, cause="solver")
         if not ego.is_finite():
-            return PlanCheck(False, "ego state not finite")
-        why, min_gap = _leader_check(result, ego, p)
+            return PlanCheck(False, "ego state not finite", cause="ego_invalid")
+        why, cause, min_gap = _leader_check(result, ego, p)
         if why:
-            return PlanCheck(False, why, min_gap)
+            return PlanCheck(False, why, min_gap, cause)
         why = _signal_check(result, spat)
         if why:
-            return PlanCheck(False, why, min_gap)
+            return PlanCheck(False, why, min_gap, "red_crossing")
         return PlanCheck(True, "", min_gap)
     except Exception as exc:  # defensive: a malformed result must not stop the car
-        return PlanCheck(False, f"plan check error: {exc}")
+        return PlanCheck(False, f"plan check error: {exc}", cause="error")

@@ -13,17 +13,18 @@ the current signal state.  The law is::
   s0 = d_min = 2.5 m, time headway T = h_min = 1.5 s, a = a_max = 2.6 m/s^2,
   comfortable deceleration b = 2 m/s^2.  Its free-road term is <= 0 at v >= v0, so
   the law never exceeds the limit.
-* ``a_safe`` caps the acceleration so that after one step the CAV can still stop
-  behind the leader even if the leader brakes at its maximum (4.5 m/s^2, paper table
-  ``tableparameters``) right away, keeping at least d_min (a responsibility-sensitive
-  "safe state" condition): ``gap' + v_l^2 / (2 b_l) - v'^2 / (2 b_e) >= d_min`` with
-  b_e = |a_min| = 4.5 m/s^2.  The CAV's advance over the step is taken both as
-  ``v' dt`` (SUMO's Euler update) and ``v dt`` (the MPC's eqxstate); the lower speed
-  of the two wins.
+* ``a_safe`` caps the acceleration so that after one step the CAV is still inside the
+  safe set of :mod:`safe_set` behind the leader (it can stop d_min behind the leader's
+  worst-case stopping point, the leader braking at 4.5 m/s^2, paper table
+  ``tableparameters``, from now; both discretisations):
+  ``v' <= safe_set.max_safe_speed_after_step(gap, v_l, v)``.
 * A red or yellow light (or an unknown state near the line) is a standing obstacle
   ``stop_margin`` before the stop line, but only if the CAV can still stop before it
-  with ``|a_min|`` (``v^2/(2 b_e) + v dt/2 <= distance``).  When it
-  cannot (the dilemma zone), the line is ignored and the CAV proceeds.
+  with ``|a_min|`` (its discrete stopping distance ``v^2/(2 b_e) + v dt/2 <= distance``).
+  When it cannot (the dilemma zone), the line is ignored and the CAV proceeds.
+* The law never accelerates toward such a line, nor toward a leader that stands
+  (slower than ``queue_speed_mps``): it may only keep its speed or brake then, so a
+  predictor outage in front of a red light and its queue costs no kinetic energy.
 """
 
 from __future__ import annotations
@@ -34,7 +35,9 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-__all__ = ["SafeLawParams", "SafeLawOutput", "brake_safe_speed", "can_stop_before",
+from .safe_set import SafeSetParams, max_safe_speed_after_step, stopping_distance_m
+
+__all__ = ["SafeLawParams", "SafeLawOutput", "can_stop_before",
            "safe_acceleration", "safe_law_plan"]
 
 _STOP_STATES = ("red", "yellow", "unknown")
@@ -53,11 +56,17 @@ class SafeLawParams:
     accel_exponent: float = 4.0  # IDM delta
     leader_decel_mps2: float = 4.5  # worst-case leader braking
     stop_margin_m: float = 1.0  # stop this far before the stop line
+    queue_speed_mps: float = 2.0  # a leader slower than this stands (a queue)
     dt_s: float = 0.5
 
     @property
     def ego_decel_mps2(self) -> float:
         return -self.accel_min_mps2
+
+    @property
+    def safe_set(self) -> SafeSetParams:
+        return SafeSetParams(gap_min_m=self.gap_min_m, leader_decel_mps2=self.leader_decel_mps2,
+                             ego_decel_mps2=self.ego_decel_mps2, dt_s=self.dt_s)
 
 
 @dataclass(frozen=True)
@@ -66,32 +75,19 @@ class SafeLawOutput:
     limiter: str  # which term set the acceleration
 
 
-def brake_safe_speed(gap_m: float, leader_speed_mps: float, ego_speed_mps: float,
-                     p: SafeLawParams = SafeLawParams(), gap_min_m: Optional[float] = None
-                     ) -> float:
-    """Largest speed after one step that keeps the safe-state condition (see module)."""
-    d_min = p.gap_min_m if gap_min_m is None else gap_min_m
-    b_e, b_l, dt = p.ego_decel_mps2, p.leader_decel_mps2, p.dt_s
-    vl = max(leader_speed_mps, 0.0)
-    room = gap_m + vl * vl / (2.0 * b_l) - d_min
-    if room <= 0.0:
-        return 0.0
-    # advance v' dt:  v'^2/(2 b_e) + v' dt <= room
-    v_a = -b_e * dt + math.sqrt((b_e * dt) ** 2 + 2.0 * b_e * room)
-    # advance v dt:   v'^2/(2 b_e) <= room - v dt
-    rest = room - max(ego_speed_mps, 0.0) * dt
-    v_b = math.sqrt(2.0 * b_e * rest) if rest > 0.0 else 0.0
-    return max(min(v_a, v_b), 0.0)
-
-
 def can_stop_before(speed_mps: float, distance_m: float,
                     p: SafeLawParams = SafeLawParams()) -> bool:
     """Can the CAV stop with at most ``|a_min|`` before a point ``distance_m`` ahead?
+    (its discrete stopping distance, :func:`safe_set.stopping_distance_m`)."""
+    return float(stopping_distance_m(speed_mps, p.safe_set)) <= distance_m + 1e-9
 
-    ``v^2 / (2 b_e) + v dt / 2`` (the half step covers the discrete update)."""
-    v = max(speed_mps, 0.0)
-    need = v * v / (2.0 * p.ego_decel_mps2) + 0.5 * v * p.dt_s
-    return need <= distance_m + 1e-9
+
+def _safe_speed_accel(gap_m: float, leader_speed_mps: float, v: float, p: SafeLawParams,
+                      gap_min_m: float) -> float:
+    ss = p.safe_set if gap_min_m == p.gap_min_m else \
+        SafeSetParams(gap_min_m, p.leader_decel_mps2, p.ego_decel_mps2, p.dt_s)
+    v_max = max_safe_speed_after_step(gap_m, leader_speed_mps, v, ss)
+    return (max(v_max, 0.0) - v) / p.dt_s
 
 
 def _idm(v: float, gap: float, v_lead: float, p: SafeLawParams, s0: float) -> float:
@@ -122,14 +118,16 @@ def safe_acceleration(speed_mps: float, leader_gap_m: Optional[float] = None,
         vl = leader_speed_mps if (leader_speed_mps is not None
                                   and math.isfinite(leader_speed_mps)) else 0.0
         terms.append((terms[0][0] + _idm(v, gap, vl, p, p.gap_min_m), "leader"))
-        terms.append(((brake_safe_speed(gap, vl, v, p) - v) / dt, "leader_brake_safe"))
+        terms.append((_safe_speed_accel(gap, vl, v, p, p.gap_min_m), "leader_brake_safe"))
+        if vl < p.queue_speed_mps:
+            terms.append((0.0, "queue_no_accel"))
     if (line_distance_m is not None and math.isfinite(line_distance_m)
             and line_distance_m > 0.0 and (line_state or "unknown") in _STOP_STATES
             and can_stop_before(v, line_distance_m, p)):
         gap = max(line_distance_m - p.stop_margin_m, 0.0)
         terms.append((terms[0][0] + _idm(v, gap, 0.0, p, 0.0), "stop_line"))
-        terms.append(((brake_safe_speed(gap, 0.0, v, p, gap_min_m=0.0) - v) / dt,
-                      "stop_line_brake_safe"))
+        terms.append((_safe_speed_accel(gap, 0.0, v, p, 0.0), "stop_line_brake_safe"))
+        terms.append((0.0, "stop_line_no_accel"))
     a, limiter = min(terms, key=lambda t: t[0])
     a = min(max(a, p.accel_min_mps2), p.accel_max_mps2)
     if v + a * dt > p.speed_max_mps:

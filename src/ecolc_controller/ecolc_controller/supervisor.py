@@ -1,30 +1,36 @@
-"""Control supervisor: optimal / fallback / hold decision (no rclpy import).
+"""Control supervisor: optimal / hold / filtered / fallback decision (no rclpy import).
 
 Once per control step the node hands the supervisor the CAV's measurement, the ages of
 its inputs and, on re-planning steps, the new MPC result.  The supervisor answers with
-the acceleration to apply, the mode and a reason (for ``AccelCommand`` and
-``/diagnostics``):
+the acceleration to apply, the mode, a reason and a machine-readable cause (for
+``AccelCommand`` and ``/diagnostics``):
 
 ``optimal``
     a new MPC plan passed :func:`plan_check.check_plan`; its first step is applied.
 ``hold``
     no new plan this step (between re-plans, or the ego measurement is briefly stale):
-    the next step of the last accepted plan is applied, if that plan is at most
-    ``hold_max_age_s`` old and, with a valid measurement, still passes the check.
+    the next step of the last applied plan (optimal or filtered), if that plan is at most
+    ``hold_max_age_s`` old and the step keeps the CAV in its safe set.
+``filtered``
+    the minimal intervention of :mod:`safety_filter`: the acceleration the CAV was about
+    to apply (a rejected plan's first step, a held step, or 0 at engagement) lowered
+    only as far as the safe set (:mod:`safe_set`) and a red light need.  Its plan is
+    held like an optimal one on the next step.
 ``fallback``
-    the documented safe law (:mod:`safe_law`) on the CAV's own measurements, because
-    the solver failed / timed out / returned an infeasible or unsafe plan, or the
-    prediction or SPaT is missing or stale, or the leader measurement is not finite.
-    With no usable ego state and nothing to hold, the CAV brakes at the comfortable
-    deceleration (minimal-risk manoeuvre).
+    the documented safe law (:mod:`safe_law`) on the CAV's own measurements, where
+    nothing milder is safe (the filter cannot restore the safe set with ``a_min``), the
+    prediction or SPaT is stale or missing after engagement, or the leader measurement
+    is not finite.  With no usable ego state and nothing to hold, the CAV brakes at the
+    comfortable deceleration (minimal-risk manoeuvre).
 
-It returns to ``optimal`` as soon as ``recover_after_cycles`` consecutive plans pass
-(1 by default).  NaN anywhere in the inputs never raises: it makes the input invalid.
+SPaT is judged on its own stamp: a SPaT newer than the ego state it is used with is
+fresh.  It returns to ``optimal`` as soon as ``recover_after_cycles`` consecutive plans
+pass (1 by default).  NaN anywhere in the inputs never raises: it makes the input
+invalid.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import List, Optional
@@ -34,13 +40,16 @@ import numpy as np
 from .mpc_types import MpcResult, SpatInfo
 from ecolc_model.ego import EgoState
 
-from .plan_check import PlanCheck, PlanCheckParams, check_plan
+from .mpc_params import MpcParams
+from .plan_check import PlanCheck, PlanCheckParams, check_plan, signal_crossing
 from .safe_law import SafeLawParams, safe_acceleration, safe_law_plan
+from .safety_filter import filter_acceleration
 
 __all__ = ["InputAges", "SupervisorParams", "ControlDecision", "ControlSupervisor",
-           "OPTIMAL", "FALLBACK", "HOLD"]
+           "OPTIMAL", "FALLBACK", "HOLD", "FILTERED", "MODES"]
 
-OPTIMAL, FALLBACK, HOLD = "optimal", "fallback", "hold"
+OPTIMAL, FALLBACK, HOLD, FILTERED = "optimal", "fallback", "hold", "filtered"
+MODES = (OPTIMAL, FALLBACK, HOLD, FILTERED)
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,22 @@ class SupervisorParams:
     check: PlanCheckParams = field(default_factory=PlanCheckParams)
     safe_law: SafeLawParams = field(default_factory=SafeLawParams)
 
+    @classmethod
+    def from_mpc(cls, mpc: MpcParams, **overrides) -> "SupervisorParams":
+        """The supervisor of an MPC with ``mpc``'s parameters: horizon, step, SPaT range,
+        the safe set (d_min, both decelerations, the applied steps) and the solver's time
+        limit come from ``mpc``, so the two can never disagree."""
+        check = PlanCheckParams(applied_steps=mpc.safe_set_steps, safe_set=mpc.safe_set,
+                                solve_timeout_s=mpc.timeout_s)
+        law = SafeLawParams(accel_min_mps2=mpc.accel_min_mps2, accel_max_mps2=mpc.accel_max_mps2,
+                            speed_max_mps=mpc.speed_max_mps, gap_min_m=mpc.gap_min_m,
+                            time_headway_s=mpc.time_headway_min_s,
+                            leader_decel_mps2=mpc.leader_decel_mps2, dt_s=mpc.dt_s)
+        values = dict(plan_dt_s=mpc.dt_s, horizon_steps=mpc.horizon_steps,
+                      spat_range_m=mpc.spat_range_m, check=check, safe_law=law)
+        values.update(overrides)
+        return cls(**values)
+
 
 @dataclass
 class ControlDecision:
@@ -76,10 +101,16 @@ class ControlDecision:
     planned_accels_mps2: np.ndarray
     reason: str = ""
     plan_check: Optional[PlanCheck] = None
+    cause: str = ""  # why it is not optimal / hold (see ControlSupervisor; "" otherwise)
 
 
 def _age_ok(age: Optional[float], limit: float) -> bool:
     return age is not None and math.isfinite(age) and 0.0 <= age <= limit + 1e-9
+
+
+def _spat_age_ok(age: Optional[float], limit: float) -> bool:
+    """A SPaT stamped after the ego state it is used with (negative age) is fresh."""
+    return age is not None and math.isfinite(age) and age <= limit + 1e-9
 
 
 class ControlSupervisor:
@@ -89,10 +120,11 @@ class ControlSupervisor:
         self.params = params
         self.mode: str = FALLBACK
         self._good_cycles = 0
-        self._plan: Optional[np.ndarray] = None  # last accepted accelerations
-        self._plan_result: Optional[MpcResult] = None
+        self._plan: Optional[np.ndarray] = None  # last applied plan (optimal or filtered)
         self._plan_time_s: Optional[float] = None
+        self._engaged = False  # a prediction has come at least once
         self.n_fallback = 0
+        self.n_filtered = 0
         self.reasons: List[str] = []  # reasons of the fallbacks, in order
 
     # ------------------------------------------------------------------ helpers
@@ -103,12 +135,12 @@ class ControlSupervisor:
             return None, ""
         ahead = spat.stop_line_m - ego.position_m
         near = math.isfinite(ahead) and 0.0 < ahead <= self.params.spat_range_m
-        if _age_ok(ages.spat_s, self.params.max_spat_age_s):
+        if _spat_age_ok(ages.spat_s, self.params.max_spat_age_s):
             return spat, ""
         return spat, ("SPaT stale or missing near the stop line" if near else "")
 
     def _fallback(self, now_s: float, ego: EgoState, spat: Optional[SpatInfo],
-                  spat_fresh: bool, reason: str,
+                  spat_fresh: bool, reason: str, cause: str,
                   check: Optional[PlanCheck] = None, recovering: bool = False,
                   ego_usable: bool = True) -> ControlDecision:
         p = self.params
@@ -117,11 +149,12 @@ class ControlSupervisor:
         self.n_fallback += 1
         self.reasons.append(reason)
         self.mode = FALLBACK
+        self._plan = self._plan_time_s = None  # the law answers again on the next step
         if not (ego_usable and ego.is_finite()):
             a = -p.safe_law.comfort_decel_mps2
             plan = np.full(p.horizon_steps, a)
             return ControlDecision(FALLBACK, a, plan,
-                                   reason + "; minimal-risk braking", check)
+                                   reason + "; minimal-risk braking", check, cause)
         gap = speed = None
         if ego.has_leader:
             gap, speed = ego.gap_m, ego.leader_speed_mps  # NaN -> full braking
@@ -134,9 +167,49 @@ class ControlSupervisor:
                                 p.safe_law)
         plan[0] = out.accel_mps2
         return ControlDecision(FALLBACK, out.accel_mps2, plan,
-                               f"{reason} (safe law: {out.limiter})", check)
+                               f"{reason} (safe law: {out.limiter})", check, cause)
 
-    def _held_step(self, now_s: float) -> Optional[int]:
+    def _filtered(self, now_s: float, ego: EgoState, spat: Optional[SpatInfo],
+                  spat_fresh: bool, candidate: np.ndarray, reason: str, cause: str,
+                  check: Optional[PlanCheck] = None, hold: bool = False) -> ControlDecision:
+        """The minimal intervention on ``candidate`` (the plan about to be applied from
+        now); the safe law when nothing milder restores the safe set."""
+        p = self.params
+        plan = np.array(candidate, dtype=float)
+        if plan.size < p.horizon_steps:  # pad a held rest with its last value
+            plan = np.concatenate((plan, np.full(p.horizon_steps - plan.size,
+                                                 plan[-1] if plan.size else 0.0)))
+        plan = np.where(np.isfinite(plan), plan, 0.0)
+        line = None
+        if spat is not None and spat_fresh:
+            t_cross = signal_crossing(plan, now_s, ego.position_m, ego.speed_mps, p.plan_dt_s, spat)
+            if t_cross is not None:
+                line = spat.stop_line_m - ego.position_m
+        gap = speed = None
+        if ego.has_leader:
+            gap, speed = ego.gap_m, ego.leader_speed_mps
+        out = filter_acceleration(float(plan[0]), ego.speed_mps, gap, speed, line, p.safe_law)
+        if not out.restorable:
+            why = reason or f"held step leaves the safe set ({out.limiter})"
+            return self._fallback(now_s, ego, spat, spat_fresh,
+                                  why + "; nothing milder than the safe law is safe",
+                                  cause or f"hold_{out.limiter}", check)
+        plan[0] = out.accel_mps2
+        if hold and not out.limited:
+            self.mode = HOLD
+            return ControlDecision(HOLD, out.accel_mps2, plan, "", check)
+        self._good_cycles = 0
+        self.n_filtered += 1
+        self.mode = FILTERED
+        self._plan, self._plan_time_s = plan, float(now_s)
+        text = reason or "held step"
+        limit = f"lowered to {out.accel_mps2:+.2f} m/s^2 ({out.limiter})" if out.limited \
+            else "kept (already safe)"
+        return ControlDecision(FILTERED, out.accel_mps2, plan, f"{text}: {limit}", check,
+                               cause or f"hold_{out.limiter}")
+
+    def _held_rest(self, now_s: float) -> Optional[np.ndarray]:
+        """The rest of the last applied plan from ``now_s`` on, if it may be held."""
         p = self.params
         if self._plan is None or self._plan_time_s is None:
             return None
@@ -144,7 +217,7 @@ class ControlSupervisor:
         if not (math.isfinite(age) and 0.0 <= age <= p.hold_max_age_s + 1e-9):
             return None
         k = int(round(age / p.plan_dt_s))
-        return k if k < self._plan.size else None
+        return self._plan[k:].copy() if k < self._plan.size else None
 
     # ------------------------------------------------------------------ decide
     def decide(self, now_s: float, ego: EgoState, ages: InputAges,
@@ -155,10 +228,10 @@ class ControlSupervisor:
             return self._decide(now_s, ego, ages, result, spat)
         except Exception as exc:  # last line of defence
             try:
-                return self._fallback(now_s, ego, spat, False, f"supervisor error: {exc}")
+                return self._fallback(now_s, ego, spat, False, f"supervisor error: {exc}", "error")
             except Exception:  # the safe law failed on these inputs too: brake
                 return self._fallback(now_s, ego, spat, False, f"supervisor error: {exc}",
-                                      ego_usable=False)
+                                      "error", ego_usable=False)
 
     def _decide(self, now_s, ego, ages, result, spat) -> ControlDecision:
         p = self.params
@@ -166,63 +239,57 @@ class ControlSupervisor:
             and math.isfinite(now_s)
         spat_use, spat_reason = self._spat_for_check(ego, spat, ages)
         spat_fresh = spat_use is not None and not spat_reason and \
-            _age_ok(ages.spat_s, p.max_spat_age_s)
+            _spat_age_ok(ages.spat_s, p.max_spat_age_s)
 
         if not ego_ok:
-            k = self._held_step(now_s) if math.isfinite(now_s) else None
-            if k is not None:
+            rest = self._held_rest(now_s) if math.isfinite(now_s) else None
+            if rest is not None:
                 self.mode = HOLD
-                return ControlDecision(HOLD, float(self._plan[k]), self._plan[k:].copy(),
+                return ControlDecision(HOLD, float(rest[0]), rest,
                                        "ego state stale or not finite: holding the last plan")
             return self._fallback(now_s, ego, spat_use, False,
-                                  "ego state stale or not finite", ego_usable=False)
+                                  "ego state stale or not finite", "ego_stale", ego_usable=False)
         if not ego.leader_is_finite():
             return self._fallback(now_s, ego, spat_use, spat_fresh,
-                                  "measured leader not finite")
+                                  "measured leader not finite", "leader_invalid")
+        prediction_ok = _age_ok(ages.prediction_s, p.max_prediction_age_s)
+        self._engaged = self._engaged or ages.prediction_s is not None
+        if not self._engaged and not spat_reason:
+            # engagement: no prediction yet; keep the speed the CAV has, inside the safe set
+            return self._filtered(now_s, ego, spat_use, spat_fresh, np.zeros(p.horizon_steps),
+                                  "engaging: no prediction yet", "engagement")
         stale = []
-        if not _age_ok(ages.prediction_s, p.max_prediction_age_s):
-            stale.append("prediction stale or missing")
+        if not prediction_ok:
+            stale.append(("prediction stale or missing", "prediction_stale"))
         if spat_reason:
-            stale.append(spat_reason)
+            stale.append((spat_reason, "spat_stale"))
+        if stale:
+            return self._fallback(now_s, ego, spat_use, spat_fresh,
+                                  "; ".join(r for r, _ in stale), stale[0][1])
 
         if result is None:
-            if stale:
-                return self._fallback(now_s, ego, spat_use, spat_fresh, "; ".join(stale))
-            k = self._held_step(now_s)
-            if k is None or self.mode == FALLBACK:
-                return self._fallback(now_s, ego, spat_use, spat_fresh, "no valid plan to hold")
-            chk = self._recheck_held(k, ego, spat_use)
-            if not chk.ok:
-                return self._fallback(now_s, ego, spat_use, spat_fresh,
-                                      "held plan rejected: " + chk.reason, chk)
-            self.mode = HOLD
-            return ControlDecision(HOLD, float(self._plan[k]), self._plan[k:].copy(), "", chk)
+            rest = self._held_rest(now_s)
+            if rest is None:
+                if self.mode == FALLBACK:
+                    return self._fallback(now_s, ego, spat_use, spat_fresh,
+                                          "no valid plan to hold after the safe law", "no_plan")
+                rest = np.zeros(p.horizon_steps)
+            return self._filtered(now_s, ego, spat_use, spat_fresh, rest, "", "", hold=True)
 
         chk = check_plan(result, ego, spat_use if spat_fresh else None, p.check)
-        if stale or not chk.ok:
-            reason = "; ".join(stale + ([chk.reason] if not chk.ok else []))
-            return self._fallback(now_s, ego, spat_use, spat_fresh, reason, chk)
+        if not chk.ok:
+            candidate = np.asarray(result.accels_mps2, dtype=float)
+            if candidate.size == 0 or not np.all(np.isfinite(candidate)):
+                rest = self._held_rest(now_s)
+                candidate = rest if rest is not None else np.zeros(p.horizon_steps)
+            return self._filtered(now_s, ego, spat_use, spat_fresh, candidate,
+                                  "plan rejected: " + chk.reason, chk.cause or "plan_check", chk)
         self._good_cycles += 1
         if self.mode == FALLBACK and self._good_cycles < p.recover_after_cycles:
             return self._fallback(now_s, ego, spat_use, spat_fresh,
-                                  "recovering: plan accepted, waiting for more", chk,
-                                  recovering=True)
+                                  "recovering: plan accepted, waiting for more", "recovering",
+                                  chk, recovering=True)
         self._plan = np.array(result.accels_mps2, dtype=float)
-        self._plan_result = result
         self._plan_time_s = float(result.times_s[0])
         self.mode = OPTIMAL
         return ControlDecision(OPTIMAL, float(self._plan[0]), self._plan.copy(), "", chk)
-
-    def _recheck_held(self, k: int, ego: EgoState, spat: Optional[SpatInfo]
-                      ) -> PlanCheck:
-        """Check the remaining steps of the held plan against the current measurement."""
-        r = self._plan_result
-        shifted = MpcResult(
-            accels_mps2=r.accels_mps2[k:], times_s=r.times_s[k:],
-            speeds_mps=r.speeds_mps[k:], positions_m=r.positions_m[k:] - r.positions_m[k]
-            + ego.position_m, slack_max_gap=r.slack_max_gap[k:],
-            slack_min_gap_m=r.slack_min_gap_m[k:], success=r.success, status=r.status,
-            message=r.message, solve_time_s=r.solve_time_s, iterations=r.iterations,
-            max_violation=r.max_violation, info=r.info)
-        params = dataclasses.replace(self.params.check, applied_steps=1)
-        return check_plan(shifted, ego, spat, params)

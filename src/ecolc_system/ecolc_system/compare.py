@@ -48,7 +48,7 @@ FIELDS = {
                  "preceding_source": lambda m: list(bytes(m.preceding.source))},
     COMMAND: {"accel": lambda m: [m.accel_mps2], "planned_accel": lambda m: m.planned_accel_mps2},
 }
-MODE_NAMES = {0: "optimal", 1: "fallback", 2: "hold"}
+MODE_NAMES = {0: "optimal", 1: "fallback", 2: "hold", 3: "filtered"}
 
 
 class FieldDiff:
