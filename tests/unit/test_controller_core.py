@@ -66,10 +66,11 @@ def test_without_replan_there_is_no_result_and_the_supervisor_still_decides(monk
     _no_solve(monkeypatch, core)
     step = core.step(0.0, _ego(), FRESH, replan=False, leader=_leader())
     assert isinstance(step, ControlStep) and step.result is None
-    # nothing accepted yet to hold: the supervisor's safe law answers
-    assert step.decision.mode == FALLBACK and "no valid plan to hold" in step.decision.reason
-    assert math.isfinite(step.decision.accel_mps2)
-    assert core.solve_times_s == [] and core.supervisor.n_fallback == 1
+    # nothing accepted yet to hold: the CAV keeps its speed through the safety filter
+    # (free road: nothing to lower), never a reflex brake
+    assert step.decision.mode == "hold" and "keeping the speed" in step.decision.reason
+    assert step.decision.accel_mps2 == 0.0
+    assert core.solve_times_s == [] and core.supervisor.n_fallback == 0
 
 
 def test_a_non_finite_ego_state_is_not_solved(monkeypatch):

@@ -123,6 +123,7 @@ class ControlSupervisor:
         self._plan: Optional[np.ndarray] = None  # last applied plan (optimal or filtered)
         self._plan_time_s: Optional[float] = None
         self._engaged = False  # a prediction has come at least once
+        self._law_active = False  # the last command came from the safe law
         self.n_fallback = 0
         self.n_filtered = 0
         self.reasons: List[str] = []  # reasons of the fallbacks, in order
@@ -149,6 +150,7 @@ class ControlSupervisor:
         self.n_fallback += 1
         self.reasons.append(reason)
         self.mode = FALLBACK
+        self._law_active = True
         self._plan = self._plan_time_s = None  # the law answers again on the next step
         if not (ego_usable and ego.is_finite()):
             a = -p.safe_law.comfort_decel_mps2
@@ -197,7 +199,9 @@ class ControlSupervisor:
         plan[0] = out.accel_mps2
         if hold and not out.limited:
             self.mode = HOLD
-            return ControlDecision(HOLD, out.accel_mps2, plan, "", check)
+            if self._plan is None:  # nothing held yet: this zero-acceleration plan is held
+                self._plan, self._plan_time_s = plan, float(now_s)
+            return ControlDecision(HOLD, out.accel_mps2, plan, reason, check)
         self._good_cycles = 0
         self.n_filtered += 1
         self.mode = FILTERED
@@ -234,6 +238,7 @@ class ControlSupervisor:
                                       "error", ego_usable=False)
 
     def _decide(self, now_s, ego, ages, result, spat) -> ControlDecision:
+        law_was_active, self._law_active = self._law_active, False
         p = self.params
         ego_ok = ego.is_finite() and _age_ok(ages.ego_s, p.max_ego_age_s) \
             and math.isfinite(now_s)
@@ -257,7 +262,8 @@ class ControlSupervisor:
         if not self._engaged and not spat_reason:
             # engagement: no prediction yet; keep the speed the CAV has, inside the safe set
             return self._filtered(now_s, ego, spat_use, spat_fresh, np.zeros(p.horizon_steps),
-                                  "engaging: no prediction yet", "engagement")
+                                  "engaging: no prediction yet, keeping the speed", "engagement",
+                                  hold=True)
         stale = []
         if not prediction_ok:
             stale.append(("prediction stale or missing", "prediction_stale"))
@@ -270,10 +276,11 @@ class ControlSupervisor:
         if result is None:
             rest = self._held_rest(now_s)
             if rest is None:
-                if self.mode == FALLBACK:
+                if law_was_active:
                     return self._fallback(now_s, ego, spat_use, spat_fresh,
                                           "no valid plan to hold after the safe law", "no_plan")
-                rest = np.zeros(p.horizon_steps)
+                return self._filtered(now_s, ego, spat_use, spat_fresh, np.zeros(p.horizon_steps),
+                                      "no plan yet, keeping the speed", "no_plan", hold=True)
             return self._filtered(now_s, ego, spat_use, spat_fresh, rest, "", "", hold=True)
 
         chk = check_plan(result, ego, spat_use if spat_fresh else None, p.check)

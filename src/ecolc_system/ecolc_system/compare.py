@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ecolc_common.command_modes import MODE_NAMES
+
 from ecolc_common.cli import debug_requested, entry_point, print_user_error
 from ecolc_system.open_loop_bag import COMMAND, ESTIMATE, PREDICTION, recorded_parameters, stamp_ns
 from ecolc_system.open_loop_params import VEHICLE_NODES
@@ -48,7 +50,6 @@ FIELDS = {
                  "preceding_source": lambda m: list(bytes(m.preceding.source))},
     COMMAND: {"accel": lambda m: [m.accel_mps2], "planned_accel": lambda m: m.planned_accel_mps2},
 }
-MODE_NAMES = {0: "optimal", 1: "fallback", 2: "hold", 3: "filtered"}
 
 
 class FieldDiff:

@@ -29,7 +29,11 @@ from ecolc_model import vehicle
 
 __all__ = ["CavMetrics", "SegmentEnergy", "road_load_model", "STOP_SPEED_MPS"]
 
-STOP_SPEED_MPS = 0.1
+# A stop is a fall below 2 m/s inside the segment (a near-stop behind a queue costs the
+# kinetic energy of a stop: at 1.5 m/s only 1 % of the 15 m/s energy is left); it is
+# re-armed once the CAV is at 3 m/s again, so crawling in a queue counts once.
+STOP_SPEED_MPS = 2.0
+STOP_REARM_SPEED_MPS = 3.0
 J_PER_WH = 3600.0
 
 
@@ -115,6 +119,7 @@ class CavMetrics:
         self._stopped = False
         self._moved = False
         self.min_gap_m = math.inf
+        self.min_speed_mps = math.inf
         self.min_ttc_s = math.inf
         self.samples_in_segment = 0
         # (t, v_mid, a, dt, weight) of every step inside the segment, for SUMO's models
@@ -143,15 +148,16 @@ class CavMetrics:
             if self.exit_s is None and x0 < self.end_m <= x:
                 self.exit_s = t0 + (self.end_m - x0) / (x - x0) * (time_s - t0)
         inside = self.start_m <= x <= self.end_m
-        if v >= STOP_SPEED_MPS:
+        if v >= STOP_REARM_SPEED_MPS:
             self._moved = True
             self._stopped = False
-        elif self._moved and not self._stopped:
+        elif v < STOP_SPEED_MPS and self._moved and not self._stopped:
             self._stopped = True
             if inside:
                 self.stops += 1
         if inside:
             self.samples_in_segment += 1
+            self.min_speed_mps = min(self.min_speed_mps, v)
             if has_leader:
                 self.min_gap_m = min(self.min_gap_m, gap_m)
                 closing = v - leader_speed_mps
@@ -185,6 +191,8 @@ class CavMetrics:
             "segment_exit_s": self.exit_s,
             "travel_time_s": (self.exit_s - self.entry_s) if self.completed else None,
             "stops": self.stops,
+            "stop_speed_mps": STOP_SPEED_MPS,
+            "min_speed_mps": fin(self.min_speed_mps),
             "min_gap_m": fin(self.min_gap_m),
             "min_ttc_s": fin(self.min_ttc_s),
         }

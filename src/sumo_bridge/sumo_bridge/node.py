@@ -53,6 +53,7 @@ from ecolc_msgs.msg import (AccelCommand, EgoState, GroundTruth, LaneChangeEvent
                             TrafficState, V2VArray)
 from sumo_bridge import conversions
 from sumo_bridge.command_gate import CommandGate, GateParams
+from sumo_bridge.interventions import InterventionLog
 from sumo_bridge.paths import new_run_dir
 from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario
 from sumo_bridge.sim import SimulationError, SumoSession
@@ -140,6 +141,7 @@ class SumoBridge(Node):
         self.finished = False
         self.exit_code = 0
         self.summary: dict | None = None
+        self.interventions = InterventionLog()
         self._session: SumoSession | None = None
         self._awaiting_ns: int | None = None     # stamp of the step whose answers we wait for
         self._awaiting: set[str] = set()         # what is still missing: "command", "estimate"
@@ -195,6 +197,7 @@ class SumoBridge(Node):
         verdict = self.gate.offer(self._t_s, stamp_ns * 1e-9, float(msg.accel_mps2), self.cmd_source.admit(msg))
         if verdict.accepted:
             self._stats["commands_received"] += 1
+            self.interventions.observe(msg.mode, msg.cause)
         else:
             self._stats["commands_rejected"] += 1
             self.diagnostics.count(f"commands_rejected_{verdict.reason}")
@@ -460,6 +463,7 @@ class SumoBridge(Node):
         summary["bridge"] = dict(self._stats, cav_mode=self.cav_mode, clock_mode=self.clock_mode,
                                  wall_time_s=round(wall_s, 3), sim_time_s=self._t_s,
                                  sim_seconds_per_wall_second=round(self._t_s / wall_s, 2) if wall_s > 0 else None)
+        summary.update(self.interventions.as_dict())
         summary["gate"] = self.gate_summary()
         summary["scenario"] = {"name": self.scenario.name, "seed": self.scenario.seed}
         summary["error"] = error
