@@ -12,6 +12,7 @@ Message <-> core-type conversions shared by several packages:
 - ``ego_conv``: ``ecolc_msgs/EgoState`` -> :class:`ecolc_model.ego.EgoState`
 - ``spat_conv``: ``ecolc_msgs/SPaT`` -> :class:`ecolc_model.signal.SpatInfo` intervals
 - ``timeconv``: ROS time messages <-> float seconds
+- ``command_modes``: the names of the ``ecolc_msgs/AccelCommand`` mode codes (no ROS import)
 
 Pure helpers without ROS, which the rclpy-free cores (estimator, predictor, controller
 cycles) and the evaluation import too:
