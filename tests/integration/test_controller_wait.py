@@ -58,7 +58,7 @@ class Peer(Node):
         return values
 
 
-def test_missing_prediction_is_waited_for_then_the_safe_law_answers(ros_graph):
+def test_missing_prediction_is_waited_for_then_the_engagement_filter_answers(ros_graph):
     wait_s = 1.0   # long against DDS delivery on a loaded machine, short for the suite
     node = ros_graph.add(ControllerNode, parameter_overrides=[Parameter("use_sim_time", value=True),
                                                               Parameter("prediction_wait_s", value=wait_s)])
@@ -72,8 +72,10 @@ def test_missing_prediction_is_waited_for_then_the_safe_law_answers(ros_graph):
     # it waited (a lower bound holds under any load; how promptly it answers after the
     # wait is a timing property, not checked here)
     assert received - sent >= wait_s - 0.05, received - sent
-    assert to_seconds(cmd.header.stamp) == 10.0 and cmd.mode == AccelCommand.MODE_FALLBACK
-    assert "prediction stale or missing" in cmd.reason and math.isfinite(cmd.accel_mps2)
+    # no prediction has ever come (engagement): the CAV keeps its speed inside the safe
+    # set, no reflex brake of the safe law
+    assert to_seconds(cmd.header.stamp) == 10.0 and cmd.mode == AccelCommand.MODE_HOLD
+    assert "engaging: no prediction yet" in cmd.reason and cmd.accel_mps2 == 0.0
     assert ros_graph.spin_until(lambda: peer.diag().get("prediction_wait_timeouts") == "1", 30.0)
 
     peer.send(10.5)                            # off the grid: answered at once, nothing waits

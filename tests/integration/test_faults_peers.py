@@ -1,4 +1,4 @@
-"""Fault injection: the estimator and then the predictor killed mid-run (issue 6).
+"""Fault injection: the estimator and then the predictor killed mid-run.
 
 One closed-loop eco-lc run in lockstep with a recorder: the estimator is taken out
 of the graph (``graph.remove``: destroyed, like a crashed process) at t ≈ 20 s and a
@@ -100,6 +100,8 @@ def test_controller_falls_back_within_one_control_period_and_recovers(outage_run
     t_fb = to_seconds(first_fallback.header.stamp)
     assert t_fb <= t_kill + CONTROL_PERIOD_S + 1e-6, (t_kill, t_fb)
     assert "prediction stale or missing" in first_fallback.reason
+    # SPaT kept coming every step: judged on its own stamps, it is never called stale
+    assert not any("SPaT stale" in c.reason for c in down), [c.reason for c in down]
     # from then on the safe law until the peer is back, with finite, bounded commands
     rest = [c for c in down if to_seconds(c.header.stamp) >= t_fb]
     assert all(c.mode == AccelCommand.MODE_FALLBACK for c in rest)

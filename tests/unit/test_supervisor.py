@@ -119,3 +119,13 @@ def test_nan_ages_spat_and_result_never_raise():
             assert math.isfinite(d.accel_mps2)
     d = sup.decide(nan, _ego(nan), FRESH, res)
     assert math.isfinite(d.accel_mps2) and d.mode == FALLBACK
+
+
+def test_a_spat_newer_than_the_ego_state_is_fresh():
+    """A late-answered ego state (its prediction waited for) meets the next step's SPaT:
+    judged on its own stamp that SPaT is fresh, not stale."""
+    spat = SpatInfo(200.0, (PhaseInterval(GREEN, -5.0, 60.0),))
+    mpc, sup = EcoMpc(PT), ControlSupervisor(SUP)
+    res = mpc.solve(MpcInput(0.0, 0.0, 12.0, 0.0, spat=spat))
+    d = sup.decide(0.0, _ego(0.0, v=12.0), InputAges(0.1, 0.0, -0.5), res, spat)
+    assert d.mode == OPTIMAL and "SPaT" not in d.reason

@@ -42,7 +42,8 @@ class ControllerCore:
 
     def step(self, now_s: float, ego: EgoState, ages: InputAges, *, replan: bool,
              leader: Optional[PrecedingTrajectory] = None, spat: Optional[SpatInfo] = None,
-             cut_in: Optional[PrecedingTrajectory] = None, cut_in_probability: float = 1.0) -> ControlStep:
+             cut_in: Optional[PrecedingTrajectory] = None, cut_in_probability: float = 1.0,
+             vehicles_ahead: float = 0.0) -> ControlStep:
         """Acceleration for the step starting at ``now_s``.
 
         With ``replan`` the MPC is solved first (warm-started from the shifted last
@@ -50,6 +51,8 @@ class ControllerCore:
         entrant's from its entry time on, handled as ``MpcParams.cut_in_mode`` says (the
         paper's "replace" composes them into one leader). The supervisor checks the plan against the measured leader and the
         signal, and falls back to the safe law when it fails or inputs are stale.
+        ``vehicles_ahead`` (estimated, in the CAV's lane, up to the stop line) makes the
+        arrival target queue-aware.
         """
         result = None
         if replan and ego.is_finite():
@@ -60,7 +63,8 @@ class ControllerCore:
                            last_accel_mps2=self.last_applied_mps2, leader=leader, spat=spat,
                            cut_in=cut_in, cut_in_probability=float(cut_in_probability),
                            measured_gap_m=ego.gap_m if measured else math.nan,
-                           measured_leader_speed_mps=ego.leader_speed_mps if measured else math.nan)
+                           measured_leader_speed_mps=ego.leader_speed_mps if measured else math.nan,
+                           vehicles_ahead=float(vehicles_ahead))
             result = self.mpc.solve(inp)
             self.solve_times_s.append(result.solve_time_s)
         decision = self.supervisor.decide(now_s, ego, ages, result, spat)

@@ -27,6 +27,7 @@ import numpy as np
 from ecolc_common.schedule import is_due, on_grid
 from ecolc_controller.controller_core import ControllerCore, ControlStep
 from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
+from ecolc_controller.queue_arrival import LaneDensity, vehicles_between
 from ecolc_controller.supervisor import InputAges
 from ecolc_model.ego import EgoState
 
@@ -41,6 +42,19 @@ class PredictionInput:
     leader: Optional[PrecedingTrajectory] = None     # the measured leader's prediction
     cut_in: Optional[PrecedingTrajectory] = None     # a predicted entrant's, from its entry on
     cut_in_probability: float = 0.0
+    # the estimate the prediction starts from: lanes x cells density [veh/m], cell i of
+    # every lane spanning origin_m + i cell_length_m (None: not sent)
+    density_now_veh_per_m: Optional[np.ndarray] = None
+    origin_m: float = math.nan
+    cell_length_m: float = math.nan
+
+    def lane_density(self, lane: int) -> Optional[LaneDensity]:
+        """One lane of :attr:`density_now_veh_per_m`, or None."""
+        d = self.density_now_veh_per_m
+        if d is None or d.ndim != 2 or not 0 <= lane < d.shape[0] \
+                or not (math.isfinite(self.origin_m) and self.cell_length_m > 0.0):
+            return None
+        return LaneDensity(self.origin_m, self.cell_length_m, d[lane])
 
 
 @dataclass
@@ -112,8 +126,12 @@ class ControllerCycle:
         spat = self.spat
         if spat is None and math.isfinite(self.map_stop_line_m):
             spat = SpatInfo(self.map_stop_line_m, ())   # no phase known: unknown = red
+        ahead = 0.0
+        if pred is not None and spat is not None and math.isfinite(spat.stop_line_m):
+            # vehicles in the CAV's lane between its front and the line (queue-aware arrival)
+            ahead = vehicles_between(pred.lane_density(int(ego.lane)), ego.position_m, spat.stop_line_m)
         step = self.core.step(now_s, ego, ages, replan=replan, leader=leader, spat=spat,
-                              cut_in=cut_in, cut_in_probability=p_cut_in)
+                              cut_in=cut_in, cut_in_probability=p_cut_in, vehicles_ahead=ahead)
         d = step.decision
         comfort = self.core.supervisor.params.safe_law.comfort_decel_mps2
         return Command(accel_mps2=float(d.accel_mps2) if math.isfinite(d.accel_mps2) else -comfort,

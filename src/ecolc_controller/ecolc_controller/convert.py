@@ -32,8 +32,13 @@ def leader_from_msg(p: m.PrecedingTrajectory) -> Optional[PrecedingTrajectory]:
 
 
 def prediction_from_msg(msg: m.TrafficPrediction) -> PredictionInput:
+    lanes, cells = int(msg.n_lanes), int(msg.n_cells)
+    density = np.asarray(msg.density_veh_per_m, dtype=float)
+    now = density[:lanes * cells].reshape(lanes, cells) if lanes * cells and density.size >= lanes * cells \
+        else None   # step 0 of steps x lanes x cells: the estimate the prediction starts from
     return PredictionInput(to_seconds(msg.header.stamp), leader_from_msg(msg.preceding),
-                           leader_from_msg(msg.cut_in), float(msg.cut_in_probability))
+                           leader_from_msg(msg.cut_in), float(msg.cut_in_probability),
+                           now, float(msg.origin_m), float(msg.cell_length_m))
 
 
 def ego_from_msg(msg: m.EgoState) -> EgoState:

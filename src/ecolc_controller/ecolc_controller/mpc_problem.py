@@ -16,7 +16,7 @@ SLSQP's identity-initialised BFGS likes).
 * Objective (eqobjective2), road-load power plus penalties::
 
       J = sum_{k=0}^{N-1} [ E(P_k) + w1 a_k^2 + w2 (a_k - a_{k-1})^2 ]
-          + w3 sum s1^2 + w4 sum s2^2  [+ cm (v0^2 - v_N^2) / (2 dt)]
+          + w3 sum s1^2 + w4 sum s2^2  [+ cm (v0^2 - min(v_N, v_g)^2) / (2 dt)]
           [+ w3 max(0, x_target - d(t_target))^2]
           [+ w_pace sum_{k=1}^{N} max(0, x_p,k - x_k - d_min - h_pace v_k)^2]
           [+ w5 sum s3^2]
@@ -29,7 +29,11 @@ SLSQP's identity-initialised BFGS likes).
   bracketed terms are our additions and optional (``terminal_kinetic_energy``,
   ``arrival_target``, ``pace_weight`` and, for a predicted cut-in kept apart from the
   measured leader, its slack s3 of weight w5 = probability * w4; see ``MpcParams``); the
-  hinge terms are C1, their gradients are continuous.  It is divided by
+  hinge terms are C1, their gradients are continuous.  v_g is the glide speed of a
+  queue-aware arrival still ahead (``SignalPlan.glide_speed_mps``; v0 otherwise): the
+  terminal term credits kinetic energy only up to the speed that reaches the line when
+  the queue has cleared, since more would be braked away there (the min is a softplus of
+  scale 1 m^2/s^2).  It is divided by
   ``cost_scale`` for the solver.
 * Constraints (eqcons), every one linear in z, written ``c(z) >= 0``; regime "free"
   (signal out of range / behind): eqspdbound, eqaccbound (bounds), eqdmax, eqdmin; regime
@@ -60,6 +64,8 @@ from .safe_set import leader_advance_m, leader_stop_distance_m
 from .signal_plan import SignalPlan, plan_signal
 
 __all__ = ["LinearDynamics", "ConstraintRows", "MpcProblem", "build_problem"]
+
+_GLIDE_SMOOTHING_M2PS2 = 1.0  # softplus scale of the capped terminal credit [m^2/s^2]
 
 
 class LinearDynamics:
@@ -166,6 +172,9 @@ class MpcProblem:
         self._quad = np.nonzero(self._r["cq"] != 0.0)[0]  # rows with a v^2 term
         self._jac = self._build_jacobian()
         self._arrival = self._build_arrival()
+        # the terminal credit for kinetic energy stops at the glide speed (signal_plan)
+        glide = None if signal is None else signal.glide_speed_mps
+        self._v_cap = glide if glide is not None and glide < p.speed_max_mps else None
 
     def _build_arrival(self):
         """(k, tau - k dt, target position, d/da row) of the arrival target, or None."""
@@ -257,6 +266,9 @@ class MpcProblem:
              + p.pace_weight * excess.dot(excess))
         if p.terminal_kinetic_energy:
             j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
+            if self._v_cap is not None:
+                u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
+                j += self.cm * _GLIDE_SMOOTHING_M2PS2 * np.logaddexp(0.0, u) / (2.0 * p.dt_s)
         return float(j)
 
     def objective(self, z: np.ndarray) -> float:
@@ -278,6 +290,9 @@ class MpcProblem:
         g_a[:-1] -= 2.0 * p.w_jerk * da[1:]
         if p.terminal_kinetic_energy:
             g_a -= self.cm * v[-1]  # d/da_j of -cm v_N^2 / (2 dt), dv_N/da_j = dt
+            if self._v_cap is not None:
+                u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
+                g_a += self.cm * v[-1] * 0.5 * (1.0 + np.tanh(0.5 * u))
         deficit = self.arrival_deficit(x, v)
         if deficit > 0.0:
             g_a -= 2.0 * p.w_slack_max_gap * deficit * self._arrival[3]
@@ -477,7 +492,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
         if 0.0 < ahead <= p.spat_range_m:
             regime = "spat"
             signal = plan_signal(inp.time_s, x0, inp.ego_speed_mps, inp.spat, inp.leader,
-                                 p, inp.ramp_up)
+                                 p, inp.ramp_up, inp.vehicles_ahead)
 
     xp, sig, present = _leader_on_grid(inp, p, t_k)
     beta = p.confidence_beta
@@ -539,6 +554,10 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
             if ki == 0:
                 continue  # d(t) = x0 + v0 tau does not depend on the plan
             rows.add(name, 1, kx=ki, tx=tau - ki * dt, cx=sign, c0=c0)
-    pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) else None
+    # the pace term keeps up with the leader; not while gliding to a queue or a green
+    # that is still ahead (arriving earlier gains nothing then)
+    gliding = signal is not None and signal.glide_speed_mps is not None
+    pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) \
+        and not gliding else None
     w5 = float(np.clip(inp.cut_in_probability, 0.0, 1.0)) * p.w_slack_min_gap
     return MpcProblem(inp, p, dyn, regime, signal, rows, use_s1, use_s2, use_s3, w5, pace)

@@ -67,6 +67,9 @@ class MpcInput:
     # check is.  NaN = no measured leader.
     measured_gap_m: float = math.nan
     measured_leader_speed_mps: float = math.nan
+    # Estimated vehicles between the CAV and the stop line in its lane (queue-aware
+    # arrival, ecolc_controller.queue_arrival); 0 = none known.
+    vehicles_ahead: float = 0.0
     # Last-cell ramp-up (text after eqspdspat): None = decide from the geometry
     # (green now and within last_cell_length_m of the stop line); True/False forces it.
     ramp_up: Optional[bool] = None

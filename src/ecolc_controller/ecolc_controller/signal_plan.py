@@ -8,10 +8,13 @@ Paper, "Optimal control", eqspdspat and eqdsig:
 * ``d(t_green) <= d_signal <= d(t_red)`` (eqdsig) with t_green / t_red the start of that
   green and the start of the red (here: of the yellow, which may not be crossed) after it;
 * in the last cell before the line while green, v_optimal rises uniformly to v0;
-* our addition, the *arrival target*: be past the line at the start of that green (or
-  when free-flow driving would get there, if later) plus a buffer, or at the minimum
+* our addition, the *arrival target*: be past the line when the queue in front of the
+  CAV has cleared it in that green (:mod:`queue_arrival`; green onset without a queue),
+  or when free-flow driving would get there, if later, plus a buffer, or at the minimum
   spacing behind the predicted leader then; it enters the objective as a soft penalty
-  (``MpcParams.arrival_target``).
+  (``MpcParams.arrival_target``).  While that moment is ahead the plan also knows its
+  *glide speed*, the average speed that reaches the line just then: kinetic energy
+  beyond it would be braked away at the queue (see ``MpcProblem``).
 
 Reachability is judged in the MPC's own discrete model (eqdynamcisspd, eqxstate) with
 the position after the horizon extrapolated at the terminal speed, which is how the
@@ -28,6 +31,7 @@ import numpy as np
 
 from .mpc_params import MpcParams
 from .mpc_types import GREEN, PrecedingTrajectory, SpatInfo
+from .queue_arrival import queue_clear_time_s
 
 __all__ = ["SignalPlan", "green_windows", "extreme_positions", "plan_signal",
            "free_flow_arrival_s"]
@@ -51,6 +55,10 @@ class SignalPlan:
     # arrival_position_m by arrival_time_s; None = no target
     arrival_time_s: Optional[float] = None
     arrival_position_m: float = float("nan")
+    # the queue-aware green onset (>= the green's start) and the glide speed toward it;
+    # None = no queue or green already usable
+    queue_clear_s: Optional[float] = None
+    glide_speed_mps: Optional[float] = None
 
 
 def green_windows(spat: SpatInfo, after_s: float) -> List[Tuple[float, float]]:
@@ -137,7 +145,7 @@ def _arrival_target(t0_s, x0_m, v0_mps, green_start_s, t_late_s, d_pass_m, leade
 
 def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
                 leader: Optional[PrecedingTrajectory], p: MpcParams,
-                ramp_up: Optional[bool] = None) -> SignalPlan:
+                ramp_up: Optional[bool] = None, vehicles_ahead: float = 0.0) -> SignalPlan:
     """Choose the earliest reachable green and the signal constraints (eqspdspat, eqdsig)."""
     n, dt = p.horizon_steps, p.dt_s
     line = spat.stop_line_m
@@ -175,10 +183,15 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
             ramp = bool(ramp_up) and green_now
         base = v_opt + (p.ramp_up_rate_mps2 * t_k if ramp else 0.0)
         v_low = np.minimum(base, cap)
-        t_arr, x_arr = _arrival_target(t0_s, x0_m, v0_mps, max(start, t0_s), t_late,
+        t_clear = min(queue_clear_time_s(start, vehicles_ahead), t_late)
+        t_arr, x_arr = _arrival_target(t0_s, x0_m, v0_mps, max(t_clear, t0_s), t_late,
                                        d_pass, leader, p)
+        glide = None
+        if t_arr is not None and t_clear > t0_s and t_arr > t0_s:
+            glide = float(min(max((d_pass - x0_m) / (t_arr - t0_s), 0.0), p.speed_max_mps))
         return SignalPlan("target_green", None if green_now else start, t_late, v_opt,
-                          ramp, v_low, d_stop_eff, "", t_arr, x_arr)
+                          ramp, v_low, d_stop_eff, "", t_arr, x_arr,
+                          t_clear if t_clear > start else None, glide)
 
     # no reachable green among the known intervals: do not cross until they end
     known_end = max([ph.end_s for ph in spat.phases] + [t0_s])

@@ -43,7 +43,7 @@ from ecolc_model.ego import EgoState
 from .mpc_params import MpcParams
 from .plan_check import PlanCheck, PlanCheckParams, check_plan, signal_crossing
 from .safe_law import SafeLawParams, safe_acceleration, safe_law_plan
-from .safety_filter import filter_acceleration
+from .safety_filter import filter_acceleration, line_stop_accel_mps2
 
 __all__ = ["InputAges", "SupervisorParams", "ControlDecision", "ControlSupervisor",
            "OPTIMAL", "FALLBACK", "HOLD", "FILTERED", "MODES"]
@@ -183,7 +183,7 @@ class ControlSupervisor:
                                                  plan[-1] if plan.size else 0.0)))
         plan = np.where(np.isfinite(plan), plan, 0.0)
         line = None
-        if spat is not None and spat_fresh:
+        if spat is not None:  # a stale SPaT never gets here (the safe law answers then)
             t_cross = signal_crossing(plan, now_s, ego.position_m, ego.speed_mps, p.plan_dt_s, spat)
             if t_cross is not None:
                 line = spat.stop_line_m - ego.position_m
@@ -196,8 +196,14 @@ class ControlSupervisor:
             return self._fallback(now_s, ego, spat, spat_fresh,
                                   why + "; nothing milder than the safe law is safe",
                                   cause or f"hold_{out.limiter}", check)
+        changed = out.limited
+        if line is not None:  # the rest of the plan stops before the line too
+            a_line = line_stop_accel_mps2(ego.speed_mps, line, p.safe_law)
+            rest = np.minimum(plan[1:], a_line)
+            changed = changed or bool(np.any(rest < plan[1:]))
+            plan[1:] = rest
         plan[0] = out.accel_mps2
-        if hold and not out.limited:
+        if hold and not changed:
             self.mode = HOLD
             if self._plan is None:  # nothing held yet: this zero-acceleration plan is held
                 self._plan, self._plan_time_s = plan, float(now_s)
@@ -207,10 +213,10 @@ class ControlSupervisor:
         self.mode = FILTERED
         self._plan, self._plan_time_s = plan, float(now_s)
         text = reason or "held step"
-        limit = f"lowered to {out.accel_mps2:+.2f} m/s^2 ({out.limiter})" if out.limited \
+        limit = f"lowered to {out.accel_mps2:+.2f} m/s^2 ({out.limiter or 'stop_line'})" if changed \
             else "kept (already safe)"
         return ControlDecision(FILTERED, out.accel_mps2, plan, f"{text}: {limit}", check,
-                               cause or f"hold_{out.limiter}")
+                               cause or f"hold_{out.limiter or 'stop_line'}")
 
     def _held_rest(self, now_s: float) -> Optional[np.ndarray]:
         """The rest of the last applied plan from ``now_s`` on, if it may be held."""

@@ -26,7 +26,8 @@ METRIC_KEYS = (
     "energy_all_road_load_J",
     "travel_time_s",                 # over the evaluated segment
     "segment_completed",
-    "stops",
+    "stops",                         # falls below stop_speed_mps (2 m/s) inside the segment
+    "min_speed_mps",
     "min_gap_m",
     "min_ttc_s",
     "collisions",
@@ -36,6 +37,9 @@ METRIC_KEYS = (
     "max_override_mps",
     "lane_changes_in_front",         # ground truth
     "cut_ins",
+    "safety_interventions",          # runs of filtered / safe-law commands, by cause:
+    "safety_interventions_by_cause",
+    "controller_mode_steps",
 )
 
 #: Metrics still to come (lane-change prediction, state estimation, compute time).
