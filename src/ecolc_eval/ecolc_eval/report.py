@@ -352,6 +352,8 @@ def experiment_section(doc: Mapping) -> str:
                      fmt_stat(m.get(MMPEVEM), 1e-3), fmt_stat(m.get(PETROL), digits=1),
                      fmt_stat(m.get(ALL), digits=0),
                      fmt_stat(m.get(TRAVEL)), fmt_stat(m.get("stops"), digits=2),
+                     fmt_stat(m.get("min_speed_mps"), digits=1),
+                     fmt_stat(m.get("safety_interventions"), digits=2),
                      fmt_stat(m.get("lane_changes_in_front"), digits=2),
                      fmt_stat(m.get("min_gap_m"), digits=1)])
     parts = [f"### ({doc['roman']}) {doc['title']}", "",
@@ -362,7 +364,8 @@ def experiment_section(doc: Mapping) -> str:
                             "road-load energy [kJ]", "battery energy [kJ]",
                             "MMPEVEM energy [kJ]", "petrol fuel [g]", "all vehicles [J/m]",
                             "travel time [s]",
-                            "stops", "lane changes in front", "min gap [m]"], rows), ""]
+                            "stops", "min speed [m/s]", "safety interventions",
+                            "lane changes in front", "min gap [m]"], rows), ""]
     comparison_rows = []
     for row in doc.get("comparisons", []):
         m = row["metrics"]
