@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from ecolc_controller.mpc import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
+from ecolc_model.signal import GREEN, RED, YELLOW
 from ecolc_controller.safe_law import can_stop_before, safe_acceleration, safe_law_plan
 from ecolc_controller.safe_set import stopping_room_m
 from helpers.control_cases import DT, S

@@ -37,7 +37,8 @@ from typing import List, Optional
 
 import numpy as np
 
-from .mpc_types import MpcResult, SpatInfo
+from ecolc_model.signal import SpatInfo
+from .mpc_types import MpcResult
 from ecolc_model.ego import EgoState
 
 from .mpc_params import MpcParams

@@ -11,7 +11,7 @@ the recorded one: a different predictor would have moved the CAV differently; th
 calibration is open loop, the closed-loop check is ``closed_loop`` in
 ``results/lc_calibration.json``.)
 
-Scores (:func:`in_front_scores`, issue 9 §4): a true cut-in at ``t`` (position ``x``) is
+Scores (:func:`in_front_scores`): a true cut-in at ``t`` (position ``x``) is
 *anticipated* when a prediction issued between ``t - lead_max_s`` and ``t - lead_min_s``
 (2-6 s before) had a lane change in front of the CAV predicted within ``tol_s`` (2 s) of
 ``t`` and within ``tol_cells`` (1) cells of ``x``; a predicted in-front change is
@@ -33,7 +33,8 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
-from ecolc_predictor.prediction import PredictorSettings, SOURCE_PREDICTED_CUT_IN
+from ecolc_model.preceding import SOURCE_PREDICTED_CUT_IN
+from ecolc_predictor.prediction import PredictorSettings
 
 LEAD_MIN_S, LEAD_MAX_S, TOL_S, TOL_CELLS = 2.0, 6.0, 2.0, 1
 NEAR_S = 3.0    # lead split of the event probability (precision near / far)
