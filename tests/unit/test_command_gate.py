@@ -4,7 +4,7 @@ import math
 import pytest
 
 from sumo_bridge.command_gate import (ACCEL_OUT_OF_RANGE, BOUNDS, COMMAND_TIMEOUT, FOREIGN, JERK_LIMIT, NONFINITE,
-                                      STAMP_IN_FUTURE, STAMP_TOO_OLD, CommandGate, GateParams)
+                                      KEY_MISMATCH, STAMP_IN_FUTURE, STAMP_TOO_OLD, CommandGate, GateParams)
 
 P = GateParams()   # -6 .. 3 m/s^2, 15 m/s^3, hold 1 s, timeout 1 s, safe -2 m/s^2, dt >= 0.5 s
 
@@ -79,6 +79,14 @@ def test_foreign_publisher_without_authentication_forces_the_safe_action():
     assert gate.offer(5.0, 5.0, 1.0, None).accepted
     assert gate.command_for_step(5.0, True).safe_cause == FOREIGN
     assert gate.command_for_step(5.5, False).accel_mps2 == 1.0        # gone: the controller drives again
+
+
+def test_key_mismatch_forces_the_safe_action_before_and_after_any_command():
+    gate = CommandGate(P)
+    assert gate.command_for_step(0.5, False, key_mismatch=True) == gate.command_for_step(1.0, False, True)
+    assert gate.command_for_step(1.5, False, True).safe_cause == KEY_MISMATCH
+    assert gate.offer(1.5, 1.5, 1.0, None).accepted
+    assert (gate.command_for_step(1.5, True, True).accel_mps2, gate.safe_steps[KEY_MISMATCH]) == (-2.0, 4)
 
 
 def test_params_are_validated():

@@ -9,7 +9,8 @@ from types import SimpleNamespace as NS
 import pytest
 
 from ecolc_common import msg_auth
-from ecolc_common.source_gate import FOREIGN_PUBLISHER, SourceGate, merge_by_key, node_matches
+from ecolc_common.source_gate import (FOREIGN_PUBLISHER, KEY_MISMATCH, UNKNOWN_NODE_NAME, SourceGate, merge_by_key,
+                                       node_matches)
 
 KEY = bytes(range(32))
 
@@ -123,3 +124,35 @@ def test_merge_by_vehicle_newest_wins_order_kept():
     second = [report("c", 5.0, 31.0), report("b", 4.5, 19.0), report("d", 5.0, 40.0), report("a", 5.0, 11.0)]
     merged = merge_by_key(first, second, lambda r: r.vehicle_id, lambda r: r.stamp.sec + r.stamp.nanosec * 1e-9)
     assert [(r.vehicle_id, r.position_m) for r in merged] == [("a", 11.0), ("b", 20.0), ("c", 31.0), ("d", 40.0)]
+
+
+def test_failed_authentication_from_the_bound_source_alone_is_a_key_mismatch():
+    gate = SourceGate("/ego/accel_cmd", "ecolc_controller", msg_auth.Verifier(KEY, msg_auth.accel_command_payload))
+    gate.set_publishers([("ecolc_controller", "/")])
+    other = msg_auth.Signer(bytes(32), msg_auth.accel_command_payload, first_sequence=1).sign(command())
+    assert gate.admit(other) == KEY_MISMATCH            # signed, but with another key
+    assert gate.admit(command(seq=5)) == KEY_MISMATCH   # no tag at all (sender has no key)
+    assert gate.key_mismatch and gate.rejected == {KEY_MISMATCH: 2}
+
+
+def test_once_a_message_verified_a_failure_is_not_a_key_mismatch():
+    gate = SourceGate("/ego/accel_cmd", "ecolc_controller", msg_auth.Verifier(KEY, msg_auth.accel_command_payload))
+    gate.set_publishers([("ecolc_controller", "/")])
+    assert gate.admit(msg_auth.Signer(KEY, msg_auth.accel_command_payload, first_sequence=1).sign(command())) is None
+    assert gate.admit(command(seq=99)) == msg_auth.UNAUTHENTICATED
+    assert not gate.key_mismatch
+
+
+def test_a_tagged_message_at_a_gate_without_key_is_a_key_mismatch_only_when_flagged():
+    signed = msg_auth.Signer(KEY, msg_auth.accel_command_payload, first_sequence=1).sign(command())
+    assert SourceGate("/v2v", "sumo_bridge").admit(signed) is None             # replayed, tags ignored
+    gate = SourceGate("/ego/accel_cmd", "ecolc_controller", flag_tagged=True)
+    assert gate.admit(command()) is None                                       # untagged: accepted
+    assert gate.admit(signed) == KEY_MISMATCH and gate.key_mismatch
+
+
+def test_nodes_still_in_discovery_are_not_foreign():
+    gate = SourceGate("/v2v", "sumo_bridge")
+    assert gate.set_publishers([("sumo_bridge", "/"), (UNKNOWN_NODE_NAME, "_NODE_NAMESPACE_UNKNOWN_")]) == ([], [])
+    assert gate.foreign == () and gate.alarms == 0
+    assert gate.set_publishers([("sumo_bridge", "/"), ("rogue", "/")]) == (["/rogue"], [])

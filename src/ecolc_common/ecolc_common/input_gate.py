@@ -4,12 +4,14 @@ Declares the node's ``auth_key_file`` and the bound-source parameter, lists the
 topic's publishers before each admission (graph detection), and reports: a foreign
 publisher is an ERROR log line naming it and ``<prefix>_foreign_publisher_alarms`` on
 ``/diagnostics``; a rejected message is counted as ``<prefix>_rejected_<reason>`` and
-logged once per reason.
+logged once per reason. A key mismatch (the bound source's messages fail
+authentication: it has another key or none) is a configuration error, one ERROR line
+that says so; its messages are rejected like any other failure.
 """
 from __future__ import annotations
 
 from ecolc_common import msg_auth
-from ecolc_common.source_gate import FOREIGN_PUBLISHER, SourceGate
+from ecolc_common.source_gate import FOREIGN_PUBLISHER, KEY_MISMATCH, SourceGate
 
 
 class InputGate:
@@ -47,7 +49,13 @@ class InputGate:
         if reason is None:
             return True
         self._diagnostics.count(f"{self._prefix}_rejected_{reason}")
-        if reason not in self._logged:
+        if reason not in self._logged and reason == KEY_MISMATCH:
+            self._logged.add(reason)
+            self._node.get_logger().error(
+                f"key mismatch on {self.gate.topic}: the messages of '{self.gate.bound_node}', its only "
+                "publisher, fail authentication (it has another auth_key_file, or none); give every node "
+                "the same auth_key_file. Every message is rejected (logged once; counted on /diagnostics)")
+        elif reason not in self._logged:
             self._logged.add(reason)
             why = ("a foreign publisher exists and messages are not authenticated" if reason == FOREIGN_PUBLISHER
                    else "failed authentication")

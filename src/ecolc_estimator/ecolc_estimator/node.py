@@ -87,6 +87,10 @@ class EstimatorNode(Node):
     def _on_v2v(self, msg: V2VArray) -> None:
         if self.v2v_gate.admit(msg):
             self._do(self.trigger.on_v2v(to_seconds(msg.header.stamp), convert.reports_from_msg(msg), self._now_s()))
+        elif self.v2v_gate.gate.key_mismatch:
+            # a configuration error no later array repairs: predict only, but on the
+            # array's step, so that a lockstep bridge still gets each step's estimate
+            self._do(self.trigger.on_v2v(to_seconds(msg.header.stamp), [], self._now_s()))
 
     def _on_spat(self, msg: SPaT) -> None:
         spat = convert.spat_from_msg(msg)

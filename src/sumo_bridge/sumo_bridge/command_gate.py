@@ -30,7 +30,10 @@ and a real car stop at standstill), applied
 * while no valid command is newer than ``command_timeout_s`` (``command_timeout``;
   recovers with the next valid command), and
 * while a foreign publisher exists with authentication off (``foreign_publisher``):
-  its commands cannot be told apart from the controller's.
+  its commands cannot be told apart from the controller's, and
+* once the bound controller's commands showed a key mismatch (``key_mismatch``: it
+  signs with another key, or the bridge has none; :mod:`ecolc_common.source_gate`),
+  from then on: a configuration error that no later command can repair.
 
 Before the first valid command nothing is applied (SUMO's own driver model keeps the
 CAV, as before the controller starts). Rejected messages of a failed source check are
@@ -52,6 +55,7 @@ JERK_LIMIT = "jerk_limit"
 BOUNDS = "bounds"
 COMMAND_TIMEOUT = "command_timeout"
 FOREIGN = "foreign_publisher"
+KEY_MISMATCH = "key_mismatch"
 
 
 @dataclass(frozen=True)
@@ -129,14 +133,17 @@ class CommandGate:
                 return JERK_LIMIT
         return None
 
-    def command_for_step(self, now_s: float, foreign_unsafe: bool) -> Applied:
+    def command_for_step(self, now_s: float, foreign_unsafe: bool, key_mismatch: bool = False) -> Applied:
         """What to apply for the step that starts at ``now_s``; ``foreign_unsafe``: a
-        foreign publisher exists and authentication is off."""
+        foreign publisher exists and authentication is off; ``key_mismatch``: the
+        bound controller's commands failed authentication for a key mismatch."""
         p = self.params
-        if self.last_accel_mps2 is None and not foreign_unsafe:
+        if self.last_accel_mps2 is None and not (foreign_unsafe or key_mismatch):
             return Applied(None)
         cause = None
-        if foreign_unsafe:
+        if key_mismatch:
+            cause = KEY_MISMATCH
+        elif foreign_unsafe:
             cause = FOREIGN
         elif now_s - self.last_stamp_s > p.command_timeout_s + 1e-9:
             cause = COMMAND_TIMEOUT

@@ -48,11 +48,12 @@ from ecolc_common.node_util import declare_dataclass_params
 from ecolc_common.qos import CLOCK_QOS, DATA_QOS
 from ecolc_common.schedule import on_grid
 from ecolc_common.timeconv import to_time_msg
-from ecolc_common.source_gate import FOREIGN_PUBLISHER, SourceGate
+from ecolc_common.source_gate import FOREIGN_PUBLISHER, KEY_MISMATCH, SourceGate
 from ecolc_msgs.msg import (AccelCommand, EgoState, GroundTruth, LaneChangeEvent, SPaT, TrafficPrediction,
                             TrafficState, V2VArray)
 from sumo_bridge import conversions
 from sumo_bridge.command_gate import CommandGate, GateParams
+from sumo_bridge.drive_log import DriveLog
 from sumo_bridge.paths import new_run_dir
 from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario
 from sumo_bridge.sim import SimulationError, SumoSession
@@ -129,7 +130,12 @@ class SumoBridge(Node):
         key_file = self.get_parameter("auth_key_file").value
         key = msg_auth.load_key(key_file) if key_file else None   # KeyFileError: a clear start-up error
         self.cmd_source = SourceGate("/ego/accel_cmd", self.get_parameter("controller_node").value,
-                                     msg_auth.Verifier(key, msg_auth.accel_command_payload) if key else None)
+                                     msg_auth.Verifier(key, msg_auth.accel_command_payload) if key else None,
+                                     flag_tagged=True)
+        # who drove the CAV (summary "driven_by"; SUMO driving an external-mode CAV is an error)
+        self.drive_log = DriveLog(self.cav_mode, lockstep=self.clock_mode == "lockstep",
+                                  grace_s=self.gate.params.command_timeout_s)
+        self._key_mismatch_error: str | None = None
         self._v2v_signer = msg_auth.Signer(key, msg_auth.v2v_array_payload) if key else None
         self._logged_causes: set[str] = set()
         self._ego_present = False    # the CAV was in the network after the last step
@@ -192,23 +198,40 @@ class SumoBridge(Node):
         if self.finished:
             return
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._check_publishers()   # a failed tag is a rogue or a key mismatch: decide on today's graph
         verdict = self.gate.offer(self._t_s, stamp_ns * 1e-9, float(msg.accel_mps2), self.cmd_source.admit(msg))
         if verdict.accepted:
             self._stats["commands_received"] += 1
         else:
             self._stats["commands_rejected"] += 1
             self.diagnostics.count(f"commands_rejected_{verdict.reason}")
-            self._log_once(verdict.reason, f"rejected /ego/accel_cmd ({verdict.reason}) stamped "
+            if verdict.reason == KEY_MISMATCH:
+                self._report_key_mismatch()
+            else:
+                self._log_once(verdict.reason, f"rejected /ego/accel_cmd ({verdict.reason}) stamped "
                            f"{stamp_ns * 1e-9:.2f} s at t={self._t_s:.2f} s"
                            + ("" if verdict.authentic else ": dropped, not from the bound controller"))
             # Only the bound controller answers a lockstep step; without authentication a
             # foreign publisher's command cannot be told apart (the safe action applies).
-            if not (verdict.authentic or verdict.reason == FOREIGN_PUBLISHER):
+            # A key mismatch is the bound controller's answer too (it cannot be repaired).
+            if not (verdict.authentic or verdict.reason in (FOREIGN_PUBLISHER, KEY_MISMATCH)):
                 return
         if self._awaiting_ns is not None and stamp_ns < self._awaiting_ns:
             self._stats["commands_late"] += 1
             self.diagnostics.count("commands_for_older_steps")
         self._answered("command", stamp_ns)
+
+    def _report_key_mismatch(self) -> None:
+        """One ERROR line the first time: a configuration error, not a rogue."""
+        if self._key_mismatch_error is not None:
+            return
+        why = ("the controller signs its commands but this bridge has no auth_key_file"
+               if not self.cmd_source.authenticated else
+               f"the commands of '{self.cmd_source.bound_node}', the only publisher, fail authentication "
+               "(it has another auth_key_file, or none)")
+        self._key_mismatch_error = (f"key mismatch on /ego/accel_cmd: {why}; give every node the same "
+                                    "auth_key_file. Applying the safe action for the rest of the run")
+        self.get_logger().error(self._key_mismatch_error)
 
     def _log_once(self, cause: str, message: str) -> None:
         """A warning the first time ``cause`` happens in this run (then only counted)."""
@@ -331,8 +354,9 @@ class SumoBridge(Node):
         """Apply the current command, step SUMO once, publish the step."""
         session = self._session
         try:
-            if self.cav_mode == "external":
-                self._apply_command(session)
+            applied = self._apply_command(session) if self.cav_mode == "external" else None
+            if self._ego_present:
+                self._note_driver(applied)
             result = session.step()
         except SimulationError as exc:
             self._fail(f"SUMO error at t={self._t_s:.1f} s: {exc}")
@@ -372,20 +396,30 @@ class SumoBridge(Node):
         if session.done:
             self._finish()
 
-    def _apply_command(self, session) -> None:
-        """Apply the gate's command for the step that starts now (the safe action when due)."""
+    def _apply_command(self, session):
+        """Apply the gate's command for the step that starts now (the safe action when
+        due); returns what was applied (None: no CAV on the road)."""
         self._check_publishers()
         if not self._ego_present:
-            return    # no CAV on the road (yet / any more): nothing to command
-        applied = self.gate.command_for_step(self._t_s, self.cmd_source.unsafe)
+            return None   # no CAV on the road (yet / any more): nothing to command
+        applied = self.gate.command_for_step(self._t_s, self.cmd_source.unsafe, self.cmd_source.key_mismatch)
         if applied.safe_cause is not None:
             self._stats["safe_action_steps"] += 1
             self.diagnostics.count(f"safe_action_steps_{applied.safe_cause}")
             self._log_once(f"safe_{applied.safe_cause}",
                            f"t={self._t_s:.1f} s: safe action ({-self.gate.params.safe_decel_mps2:+.1f} m/s^2), "
-                           f"cause {applied.safe_cause}; recovers with the next valid command")
+                           f"cause {applied.safe_cause}; " + ("for the rest of the run" if applied.safe_cause == KEY_MISMATCH
+                                                              else "recovers with the next valid command"))
         if applied.accel_mps2 is not None:
             session.apply_accel(applied.accel_mps2)
+        return applied
+
+    def _note_driver(self, applied) -> None:
+        """Count who drives the CAV in the step that starts now; SUMO driving an
+        external-mode CAV after engagement is an ERROR line (once)."""
+        if self.drive_log.record(self._t_s, applied.accel_mps2 if applied else None,
+                                 applied.safe_cause if applied else None):
+            self.get_logger().error(self.drive_log.error())
 
     def _publish_future(self, session: SumoSession, stamp) -> None:
         """Evaluation only: the true lane changes of the next oracle_horizon_s (a
@@ -462,6 +496,10 @@ class SumoBridge(Node):
                                  sim_seconds_per_wall_second=round(self._t_s / wall_s, 2) if wall_s > 0 else None)
         summary["gate"] = self.gate_summary()
         summary["scenario"] = {"name": self.scenario.name, "seed": self.scenario.seed}
+        summary["driven_by"] = self.drive_log.summary()
+        error = error or self._key_mismatch_error or self.drive_log.error()
+        if error is not None and self.exit_code == 0:
+            self.exit_code = 1
         summary["error"] = error
         summary["interrupted"] = interrupted
         self.summary = summary
