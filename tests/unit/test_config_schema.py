@@ -8,44 +8,22 @@ from pathlib import Path
 import pytest
 import yaml
 
+from ecolc_common.param_check import SCHEMA_FIELDS, TYPES, load_schemas, value_problems
 from ecolc_system.launch_file import load_launch
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 GENERATED = "defaults are the code's"
-TYPES = {"double": lambda v: isinstance(v, float), "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
-         "bool": lambda v: isinstance(v, bool), "string": lambda v: isinstance(v, str),
-         "string_array": lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v)}
 
 
 def schemas() -> dict:
-    out = {}
-    for path in sorted((CONFIG / "schema").glob("*.yaml")):
-        (node, params), = yaml.safe_load(path.read_text()).items()
-        out[node] = params
-    return out
+    return load_schemas(CONFIG / "schema")
 
 
 def problems(node: str, params: dict, schema: dict) -> list[str]:
-    found = []
-    for key, value in params.items():
-        spec = schema.get(key)
-        if spec is None:
-            found.append(f"{node}.{key}: not in the schema")
-            continue
-        assert set(spec) <= {"type", "unit", "min", "max", "choices", "nan_allowed", "description"}, spec
-        if not TYPES[spec["type"]](value):
-            found.append(f"{node}.{key}: {value!r} is not a {spec['type']}")
-            continue
-        if isinstance(value, float) and math.isnan(value):
-            if not spec.get("nan_allowed"):
-                found.append(f"{node}.{key}: NaN not allowed")
-            continue
-        if "min" in spec and not spec["min"] <= value <= spec["max"]:
-            found.append(f"{node}.{key}: {value} is out of range [{spec['min']}, {spec['max']}]")
-        if "choices" in spec and value not in spec["choices"]:
-            found.append(f"{node}.{key}: {value!r} is not one of {spec['choices']}")
-    return found
+    for key in params:
+        assert set(schema.get(key, {})) <= SCHEMA_FIELDS, schema[key]
+    return value_problems(node, params, schema)
 
 
 def test_every_schema_entry_has_type_unit_and_range():

@@ -83,7 +83,9 @@ def test_starter_dry_run_and_bad_argument(monkeypatch):
     proc = subprocess.run([str(ROOT / "tools" / "launch"), "--dry-run", "lane_change_model:=false", "run_dir:=/tmp/x"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    lines = dict(line.split(": ", 1) for line in proc.stdout.splitlines())
+    out = proc.stdout.splitlines()     # "# <node>", then its command line quoted for bash
+    assert all(line.startswith("# ") for line in out[::2])
+    lines = {name[2:]: cmd for name, cmd in zip(out[::2], out[1::2])}
     assert list(lines) == ["ecolc_recorder", "ecolc_estimator", "ecolc_predictor", "ecolc_controller", "sumo_bridge"]
     assert "-p lane_change_model:=false" in lines["ecolc_predictor"]
     assert "-p output:=/tmp/x/bag" in lines["ecolc_recorder"] and "-p run_dir:=/tmp/x" in lines["sumo_bridge"]

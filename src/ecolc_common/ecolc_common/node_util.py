@@ -1,5 +1,6 @@
 """Small rclpy helpers shared by the nodes: parameters from dataclass defaults, the
-standard ``main()`` spin loop, and the signal-stopped loop of the bag executables."""
+start-up check of every parameter, the standard ``main()`` spin loop, and the
+signal-stopped loop of the bag executables."""
 from __future__ import annotations
 
 import signal
@@ -10,6 +11,7 @@ from typing import Callable, Sequence
 import rclpy
 
 from ecolc_common.cli import debug_requested, print_user_error, user_error_lines
+from ecolc_common.param_check import ParameterError, node_problems, ros_args_problems
 
 
 def declare_dataclass_params(node, prefix: str, cls, names) -> dict:
@@ -20,15 +22,48 @@ def declare_dataclass_params(node, prefix: str, cls, names) -> dict:
             for name in names}
 
 
+def check_ros_args(args=None) -> None:
+    """Before ``rclpy.init``: the ``--ros-args`` parameter arguments rcl would stop on
+    with a traceback (a missing or misshapen params file, ``-p x:=`` without a value)
+    raise :class:`ParameterError` (:func:`ecolc_common.param_check.ros_args_problems`)."""
+    problems = ros_args_problems(sys.argv if args is None else args)
+    if problems:
+        raise ParameterError(problems=problems)
+
+
+def check_node_parameters(node) -> None:
+    """After a node declared its parameters: an override (``-p``, params file for its
+    name or ``/**``, ``parameter_overrides``) of a name it does not declare, or a value
+    its ``config/schema`` entry refuses, raises :class:`ParameterError`, every problem
+    a line (:func:`ecolc_common.param_check.node_problems`)."""
+    declared = {name: param.value for name, param in node._parameters.items()}
+    problems = node_problems(node.get_name(), declared, node._parameter_overrides.keys())
+    if problems:
+        raise ParameterError(problems=problems)
+
+
+def build_checked(node_class, **kwargs):
+    """``node_class(**kwargs)`` whose parameters passed :func:`check_node_parameters`
+    (the node is destroyed when they did not)."""
+    node = node_class(**kwargs)
+    try:
+        check_node_parameters(node)
+    except ParameterError:
+        node.destroy_node()
+        raise
+    return node
+
+
 def spin_node(node_class, args=None) -> int:
     """``rclpy.init``, spin one node until Ctrl-C / SIGTERM / shutdown, clean up; exit code 0.
 
-    A user error while the node is built (a parameter of the wrong type, an invalid
-    file) is printed as ``error: ...`` lines and gives exit code 2
-    (:mod:`ecolc_common.cli`; ``--debug`` or ``ECOLC_DEBUG=1``: the traceback)."""
+    A user error while the node is built (a parameter of the wrong type, unknown or out
+    of its schema's range, an invalid file) is printed as ``error: ...`` lines and gives
+    exit code 2 (:mod:`ecolc_common.cli`; ``--debug`` or ``ECOLC_DEBUG=1``: the traceback)."""
     try:
+        check_ros_args(args)
         rclpy.init(args=args)
-        node = node_class()
+        node = build_checked(node_class)
     except Exception as exc:  # noqa: BLE001 - sorted into user errors and bugs
         rclpy.try_shutdown()
         if debug_requested(args[1:] if args else None) or user_error_lines(exc) is None:
@@ -63,6 +98,12 @@ def run_until_signal(prog: str, argv: Sequence[str], make_node: Callable[[], obj
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    try:
+        check_ros_args(argv)
+    except ParameterError as exc:
+        if debug_requested(list(argv)[1:]):
+            raise
+        return print_user_error(exc)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -70,6 +111,7 @@ def run_until_signal(prog: str, argv: Sequence[str], make_node: Callable[[], obj
     node = None
     try:
         node = make_node()
+        check_node_parameters(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         spin(executor, node, lambda: not stop.is_set() and rclpy.ok())

@@ -18,13 +18,18 @@ Beyond ``ros2 launch``, for by-hand runs that must match the in-process ones: an
 the recorder (``bag`` empty: ``<run_dir>/bag``) write into one folder, and with a
 ``scenario`` given but no ``map_stop_line_m``, the map's stop line is that scenario's
 signal. Before anything starts, the predictor's and the controller's ``horizon_s``
-must agree (:func:`~ecolc_system.launch_file.check_horizon`).
+must agree (:func:`~ecolc_system.launch_file.check_horizon`), and every value is
+checked as the nodes would check it (:func:`launch_problems`: each node's schema, its
+key file, the bridge's scenario and overrides): a mistake is one ``error:`` line per
+problem and exit status 2, and no node is started. ``--dry-run`` checks the same and
+prints each node's command line quoted for bash.
 """
 from __future__ import annotations
 
 import argparse
 import math
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -60,6 +65,55 @@ def parse_args(argv):
     if problems:
         raise UserError(problems=problems)
     return Path(path or LAUNCH_FILE), launch_args, args
+
+
+def launch_problems(desc) -> list[str]:
+    """What the nodes of ``desc`` would refuse at start, found before any starts:
+    values outside their schema or names not in it (``config/schema``), a key file
+    that does not load, the bridge's scenario with its overrides."""
+    from ecolc_common.msg_auth import KeyFileError, load_key
+    from ecolc_common.param_check import load_schemas, unknown_name_problems, value_problems
+
+    schemas = load_schemas()
+    problems: list[str] = []
+    for node in desc.nodes:
+        params = resolved_params(node)
+        schema = schemas.get(node.name)
+        if schema:
+            problems += unknown_name_problems(node.name, params, schema)
+            problems += value_problems(node.name, {k: v for k, v in params.items() if k in schema}, schema)
+        key_file = params.get("auth_key_file")
+        if isinstance(key_file, str) and key_file:
+            try:
+                load_key(key_file)
+            except KeyFileError as exc:
+                problems.append(f"{node.name}.auth_key_file: {exc}")
+        if node.name == "sumo_bridge" and not problems:
+            problems += _scenario_problems(params)
+    return _one_line_per_argument(problems, [n.name for n in desc.nodes])
+
+
+def _one_line_per_argument(problems: list[str], names: list[str]) -> list[str]:
+    """``a.x: why`` and ``b.x: why`` (one launch argument given to two nodes) become
+    ``a, b: x: why``."""
+    grouped: dict[str, list[str]] = {}
+    for text in problems:
+        node, dot, rest = text.partition(".")
+        if dot and node in names:
+            grouped.setdefault(rest, []).append(node)
+        else:
+            grouped.setdefault(text, [])
+    return [f"{', '.join(nodes)}: {rest}" if nodes else rest for rest, nodes in grouped.items()]
+
+
+def _scenario_problems(params: dict) -> list[str]:
+    from sumo_bridge.scenario import ScenarioError, load_scenario, parse_override_items
+
+    try:
+        load_scenario(params.get("scenario") or None, overrides=parse_override_items(params.get("overrides") or []))
+    except ScenarioError as exc:
+        return list(exc.problems)
+    return []
 
 
 def complete_args(path: Path, given: dict) -> dict:
@@ -131,12 +185,15 @@ def _stop(procs: dict, timeout_s: float) -> None:
 def main(argv=None) -> int:
     path, given, opts = parse_args(sys.argv[1:] if argv is None else argv)
     desc = load_launch(path, complete_args(path, given))
+    problems = launch_problems(desc)
+    if problems:
+        raise UserError(problems=problems)
     params = {node.name: resolved_params(node) for node in desc.nodes}
     check_horizon([(name, p["horizon_s"]) for name, p in params.items() if "horizon_s" in p], str(desc.path))
     commands = {node.name: [str(TOOLS_RUN), node.pkg, node.exec, *node.ros_arguments()] for node in desc.nodes}
     if opts.dry_run:
         for name, cmd in commands.items():
-            print(f"{name}: {' '.join(cmd)}")
+            print(f"# {name}\n{shlex.join(cmd)}")
         return 0
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):

@@ -44,7 +44,7 @@ from rosgraph_msgs.msg import Clock
 from ecolc_common import msg_auth
 from ecolc_common.cli import debug_requested, print_user_error
 from ecolc_common.diagnostics import ERROR, OK, WARN, DiagnosticsReporter
-from ecolc_common.node_util import declare_dataclass_params
+from ecolc_common.node_util import build_checked, check_ros_args, declare_dataclass_params
 from ecolc_common.qos import CLOCK_QOS, DATA_QOS
 from ecolc_common.schedule import on_grid
 from ecolc_common.timeconv import to_time_msg
@@ -55,7 +55,7 @@ from sumo_bridge import conversions
 from sumo_bridge.command_gate import CommandGate, GateParams
 from sumo_bridge.drive_log import DriveLog
 from sumo_bridge.paths import new_run_dir
-from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario
+from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario, parse_override_items
 from sumo_bridge.sim import SimulationError, SumoSession
 
 CAV_MODES = ("external", "krauss", "glosa")
@@ -122,7 +122,7 @@ class SumoBridge(Node):
         self.oracle_events_file = str(self.get_parameter("oracle_events_file").value)
 
         scenario_path = self.get_parameter("scenario").value or str(default_scenario_path())
-        overrides = _parse_overrides(self.get_parameter("overrides").value)
+        overrides = parse_override_items(self.get_parameter("overrides").value)
         self.scenario = load_scenario(scenario_path, overrides=overrides)
         gate_kw = declare_dataclass_params(self, "gate", GateParams, [
             f for f in GateParams.__dataclass_fields__ if f != "min_dt_s"])
@@ -519,23 +519,14 @@ class SumoBridge(Node):
         self._finish(interrupted=True)
 
 
-def _parse_overrides(items) -> dict:
-    """``["demand.mpr=0.5", ...]`` -> ``{"demand.mpr": 0.5}`` (values parsed as YAML)."""
-    import yaml
-
-    out = {}
-    for item in items:
-        if not item.strip():
-            continue
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"override '{item}' is not of the form key=value")
-        out[key.strip()] = yaml.safe_load(value)
-    return out
-
-
 def main(args=None) -> int:
     """Executable: ``ros2 run sumo_bridge bridge --ros-args -p cav_mode:=krauss``."""
+    try:
+        check_ros_args(args)
+    except ValueError as exc:
+        if debug_requested():
+            raise
+        return print_user_error(exc)
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = {"signal": None}
 
@@ -545,7 +536,7 @@ def main(args=None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     try:
-        node = SumoBridge()
+        node = build_checked(SumoBridge)
     except (ScenarioError, ValueError) as exc:
         rclpy.try_shutdown()
         if debug_requested():

@@ -5,17 +5,9 @@ import os
 import time
 from pathlib import Path
 
+from ecolc_common.checkout import project_root
 
-def project_root() -> Path | None:
-    """The ecolc checkout this package runs from (``ECOLC_ROOT`` wins), if any."""
-    env = os.environ.get("ECOLC_ROOT")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / "scenarios").is_dir() and (parent / "msg").is_dir():
-            return parent
-    return None
+__all__ = ["project_root", "new_run_dir"]
 
 
 def new_run_dir(scenario_name: str, label: str) -> Path:

@@ -39,6 +39,7 @@ from ecolc_model.vehicle import CAV as _CAV
 
 __all__ = [
     "ScenarioError",
+    "parse_override_items",
     "SimulationSettings",
     "Geometry",
     "SignalPlan",
@@ -561,6 +562,20 @@ def _read_yaml(path: Path) -> Any:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
 
 
+def parse_override_items(items) -> dict:
+    """``["demand.mpr=0.5", ...]`` (the bridge's ``overrides`` parameter) ->
+    ``{"demand.mpr": 0.5}``, values parsed as YAML; "" entries are ignored."""
+    out = {}
+    for item in items:
+        if not item.strip():
+            continue
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ScenarioError(f"overrides: '{item}' is not of the form key=value")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
 def load_scenario(source: Union[str, os.PathLike, Mapping[str, Any], Scenario, None] = None,
                   overrides: Optional[Mapping[str, Any]] = None) -> Scenario:
     """Load and validate a scenario.
@@ -580,8 +595,9 @@ def load_scenario(source: Union[str, os.PathLike, Mapping[str, Any], Scenario, N
         path = Path(source)
         origin = f"{path}: "
         data = _read_yaml(path)
-        if data is None:
-            data = {}
+        if data is None:   # an empty file is a mistake, never "the default scenario"
+            raise ScenarioError(f"{path}: scenario file is empty (no key given; the shipped default is "
+                                f"{default_scenario_path()})")
     if not isinstance(data, Mapping):
         raise ScenarioError(f"{origin}scenario: expected a mapping at the top level, "
                             f"got {_type_name(data)}")
