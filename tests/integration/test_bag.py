@@ -465,6 +465,45 @@ def test_replay_rate_and_clock(ros_graph, tmp_path):
     assert clocks == []
 
 
+def test_replay_of_a_run_follows_its_simulation_time(ros_graph, tmp_path):
+    """A bag that records /clock (a run) is replayed in simulated time: ``--clock``
+    publishes exactly the recorded simulation times, each before its step's messages,
+    and ``rate`` counts simulated seconds (a lockstep run recorded 4.5 simulated
+    seconds in 9 ms of log time; at rate 10 the replay takes at least 0.45 s)."""
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    from ecolc_bag.bag_writer import BagWriter
+
+    log0_ns, sim0_ns = 1_800_000_000_000_000_000, 100_000_000_000
+    sim_ns = [sim0_ns + k * 500_000_000 for k in range(10)]
+    with BagWriter(tmp_path / "run") as bag:
+        bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+        bag.add_topic("/step", "std_msgs/msg/String")
+        for k, t in enumerate(sim_ns):
+            clock = Clock()
+            clock.clock.sec, clock.clock.nanosec = divmod(t, 1_000_000_000)
+            bag.write("/clock", serialize_message(clock), log_time_ns=log0_ns + k * 1_000_000)
+            bag.write("/step", serialize_message(String(data=str(k))), log_time_ns=log0_ns + k * 1_000_000 + 10)
+    node = ros_graph.add(Node, "sim_time_test_node")
+    events = []
+    node.create_subscription(String, "/step", lambda m: events.append(("step", m.data)), DEEP_QOS)
+    node.create_subscription(
+        Clock, "/clock", lambda m: events.append(("clock", m.clock.sec * 1_000_000_000 + m.clock.nanosec)), DEEP_QOS)
+    replay = ros_graph.add(Replay, bag=str(tmp_path / "run"), rate=10.0, clock=True, start_paused=True)
+    assert replay.sim_clock
+    assert ros_graph.spin_until(lambda: all(n >= 1 for n in replay.subscription_counts().values()), 10.0)
+    t_resume = time.monotonic()
+    replay.resume()
+    assert replay.wait_done(60.0)
+    took_s = time.monotonic() - t_resume
+    assert ros_graph.spin_until(lambda: len(events) == 20, 30.0), events
+    assert took_s >= 0.45, f"4.5 simulated s at rate 10 took {took_s:.3f} s"
+    assert [t for kind, t in events if kind == "clock"] == sim_ns          # the recorded sim times, no others
+    assert [d for kind, d in events if kind == "step"] == [str(k) for k in range(10)]
+    ros_graph.remove(replay)
+
+
 def test_unknown_types_and_malformed_payloads_do_not_stop_the_recorder(ros_graph, tmp_path):
     from std_msgs.msg import String
     from std_srvs.srv import Empty_Event

@@ -104,3 +104,25 @@ def test_replay_with_the_lane_change_model_off_moves_predictions_and_commands(re
     assert pred["lane_changes"]["new"] == 0 < pred["lane_changes"]["removed"]
     cmd = report["topics"][COMMAND]
     assert cmd["missing_in_new"] == 0 and cmd["fields"]["accel"]["max_abs"] > 1e-6
+
+
+@pytest.mark.sumo
+@pytest.mark.dds
+def test_compare_check_passes_on_an_unchanged_replay_of_a_finished_run(tmp_path):
+    """The CAV leaves the segment: the run ends with that step, before its estimate and
+    prediction, which the replay waits for. They are the recording's last step, listed
+    and not compared, so ``compare --check`` passes."""
+    from ecolc_system import compare
+    from ecolc_system.open_loop import replay_open_loop
+    from ecolc_system.run_graph import run_scenario
+
+    run = run_scenario(None, "eco-nolc", tmp_path / "run", record=True, node_params=GENEROUS_WALL_LIMITS,
+                       overrides={"simulation.end_s": 120, "demand.window_s": 10, "demand.volumes_vphpl": [400, 400]})
+    assert run.summary["error"] is None and run.summary["bridge"]["sim_time_s"] < 120   # the CAV left
+    assert replay_open_loop(run.bag_path, tmp_path / "replay", step_timeout_s=120.0).timeouts == []
+    assert compare.main([str(run.bag_path), str(tmp_path / "replay"), "--check",
+                         "--json", str(tmp_path / "diff.json")]) == 0
+    report = json.loads((tmp_path / "diff.json").read_text())
+    end_s = run.summary["bridge"]["sim_time_s"]
+    for topic in (ESTIMATE, PREDICTION, COMMAND):
+        assert set(report["topics"][topic]["after_recording_end_stamps_s"]) <= {end_s}, topic

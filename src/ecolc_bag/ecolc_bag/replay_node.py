@@ -21,15 +21,22 @@ Behaviour:
   ``publish_raw``): the recorded CDR bytes go out unchanged, nothing is deserialized.
   A publisher still needs the message class, so topics whose type cannot be imported
   are skipped with a warning.
-- Timing follows the recorded ``log_time`` deltas divided by ``rate``, from a
-  background thread (monotonic wall clock); a message that is already late is sent
-  at once, so the order is always the bag's order. Time spent paused is not counted.
+- Timing: in a bag that records ``/clock`` (every ecolc run: the bridge's simulation
+  time), each message is due at the simulation time of the latest ``/clock`` before it
+  (:mod:`ecolc_bag.sim_time`), divided by ``rate``: ``--rate 4`` is four simulated
+  seconds per wall second, whatever the recording's own pace (a lockstep run is
+  recorded much faster than real time). A bag without ``/clock`` follows its
+  recorded ``log_time`` deltas divided by ``rate``. From a background thread
+  (monotonic wall clock); a message that is already late is sent at once, so the
+  order is always the bag's order. Time spent paused is not counted.
 - Publisher QoS follows rosbag2: the recorded reliability/durability when all
   recorded publishers agreed, else reliable + volatile.
-- With ``clock`` the node publishes ``rosgraph_msgs/Clock`` = the replayed recorded
-  time (log time), at ``clock_hz`` and before every message; a ``/clock`` topic in the
-  bag is then not replayed (it would fight the published clock). Without ``clock``,
-  a recorded ``/clock`` (e.g. the bridge's sim time) is replayed like any topic.
+- With ``clock`` the node publishes ``rosgraph_msgs/Clock``: in a bag with
+  ``/clock``, the recorded simulation time, each time it changes and before the
+  messages of that step (nothing in between: no time that was not recorded); in a
+  bag without, the replayed log time, at ``clock_hz`` and before every message. A
+  ``/clock`` topic in the bag is then not replayed itself. Without ``clock``, a
+  recorded ``/clock`` is replayed like any topic (with ``--topics``, only if selected).
 - ``done`` turns true once every message was published (never with ``loop``).
 - The executable waits, once done, until every reliable subscriber acknowledged every
   message (``Publisher.wait_for_all_acked``, at most 10 s) before it exits, so that
@@ -55,8 +62,7 @@ from ecolc_common.node_util import run_until_signal
 from .bag_reader import BagReader
 from .recorder_node import _absolute, init_node, string_list
 from .ros_types import import_message_type, offer_qos_for_recorded
-
-CLOCK_TOPIC = "/clock"
+from .sim_time import CLOCK_TOPIC, SimTimeline
 
 
 class Replay(Node):
@@ -104,6 +110,8 @@ class Replay(Node):
         self.reader = BagReader(bag_path)
         info = self.reader.info()
         self.bag_info = info
+        #: the bag records /clock (a run's simulation time): pace and --clock by it
+        self.sim_clock = CLOCK_TOPIC in info.topics
         selected = [_absolute(t) for t in string_list(param("topics").value)]
         depth = int(param("qos_depth").value)
         self._topic_publishers: dict[str, object] = {}
@@ -245,30 +253,37 @@ class Replay(Node):
 
     def _play_once(self) -> None:
         wanted = set(self._topic_publishers)
+        # a recorded /clock is the simulation time: it paces the replay even when it is
+        # not replayed itself (replaced by the published clock, or not selected)
+        timeline = SimTimeline() if self.sim_clock else None
+        read = wanted | ({CLOCK_TOPIC} if timeline is not None else set())
         start_wall_s = None
         first_log_ns = None
         last_clock_wall_s = 0.0
-        for msg in self.reader.messages(topics=wanted):
+        for msg in self.reader.messages(topics=read):
             if self._stop.is_set():
                 return
+            moved = timeline.advance(msg.topic, msg.data) if timeline is not None else False
             paused_s = self._wait_running()
             if start_wall_s is None:
                 start_wall_s, first_log_ns = time.monotonic(), msg.log_time_ns
             else:
                 start_wall_s += paused_s
             if self.rate > 0.0:
-                due_s = start_wall_s + (msg.log_time_ns - first_log_ns) * 1e-9 / self.rate
+                elapsed_s = (timeline.elapsed_s() if timeline is not None
+                             else (msg.log_time_ns - first_log_ns) * 1e-9)
+                due_s = start_wall_s + elapsed_s / self.rate
                 while not self._stop.is_set():
                     now_s = time.monotonic()
                     if now_s >= due_s:
                         break
-                    if self._clock_publisher is not None and \
+                    if self._clock_publisher is not None and timeline is None and \
                             now_s - last_clock_wall_s >= self.clock_period_s:
                         bag_ns = first_log_ns + int((now_s - start_wall_s) * self.rate * 1e9)
                         self._send_clock(min(bag_ns, msg.log_time_ns))
                         last_clock_wall_s = now_s
                     wait_s = due_s - now_s
-                    if self._clock_publisher is not None:
+                    if self._clock_publisher is not None and timeline is None:
                         wait_s = min(wait_s, self.clock_period_s)
                     self._stop.wait(wait_s)
                     paused_s = self._wait_running()
@@ -277,8 +292,13 @@ class Replay(Node):
             if self._stop.is_set():
                 return
             if self._clock_publisher is not None:
-                self._send_clock(msg.log_time_ns)
-                last_clock_wall_s = time.monotonic()
+                if timeline is None:
+                    self._send_clock(msg.log_time_ns)
+                    last_clock_wall_s = time.monotonic()
+                elif moved:
+                    self._send_clock(timeline.sim_ns)   # the recorded simulation time
+            if msg.topic not in wanted:
+                continue
             self._topic_publishers[msg.topic].publish(msg.data)
             with self._count_lock:
                 self._counts[msg.topic] += 1

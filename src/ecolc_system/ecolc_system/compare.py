@@ -18,7 +18,11 @@ that differ between the runs (``/parameter_events``, or ``open_loop.json`` of a
 replay) are listed too.
 
 ``identical`` is true when nothing is missing or extra and no difference exceeds the
-tolerance (default 1e-9). ``--check`` makes the exit code 1 when not identical;
+tolerance (default 1e-9). New messages stamped at the recording's last step (its last
+``/clock``) for which the recording has none are not *extra* but
+``after_recording_end``: the run ended with that step (the bridge finished and the
+graph stopped) before their answers came, which a replay, waiting for every step's
+answers, does not; they are listed, never compared, and only that one step qualifies. ``--check`` makes the exit code 1 when not identical;
 ``--until`` leaves out later stamps (to compare a replay cut short with ``--until``).
 """
 from __future__ import annotations
@@ -168,10 +172,25 @@ def _mode_diff(pairs) -> dict:
             "first_difference_s": changes[0]["t_s"] if changes else None}
 
 
-def compare_topic(topic: str, rec: dict[int, object], new: dict[int, object], tol: float) -> dict:
-    """Counts and field differences of one topic (see module doc)."""
+def recording_end_ns(bag: str | Path) -> int | None:
+    """The simulation time [ns] of a bag's last ``/clock`` (None without one)."""
+    from ecolc_bag.bag_reader import BagReader
+    from ecolc_bag.sim_time import CLOCK_TOPIC, clock_ns_from_cdr
+
+    last = None
+    for m in BagReader(bag).messages(topics={CLOCK_TOPIC}):
+        last = clock_ns_from_cdr(m.data)
+    return last
+
+
+def compare_topic(topic: str, rec: dict[int, object], new: dict[int, object], tol: float,
+                  end_ns: int | None = None) -> dict:
+    """Counts and field differences of one topic (see module doc); ``end_ns``: the
+    recording's last step, whose unrecorded answers are ``after_recording_end``."""
     matched = sorted(set(rec) & set(new))
     missing, extra = sorted(set(rec) - set(new)), sorted(set(new) - set(rec))
+    after_end = [t for t in extra if end_ns is not None and t >= end_ns]
+    extra = [t for t in extra if t not in after_end]
     pairs = [(t * 1e-9, rec[t], new[t]) for t in matched]
     fields = {}
     for name, get in FIELDS[topic].items():
@@ -181,7 +200,8 @@ def compare_topic(topic: str, rec: dict[int, object], new: dict[int, object], to
         fields[name] = diff.to_dict()
     report = {"recorded": len(rec), "new": len(new), "matched": len(matched), "missing_in_new": len(missing),
               "extra_in_new": len(extra), "missing_stamps_s": [t * 1e-9 for t in missing[:20]],
-              "extra_stamps_s": [t * 1e-9 for t in extra[:20]], "fields": fields}
+              "extra_stamps_s": [t * 1e-9 for t in extra[:20]],
+              "after_recording_end_stamps_s": [t * 1e-9 for t in after_end], "fields": fields}
     if topic == PREDICTION:
         report["lane_changes"] = _lane_change_diff(pairs, tol)
     if topic == COMMAND:
@@ -238,7 +258,8 @@ def compare_bags(recorded: str | Path, new: str | Path, tol: float = 1e-9, until
         for outputs in (rec_out, new_out):
             for topic in outputs:
                 outputs[topic] = {t: m for t, m in outputs[topic].items() if t <= limit}
-    topics = {t: compare_topic(t, rec_out[t], new_out[t], tol) for t in FIELDS}
+    end_ns = recording_end_ns(recorded)
+    topics = {t: compare_topic(t, rec_out[t], new_out[t], tol, end_ns) for t in FIELDS}
     firsts = [r["first_difference_s"] for r in topics.values() if r["first_difference_s"] is not None]
     return {"recorded": str(recorded), "new": str(new), "tolerance": tol, "topics": topics,
             "parameter_changes": parameter_changes(run_parameters(recorded), run_parameters(new)),
@@ -258,6 +279,11 @@ def format_report(report: dict) -> str:
         first = "-" if r["first_difference_s"] is None else f"{r['first_difference_s']:.1f}"
         lines.append(f"{topic:<22}{r['recorded']:>9}{r['new']:>7}{r['matched']:>9}{r['missing_in_new']:>9}"
                      f"{r['extra_in_new']:>7}  {first}")
+    for topic, r in report["topics"].items():
+        if r.get("after_recording_end_stamps_s"):
+            stamps = ", ".join(f"{t:.1f}" for t in r["after_recording_end_stamps_s"])
+            lines.append(f"{topic}: {len(r['after_recording_end_stamps_s'])} new at t={stamps} s, the recording's "
+                         "last step (the run ended before its answers; not compared)")
     lines += ["", f"{'field':<36}{'values':>9}{'max |diff|':>12}{'RMS diff':>11}{'msgs > tol':>11}{'shape':>7}"]
     for topic, r in report["topics"].items():
         short = topic.rsplit("/", 1)[-1]
