@@ -83,6 +83,11 @@ def test_key_file_is_private_and_checked(tmp_path):
         msg_auth.load_key(tmp_path / "missing.key")
     assert msg_auth.keygen_main([str(tmp_path / "cli.key")]) == 0
     assert msg_auth.keygen_main([str(tmp_path / "cli.key")]) == 1
+    first = msg_auth.load_key(tmp_path / "cli.key")
+    assert msg_auth.keygen_main(["--force", str(tmp_path / "cli.key")]) == 0     # a new launch, a new key
+    assert msg_auth.load_key(tmp_path / "cli.key") != first
+    assert stat.S_IMODE(os.stat(tmp_path / "cli.key").st_mode) == 0o600
+    assert msg_auth.keygen_main(["--force"]) == 2
 
 
 def test_node_binding_by_name_or_full_name():

@@ -47,10 +47,14 @@ class KeyFileError(UserError):
     ``error:`` line and exit code 2 from a node's executable)."""
 
 
-def generate_key_file(path: str | Path) -> Path:
-    """Create ``path`` with a fresh random key, mode 0600 (fails if it exists)."""
+def generate_key_file(path: str | Path, replace: bool = False) -> Path:
+    """Create ``path`` with a fresh random key, mode 0600 (fails if it exists, unless
+    ``replace``: then the old file is removed first, never rewritten in place, so no
+    other reader keeps a handle that sees the new key)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    if replace:
+        path.unlink(missing_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     with os.fdopen(fd, "w") as f:
         f.write(secrets.token_hex(KEY_BYTES) + "\n")
@@ -156,15 +160,20 @@ class Verifier:
 
 
 def keygen_main(argv=None) -> int:
-    """``tools/run ecolc_common keygen FILE``: write a new per-launch key file (mode 0600)."""
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1 or argv[0].startswith("-"):
-        print("usage: keygen FILE   (creates FILE with a new random key, mode 0600)", file=sys.stderr)
+    """``tools/run ecolc_common keygen [--force] FILE``: write a new per-launch key file
+    (mode 0600); ``--force`` replaces an existing one (a new launch, a new key)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    force = "--force" in argv
+    args = [a for a in argv if a != "--force"]
+    if len(args) != 1 or args[0].startswith("-"):
+        print("usage: keygen [--force] FILE   (creates FILE with a new random key, mode 0600; "
+              "--force replaces an existing FILE)", file=sys.stderr)
         return 2
     try:
-        path = generate_key_file(argv[0])
+        path = generate_key_file(args[0], replace=force)
     except FileExistsError:
-        print(f"keygen: {argv[0]} exists; remove it first (one key per launch)", file=sys.stderr)
+        print(f"keygen: {args[0]} exists; keygen --force {args[0]} replaces it (one key per launch)",
+              file=sys.stderr)
         return 1
     print(path)
     return 0
