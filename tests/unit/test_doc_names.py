@@ -27,6 +27,7 @@ QUALIFIED = re.compile(r"`([a-z_]\w*)\.([A-Za-z_]\w*)(?:\(\))?`")
 FILE_NAME = re.compile(r"`([\w-]+\.py)`")
 REPO_PATH = re.compile(r"(?<![\w/.<-])((?:src|tests|bench|tools|config|launch|scenarios|experiments|docs|msg|docker)"
                        r"/[\w./*-]*[\w*])")
+QUOTED_ERROR = re.compile(r"`error: [^`]*`")
 FILE_SUFFIXES = {"py", "yaml", "json", "md", "xml", "mcap", "csv", "png", "txt", "sh", "toml"}
 
 
@@ -150,7 +151,8 @@ def test_every_name_in_the_docs_and_the_readme_exists():
     stems, params, py_names = module_stems(), parameter_names(), tracked_py_names()
     stale = []
     for path in doc_files():
-        text = path.read_text(encoding="utf-8")
+        # quoted output of a command (`error: node.param: ...`) names nodes, not modules
+        text = QUOTED_ERROR.sub("", path.read_text(encoding="utf-8"))
         stale += [f"{path.relative_to(ROOT)}: {name}" for name in stale_names(text, stems, params, py_names)]
     stale += [f"docs/architecture.md (package table): {name}"
               for name in architecture_table_stale((ROOT / "docs/architecture.md").read_text())]

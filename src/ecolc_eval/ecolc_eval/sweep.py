@@ -64,7 +64,7 @@ def default_cache_dir() -> Path:
     """``$ECOLC_CACHE``, else ``results/cache`` of the checkout (or of the current folder)."""
     if os.environ.get("ECOLC_CACHE"):
         return Path(os.environ["ECOLC_CACHE"])
-    from sumo_bridge.paths import project_root
+    from ecolc_common.checkout import project_root
 
     return (project_root() or Path.cwd()) / "results" / "cache"
 
