@@ -120,6 +120,9 @@ ecolc_controller:
     - replace
     - probabilistic
     description: "predicted cut-in: replaces the leader from its time (the paper) or adds its own soft min gap weighted by its probability"
+  mpc.queue_aware_arrival:
+    type: bool
+    description: "aim the arrival at the moment the queue in front has cleared the line (glide to it); false: at green onset"
   auth_key_file:
     type: string
     description: 'per-launch HMAC key file (mode 0600; tools/run ecolc_common keygen FILE); empty: no authentication'

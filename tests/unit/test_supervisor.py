@@ -25,16 +25,17 @@ def test_solver_failure_falls_back_then_recovers(monkeypatch):
         out.success, out.status, out.message = False, 4, "Inequality constraints incompatible"
         return out
     monkeypatch.setattr(mpc_module, "minimize", failing)
+    held = sup._plan[2]     # the accepted plan's step at t = 1 s
     res = _solve(mpc, 1.0)
     d = sup.decide(1.0, _ego(1.0, gap=40.0, vl=15.0), FRESH, res)
-    # a minimal intervention on the rejected plan, not a reflex brake: the state is safe,
-    # so its first step is kept
+    # a minimal intervention, not a reflex brake: a failed solve's output is no plan, so
+    # the accepted plan's step of now is held through the filter (the state is safe)
     assert d.mode == FILTERED and "solver failed" in d.reason and d.cause == "solver"
-    assert d.accel_mps2 == pytest.approx(res.accels_mps2[0])
+    assert d.accel_mps2 == pytest.approx(held)
     assert math.isfinite(d.accel_mps2) and d.planned_accels_mps2.size == 20
     # the filtered plan is held on the intermediate step, through the filter again
     d = sup.decide(1.5, _ego(1.5, gap=40.0, vl=15.0), FRESH, None)
-    assert d.mode == HOLD and d.accel_mps2 == pytest.approx(res.accels_mps2[1])
+    assert d.mode == HOLD and d.accel_mps2 == pytest.approx(sup._plan[1])
 
     monkeypatch.setattr(mpc_module, "minimize", real)
     d = sup.decide(2.0, _ego(2.0, gap=40.0, vl=15.0), FRESH, _solve(mpc, 2.0))

@@ -129,6 +129,11 @@ class MpcParams:
     # spacing behind the predicted leader at that time.  It plays the mobility role
     # that eqdmax plays outside the SPaT range.  False = the paper's constraints only.
     arrival_target: bool = True
+    # Our addition, queue-aware arrival (ecolc_controller.queue_arrival): the arrival
+    # target aims at the moment the queue in front of the CAV has cleared the line, and
+    # while that is ahead the terminal kinetic-energy credit stops at the glide speed and
+    # the pace term is off.  False = aim at green onset, as SPaT alone says.
+    queue_aware_arrival: bool = True
     arrival_buffer_s: float = 1.0
 
     # --- solver (SLSQP)

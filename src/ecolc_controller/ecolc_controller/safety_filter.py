@@ -3,8 +3,9 @@ CAV in its safe set (no rclpy import).
 
 When a plan cannot be applied as it is (it failed the plan check, the solver gave
 none, or a held step would leave the safe set), the supervisor does not switch to a
-reflex law.  It takes the acceleration it was about to apply, the *candidate* a_c (the
-rejected plan's first step, the held plan's step, or 0 at engagement), and lowers it
+reflex law.  It takes the acceleration it was about to apply, the *candidate* a_c (the first
+step of a converged plan the check rejects, the held plan's step after a failed solve
+or between re-plans, or 0 at engagement), and lowers it
 only as far as the invariant needs, a one-dimensional safety filter in the spirit of a
 control barrier function::
 

@@ -184,11 +184,12 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
             ramp = bool(ramp_up) and green_now
         base = v_opt + (p.ramp_up_rate_mps2 * t_k if ramp else 0.0)
         v_low = np.minimum(base, cap)
-        t_clear = min(queue_clear_time_s(start, vehicles_ahead), t_late)
+        t_clear = min(queue_clear_time_s(start, vehicles_ahead if p.queue_aware_arrival else 0.0),
+                      t_late)
         t_arr, x_arr = _arrival_target(t0_s, x0_m, v0_mps, max(t_clear, t0_s), t_late,
                                        d_pass, leader, p)
         glide = None
-        if t_arr is not None and t_clear > t0_s and t_arr > t0_s:
+        if p.queue_aware_arrival and t_arr is not None and t_clear > t0_s and t_arr > t0_s:
             glide = float(min(max((d_pass - x0_m) / (t_arr - t0_s), 0.0), p.speed_max_mps))
         return SignalPlan("target_green", None if green_now else start, t_late, v_opt,
                           ramp, v_low, d_stop_eff, "", t_arr, x_arr,

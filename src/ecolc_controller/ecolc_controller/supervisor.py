@@ -13,7 +13,8 @@ the acceleration to apply, the mode, a reason and a machine-readable cause (for
     ``hold_max_age_s`` old and the step keeps the CAV in its safe set.
 ``filtered``
     the minimal intervention of :mod:`safety_filter`: the acceleration the CAV was about
-    to apply (a rejected plan's first step, a held step, or 0 at engagement) lowered
+    to apply (the first step of a converged plan the check rejects, the held step after
+    a failed solve or between re-plans, or 0 at engagement) lowered
     only as far as the safe set (:mod:`safe_set`) and a red light need.  Its plan is
     held like an optimal one on the next step.
 ``fallback``
@@ -292,8 +293,10 @@ class ControlSupervisor:
 
         chk = check_plan(result, ego, spat_use if spat_fresh else None, p.check)
         if not chk.ok:
+            # a converged plan the check rejects is the candidate; what a failed solve
+            # returned is not a plan: the held step (or the speed kept) is
             candidate = np.asarray(result.accels_mps2, dtype=float)
-            if candidate.size == 0 or not np.all(np.isfinite(candidate)):
+            if chk.cause == "solver" or candidate.size == 0 or not np.all(np.isfinite(candidate)):
                 rest = self._held_rest(now_s)
                 candidate = rest if rest is not None else np.zeros(p.horizon_steps)
             return self._filtered(now_s, ego, spat_use, spat_fresh, candidate,
