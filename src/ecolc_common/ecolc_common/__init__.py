@@ -21,4 +21,6 @@ cycles) and the evaluation import too:
 - ``source_gate``: accept an input only from its bound source; merge arrays by vehicle id
 - ``msg_auth``: the per-launch key and the tags of ``/ego/accel_cmd`` and ``/v2v``
 - ``cli``: command-line entry points whose user errors read as one line (``UserError``)
+- ``param_check``: every node parameter checked at start (unknown names, schema ranges)
+- ``checkout``: where the ecolc checkout is that this package runs from
 """
