@@ -319,6 +319,12 @@ def _gradient_cases():
         "spat_green_now_ramp": MpcInput(3.0, 0.0, 4.0, 0.0,
                                         spat=fixed_time_spat(10.0, -2.0)),
         "spat_red": MpcInput(3.0, 0.0, 15.0, 0.0, spat=fixed_time_spat(180.0, 21.0)),
+        # the safe set's rows against the measured leader (hard) and the predicted one
+        "measured_leader": MpcInput(3.0, 0.0, 13.0, 0.4, leader=lead, measured_gap_m=24.0,
+                                    measured_leader_speed_mps=11.0),
+        # a queue ahead of a red: the arrival waits for it and the terminal credit is capped
+        "spat_queue": MpcInput(3.0, 0.0, 15.0, 0.0, spat=fixed_time_spat(180.0, 21.0),
+                               vehicles_ahead=8.0),
     }
 
 
@@ -338,6 +344,8 @@ def test_objective_gradient_matches_finite_differences(case, terminal):
         active += prob.arrival_deficit(*prob.dyn.states(z[:N], prob.x0, prob.v0)) > 0.0
     if case.startswith("spat_leader") or case == "spat_red":
         assert active, "the arrival-target term was not exercised"
+    if case == "spat_queue":
+        assert prob._v_cap is not None and prob._v_cap < P.speed_max_mps
 
 
 @pytest.mark.parametrize("case", list(_gradient_cases()))
@@ -365,6 +373,10 @@ def test_expected_constraint_blocks_per_regime():
     assert spat.regime == "spat"
     assert {"gap_min", "v_optimal", "signal_green", "signal_red"} <= set(spat.block_names)
     assert "gap_max" not in spat.block_names  # eqcons: eqdmax replaced by eqspdspat
+    safe = build_problem(cases["measured_leader"], P)
+    assert {"safe_gap_mpc", "safe_gap_sumo", "safe_room_mpc", "safe_room_sumo",
+            "safe_room_predicted"} <= set(safe.block_names) and not safe.is_linear
+    assert free.is_linear or "safe_room_predicted" in free.block_names
     ramp = build_problem(cases["spat_green_now_ramp"], P)
     assert ramp.signal.ramp_up and "signal_green" not in ramp.block_names
     assert np.all(np.diff(ramp.signal.v_lower_mps) >= -1e-12)  # uniform increase

@@ -355,3 +355,26 @@ def test_only_past_greens_count_as_no_green_known():
     spat = SpatInfo(200.0, (PhaseInterval(GREEN, 0.0, 20.0), PhaseInterval(RED, 20.0, 50.0)))
     plan = plan_signal(25.0, 0.0, 10.0, spat, None, P)
     assert plan.status == "no_green_known" and plan.t_green_s == 50.0
+
+
+# ---------------------------------------------------------------- queue-aware arrival
+def test_the_arrival_target_waits_for_the_queue_in_front():
+    """At 0 m, 10 m/s, the line 200 m ahead, green from 10 s: with no queue the target is
+    green onset or free flow (ramp 1.5 m/s^2: 3.333 s and 41.67 m to 15 m/s, then
+    158.83 m / 15 = 10.589 s: 13.922 s, + 1 s buffer); behind 6 standing vehicles the
+    queue clears at
+    10 + 4.551 + 3.077 + 2.885 = 20.51 s, and the target is 21.51 s, with a glide speed
+    of 200.5 m / 21.51 s."""
+    free = plan_signal(0.0, 0.0, 10.0, SPAT, None, P)
+    assert free.arrival_time_s == pytest.approx(14.922, abs=1e-3)
+    assert free.queue_clear_s is None
+    queued = plan_signal(0.0, 0.0, 10.0, SPAT, None, P, vehicles_ahead=6.0)
+    assert queued.queue_clear_s == pytest.approx(20.513, abs=1e-3)
+    assert queued.arrival_time_s == pytest.approx(21.513, abs=1e-3)
+    assert queued.glide_speed_mps == pytest.approx(200.5 / 21.513, abs=1e-3)
+    # the same constraints otherwise (eqspdspat, eqdsig come from SPaT alone)
+    assert queued.t_green_s == free.t_green_s and queued.t_red_s == free.t_red_s
+    assert np.array_equal(queued.v_lower_mps, free.v_lower_mps)
+    off = plan_signal(0.0, 0.0, 10.0, SPAT, None, dataclasses.replace(P, queue_aware_arrival=False),
+                      vehicles_ahead=6.0)
+    assert off.arrival_time_s == free.arrival_time_s and off.glide_speed_mps is None
