@@ -14,6 +14,7 @@ ecolc_controller:
     mpc.gap_min_m: 2.5
     mpc.pace_headway_s: 2.0
     mpc.pace_weight: 10.0
+    mpc.pace_while_gliding: true
     mpc.queue_aware_arrival: true
     mpc.recuperation_efficiency: 0.0
     mpc.spat_range_m: 350.0

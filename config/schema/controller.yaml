@@ -120,6 +120,9 @@ ecolc_controller:
     - replace
     - probabilistic
     description: "predicted cut-in: replaces the leader from its time (the paper) or adds its own soft min gap weighted by its probability"
+  mpc.pace_while_gliding:
+    type: bool
+    description: "keep the pace term on while gliding to a queue or a green ahead (false: a stronger glide, more cut-ins, +3 % travel time)"
   mpc.queue_aware_arrival:
     type: bool
     description: "aim the arrival at the moment the queue in front has cleared the line (glide to it); false: at green onset"

@@ -132,8 +132,13 @@ class MpcParams:
     # Our addition, queue-aware arrival (ecolc_controller.queue_arrival): the arrival
     # target aims at the moment the queue in front of the CAV has cleared the line, and
     # while that is ahead the terminal kinetic-energy credit stops at the glide speed and
-    # the pace term is off.  False = aim at green onset, as SPaT alone says.
+    # the pace term is off unless ``pace_while_gliding``.  False = aim at green onset,
+    # as SPaT alone says.  Chosen on the fresh seeds 301-340 (1300 veh/h/lane, 70 % MPR,
+    # eco-nolc vs Krauss, docs/method.md): gliding with the pace term kept saved 32.2 %
+    # at +0.7 % travel time, without it 36.3 % at +3.4 % (over the +3 % limit), no glide
+    # 29.1 % at +0.5 %.
     queue_aware_arrival: bool = True
+    pace_while_gliding: bool = True
     arrival_buffer_s: float = 1.0
 
     # --- solver (SLSQP)

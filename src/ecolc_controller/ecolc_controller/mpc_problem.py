@@ -554,10 +554,10 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
             if ki == 0:
                 continue  # d(t) = x0 + v0 tau does not depend on the plan
             rows.add(name, 1, kx=ki, tx=tau - ki * dt, cx=sign, c0=c0)
-    # the pace term keeps up with the leader; not while gliding to a queue or a green
-    # that is still ahead (arriving earlier gains nothing then)
+    # the pace term keeps up with the leader; while gliding to a queue or a green that is
+    # still ahead only with MpcParams.pace_while_gliding (the gap it opens invites cut-ins)
     gliding = signal is not None and signal.glide_speed_mps is not None
     pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) \
-        and not gliding else None
+        and (not gliding or p.pace_while_gliding) else None
     w5 = float(np.clip(inp.cut_in_probability, 0.0, 1.0)) * p.w_slack_min_gap
     return MpcProblem(inp, p, dyn, regime, signal, rows, use_s1, use_s2, use_s3, w5, pace)
