@@ -295,6 +295,27 @@ def test_summary_fields_are_present_and_plausible(krauss):
     assert s["energy_road_load_J"] > 0.5 * 1.1 * 1550 * 10.0 ** 2
 
 
+def test_energy_at_equal_boundary_states_of_a_sumo_run(krauss):
+    """Boundary speeds from the CAV's own track, and the dissipated energy no less than
+    the rolling resistance over the 700 m (road load + brakes, never negative)."""
+    s = krauss.summary
+    cav = [(tr.position_m, tr.speed_mps) for r in krauss.steps for tr in r.truth
+           if tr.vehicle_id == "cav"]
+    def speed_at(x_m):
+        (x0, v0), (x1, v1) = next((a, b) for a, b in zip(cav, cav[1:]) if a[0] < x_m <= b[0])
+        return min(v0, v1) - 1e-9, max(v0, v1) + 1e-9
+    lo, hi = speed_at(150.0)
+    assert lo <= s["v_entry_mps"] <= hi
+    lo, hi = speed_at(850.0)
+    assert lo <= s["v_exit_mps"] <= hi
+    k = 0.5 * 1.1 * 1550.0
+    assert s["segment_kinetic_energy_change_J"] == pytest.approx(
+        k * (s["v_exit_mps"] ** 2 - s["v_entry_mps"] ** 2))
+    assert s["energy_road_load_dissipated_J"] == pytest.approx(
+        s["energy_road_load_J"] - s["segment_kinetic_energy_change_J"])
+    assert s["energy_road_load_dissipated_J"] > 0.99 * 0.008 * 1550.0 * 9.81 * 700.0
+
+
 def test_same_seed_same_run(tmp_path, krauss):
     again = _run(tmp_path, "krauss")
     assert again.summary["energy_battery_J"] == krauss.summary["energy_battery_J"]

@@ -226,6 +226,26 @@ def test_report_puts_our_numbers_beside_the_papers(tmp_path):
     assert "## Where ours differ" in text and "LC prediction precision / recall" in text
 
 
+def test_report_shows_raw_and_boundary_corrected_energy_side_by_side(tmp_path):
+    """eco-lc's synthetic saving is all boundary kinetic energy: the raw measure shows -5 %
+    at 1300, the energy at equal boundary states 0 %; rows that are not energy show "-"."""
+    from ecolc_eval.report import main_section
+
+    outcomes = volume_outcomes(tmp_path)
+    for o in outcomes:
+        f = FACTOR[o.config.controller] if o.config.controller != "eco-lc" else 1.0
+        o.metrics["energy_road_load_dissipated_J"] = 0.5 * BASE_ENERGY_J[o.config.seed] * f
+    docs = {"volume_sweep": build_document(BY_NAME["volume_sweep"], outcomes, True)}
+    line = next(ln for ln in main_section(docs, None).splitlines() if ln.startswith("| iii | energy"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[3] == "-5.0 ± 0.0 % (n=3)" and cells[4] == "+0.0 ± 0.0 % (n=3)"
+    rmse = next(ln for ln in main_section(docs, None).splitlines() if ln.startswith("| vii |"))
+    assert [c.strip() for c in rmse.strip("|").split("|")][4] == "-"
+    no_fair = {"volume_sweep": build_document(BY_NAME["volume_sweep"], volume_outcomes(tmp_path), True)}
+    line = next(ln for ln in main_section(no_fair, None).splitlines() if ln.startswith("| iii | energy"))
+    assert [c.strip() for c in line.strip("|").split("|")][4] == "not measured"
+
+
 def test_report_reads_rmse_rows_from_the_accuracy_file(tmp_path):
     """The layout of ``python -m ecolc_eval.accuracy``'s JSON (prediction_rmse.table)."""
     stat = lambda mean: {"mean": mean, "std": 0.01, "n": 3}   # noqa: E731

@@ -23,7 +23,8 @@ from ecolc_eval.metrics import METRIC_KEYS, METRIC_PREFIXES, read_document
 from ecolc_eval.run_config import RunConfig, canonical_json
 
 #: Metrics compared per seed pair.
-COMPARED_METRICS = ("energy_road_load_J", "energy_battery_consumed_J", "travel_time_s",
+COMPARED_METRICS = ("energy_road_load_J", "energy_road_load_dissipated_J",
+                    "energy_battery_consumed_J", "travel_time_s",
                     "energy_mmpevem_J", "fuel_hbefa4_petrol_g", "energy_all_road_load_J_per_m")
 
 

@@ -17,7 +17,11 @@ from typing import Any
 
 #: Evaluation metrics (docs/method.md) by their summary names (units in the names).
 METRIC_KEYS = (
-    "energy_road_load_J",            # CAV energy, road-load model
+    "energy_road_load_J",            # CAV energy, road-load model (the paper's measure)
+    "energy_road_load_dissipated_J",  # ... less the kinetic-energy change entry -> exit
+    "segment_kinetic_energy_change_J",
+    "v_entry_mps",                   # CAV speed at the segment's start and end
+    "v_exit_mps",
     "energy_battery_consumed_J",     # CAV energy, SUMO battery device (consumed)
     "energy_battery_J",              # ... net of recuperation
     "energy_mmpevem_J",              # CAV energy, SUMO's MMPEVEM (VW ID.3), net

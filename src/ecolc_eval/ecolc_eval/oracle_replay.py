@@ -57,7 +57,7 @@ MATCH_TOL_S = 0.5
 #: a cut-in is dated to the step in which the CAV's leader changed, up to a step after
 #: the lane change itself
 CUT_IN_TOL_S = 1.0
-COMPARED = ("energy_road_load_J", "travel_time_s", "energy_mmpevem_J")
+COMPARED = ("energy_road_load_J", "energy_road_load_dissipated_J", "travel_time_s", "energy_mmpevem_J")
 EVENTS_FILE = "lane_changes.json"
 #: the runs that can tell a series' first pass: the baseline's lane changes happen without any
 #: anticipation, eco-lc's with the predictor's (its opened gaps invite some of them)

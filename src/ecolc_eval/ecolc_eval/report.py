@@ -23,6 +23,8 @@ from ecolc_eval.markdown import fmt_num as _num, md_table, replace_section  # no
 from ecolc_eval.analysis import find_change, find_point, x_sort_key, x_text
 
 ENERGY = "energy_road_load_J"
+#: the same energy at equal boundary states (less the kinetic-energy change entry -> exit)
+DISSIPATED = "energy_road_load_dissipated_J"
 BATTERY = "energy_battery_consumed_J"
 MMPEVEM, PETROL, ALL = "energy_mmpevem_J", "fuel_hbefa4_petrol_g", "energy_all_road_load_J_per_m"
 TRAVEL = "travel_time_s"
@@ -89,19 +91,20 @@ def _extreme(changes: list[tuple[Any, Mapping]], doc: Mapping) -> str:
     return f"{fmt_change(entry)} at {_x_text(doc, x)}"
 
 
-def main_rows(docs: Mapping[str, Mapping], accuracy: Mapping | None) -> list[list[str]]:
-    """The rows of the main table (paper vs ours)."""
+def main_rows(docs: Mapping[str, Mapping], accuracy: Mapping | None,
+              energy: str = ENERGY) -> list[list[str]]:
+    """The rows of the main table (paper vs ours), energy rows read from ``energy``."""
     rows = []
     d1 = docs.get("speed_control_vs_krauss")
     rows.append(_row("i", "energy, speed control w/o LC prediction (eco-nolc) vs Krauss, 70 % MPR",
                      paper.SPEED_CONTROL_VS_KRAUSS_PCT,
-                     fmt_change(find_change(d1["comparisons"], "eco-nolc", "krauss")) if d1
-                     else MISSING, d1))
+                     fmt_change(find_change(d1["comparisons"], "eco-nolc", "krauss", metric=energy))
+                     if d1 else MISSING, d1))
     rows.append(_row("i+", "energy, GLOSA (SUMO device) vs Krauss, 70 % MPR", "(not in the paper)",
-                     fmt_change(find_change(d1["comparisons"], "glosa", "krauss")) if d1
-                     else MISSING, d1))
+                     fmt_change(find_change(d1["comparisons"], "glosa", "krauss", metric=energy))
+                     if d1 else MISSING, d1))
     d2 = docs.get("lc_threshold_sweep")
-    c2 = _changes(d2)
+    c2 = _changes(d2, metric=energy)
     rows.append(_row("ii", "LC threshold with the largest energy benefit (eco-lc vs eco-nolc)",
                      paper.BEST_THRESHOLD,
                      (lambda best: f"{_x_text(d2, best[0])} ({fmt_change(best[1])})")(
@@ -110,14 +113,14 @@ def main_rows(docs: Mapping[str, Mapping], accuracy: Mapping | None) -> list[lis
     rows.append(_row("ii", "energy change at thresholds 0.5 and 1", paper.LOW_THRESHOLD,
                      "; ".join(low) if low else "not in this grid", d2))
     d3 = docs.get("volume_sweep")
-    c3 = _changes(d3)
+    c3 = _changes(d3, metric=energy)
     at_1300 = [e for x, e in c3 if float(x) == 1300.0]
     rows.append(_row("iii", "energy, eco-lc vs eco-nolc at 1300 veh/h/lane (threshold 2.5, 70 % MPR)",
                      paper.VOLUME_1300_PCT, fmt_change(at_1300[0]) if at_1300 else MISSING, d3))
     rows.append(_row("iii", "volume with the largest energy benefit", paper.BEST_VOLUME_VPHPL,
                      _extreme(c3, d3), d3))
     d4 = docs.get("mpr_sweep")
-    c4 = _changes(d4)
+    c4 = _changes(d4, metric=energy)
     rows.append(_row("iv", "largest energy benefit over MPRs (eco-lc vs eco-nolc)",
                      paper.BEST_MPR_PCT, _extreme(c4, d4), d4))
     high = [(x, e) for x, e in c4 if float(x) >= 0.6 - 1e-9]
@@ -131,9 +134,9 @@ def main_rows(docs: Mapping[str, Mapping], accuracy: Mapping | None) -> list[lis
     c5 = _changes(d5, metric=TRAVEL)
     rows.append(_row("v", "travel time, eco-lc vs eco-nolc, mean over volumes", paper.TRAVEL_TIME_PCT,
                      _mean_over_x(c5, d5), d5))
-    rows += _trajectory_rows(docs.get("trajectory"))
+    rows += _trajectory_rows(docs.get("trajectory"), energy)
     rows += _compute_rows(docs)
-    rows.append(_energy_scale_row(d3 or d1))
+    rows.append(_energy_scale_row(d3 or d1, energy))
     rows += _rmse_rows(accuracy)
     return rows
 
@@ -147,12 +150,12 @@ def _mean_over_x(changes: list[tuple[Any, Mapping]], doc: Mapping | None) -> str
     return f"{overall:+.1f} % (per volume: {each}; n={min(e['n'] for _, e in changes)} each)"
 
 
-def _trajectory_rows(doc: Mapping | None) -> list[list[str]]:
+def _trajectory_rows(doc: Mapping | None, metric: str = ENERGY) -> list[list[str]]:
     if not doc:
         return [_row("vi", "trajectory example: energy change eco-lc vs eco-nolc",
                      paper.TRAJECTORY_EXAMPLE_PCT, MISSING, None)]
     seed = doc.get("plot_seed", 1)
-    energy = _seed_entry(find_change(doc["comparisons"], "eco-lc", "eco-nolc"), seed)
+    energy = _seed_entry(find_change(doc["comparisons"], "eco-lc", "eco-nolc", metric=metric), seed)
     travel = _seed_entry(find_change(doc["comparisons"], "eco-lc", "eco-nolc", metric=TRAVEL), seed)
     delta = MISSING
     if travel:
@@ -214,7 +217,7 @@ def _compute_rows(docs: Mapping[str, Mapping]) -> list[list[str]]:
     return [_row("-", "computing time per 0.5 s step", paper.COMPUTE_PER_STEP_S, ours, None)]
 
 
-def _energy_scale_row(doc: Mapping | None) -> list[str]:
+def _energy_scale_row(doc: Mapping | None, metric: str = ENERGY) -> list[str]:
     point = None
     if doc:
         point = find_point(doc["points"], "eco-lc", 1300.0) if doc.get("x_key") == "volume_vphpl" \
@@ -222,7 +225,7 @@ def _energy_scale_row(doc: Mapping | None) -> list[str]:
     name = point["controller"] if point else "eco-lc"
     return _row("-", f"CAV traction energy over the 700 m segment ({name}, 70 % MPR, 1300)",
                 paper.EV_SEGMENT_ENERGY_J,
-                fmt_stat(point["metrics"].get(ENERGY), 1e-3, unit="kJ") if point else MISSING, doc)
+                fmt_stat(point["metrics"].get(metric), 1e-3, unit="kJ") if point else MISSING, doc)
 
 
 def _rmse_rows(accuracy: Mapping | None) -> list[list[str]]:
@@ -327,7 +330,13 @@ def header_section(info: Mapping) -> str:
                      f"{info['rendered_at']} (`python -m ecolc_eval.reproduce --render-only`); "
                      f"the numbers are those of the command above")
     lines += ["- Energy: the CAV's traction energy from the road-load model over the 700 m "
-              "segment (positive power only); the SUMO battery model's consumption is given "
+              "segment (positive power only), the measure of the paper's figures and tables; "
+              "beside it the same energy at equal boundary states, `E - (K(v_exit) - K(v_entry))` "
+              "with `K = 1/2 k_m m v^2` (what road load and brakes took on the segment, so a run "
+              "is not charged for the speed it carries out of the segment; docs/method.md, "
+              "\"Energy at equal boundary states\"), from runs that record the entry and exit "
+              "speeds (*not measured* for results made before them); the SUMO battery model's "
+              "consumption is given "
               "beside it in the tables below (how independent it is: see the measured notes). "
               "Relative changes are per identical-seed pair, "
               "`100 (treatment / baseline - 1)`, then mean ± sample std over the seeds "
@@ -336,9 +345,17 @@ def header_section(info: Mapping) -> str:
 
 
 def main_section(docs: Mapping[str, Mapping], accuracy: Mapping | None) -> str:
-    rows = main_rows(docs, accuracy)
+    """The main table: the paper's measure (raw segment traction) and ours at equal
+    boundary states side by side ("-" on rows that are not energy)."""
+    raw, fair = main_rows(docs, accuracy), main_rows(docs, accuracy, DISSIPATED)
+    def fair_cell(r_text: str, f_text: str) -> str:
+        if f_text == r_text and r_text != MISSING:
+            return "-"                      # not an energy row
+        return MISSING if f_text == "not in this grid" and r_text != f_text else f_text
+    rows = [r[:4] + [fair_cell(r[3], f[3])] + r[4:] for r, f in zip(raw, fair)]
     return "## Paper vs ours\n\n" + md_table(
-        ["exp.", "quantity", "paper", "ours (mean ± std, n seeds)", "data"], rows) + "\n"
+        ["exp.", "quantity", "paper", "ours (mean ± std, n seeds), raw segment traction as the paper",
+         "ours at equal boundary states (E - ΔK)", "data"], rows) + "\n"
 
 
 def experiment_section(doc: Mapping) -> str:
@@ -348,7 +365,9 @@ def experiment_section(doc: Mapping) -> str:
         m = point["metrics"]
         rows.append([point["controller"], _x_text(doc, point["x"]),
                      f"{point['n_valid']}/{point['n_runs']}",
-                     fmt_stat(m.get(ENERGY), 1e-3), fmt_stat(m.get(BATTERY), 1e-3),
+                     fmt_stat(m.get(ENERGY), 1e-3), fmt_stat(m.get(DISSIPATED), 1e-3),
+                     fmt_stat(m.get("v_entry_mps"), digits=2), fmt_stat(m.get("v_exit_mps"), digits=2),
+                     fmt_stat(m.get(BATTERY), 1e-3),
                      fmt_stat(m.get(MMPEVEM), 1e-3), fmt_stat(m.get(PETROL), digits=1),
                      fmt_stat(m.get(ALL), digits=0),
                      fmt_stat(m.get(TRAVEL)), fmt_stat(m.get("stops"), digits=2),
@@ -359,7 +378,8 @@ def experiment_section(doc: Mapping) -> str:
              f"{doc['n_runs']} runs, {doc['n_ok']} ok, {doc['n_valid']} with the segment completed. "
              f"This experiment alone: `{doc.get('command', '?')}`.",
              "", md_table([ "controller", doc.get("x_label") or "point", "valid runs",
-                            "road-load energy [kJ]", "battery energy [kJ]",
+                            "road-load energy [kJ]", "at equal boundary states [kJ]",
+                            "entry speed [m/s]", "exit speed [m/s]", "battery energy [kJ]",
                             "MMPEVEM energy [kJ]", "petrol fuel [g]", "all vehicles [J/m]",
                             "travel time [s]",
                             "stops", "lane changes in front", "min gap [m]"], rows), ""]
@@ -369,12 +389,14 @@ def experiment_section(doc: Mapping) -> str:
         comparison_rows.append([f"{row['treatment']} vs {row['baseline']}"
                                 + ("" if row.get("paper", True) else " (peer)"),
                                 _x_text(doc, row["x"]), fmt_change(m.get(ENERGY)),
+                                fmt_change(m.get(DISSIPATED)),
                                 fmt_change(m.get(BATTERY)), fmt_change(m.get(MMPEVEM)),
                                 fmt_change(m.get(PETROL)), fmt_change(m.get(ALL)),
                                 fmt_change(m.get(TRAVEL))])
     if comparison_rows:
         parts += ["Changes per identical-seed pair:", "",
                   md_table(["comparison", doc.get("x_label") or "point", "road-load energy",
+                            "at equal boundary states",
                             "battery energy", "MMPEVEM energy", "petrol fuel",
                             "all vehicles [J/m]", "travel time"], comparison_rows), ""]
     if doc.get("failed"):

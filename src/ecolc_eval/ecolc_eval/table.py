@@ -10,6 +10,7 @@ from ecolc_eval.run_config import canonical_json
 #: (metric, column heading, scale factor) of the table.
 TABLE_METRICS = (
     ("energy_road_load_J", "road-load energy [kJ]", 1e-3),
+    ("energy_road_load_dissipated_J", "dissipated E-dK [kJ]", 1e-3),
     ("energy_battery_consumed_J", "battery energy [kJ]", 1e-3),
     ("travel_time_s", "travel time [s]", 1.0),
     ("energy_mmpevem_J", "MMPEVEM energy [kJ]", 1e-3),

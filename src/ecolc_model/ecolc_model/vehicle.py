@@ -15,6 +15,12 @@ that equation.  The MPC uses the signed power (paper objective) or its positive 
 (traction objective); the evaluation's road-load energy is the positive part only (no
 recuperation): ``E = sum_k max(P(v_k, a_k), 0) * dt_k``.
 
+The kinetic energy the acceleration term charges is ``K(v) = 1/2 k_m m v^2`` (the
+power ``k_m m a v`` is its time derivative), so the energy *dissipated* on a stretch
+of road, ``E - (K(v_exit) - K(v_entry))``, no longer depends on the speeds the car
+carries across the stretch's ends; :func:`dissipated_energy_j` is the one
+implementation of that correction (docs/method.md, "Energy at equal boundary states").
+
 Defaults: m = 1550 kg, k_m = 1.1, C_RR = 0.008, a_max = 2.6 m/s^2, b = 4.5 m/s^2 (paper,
 table ``tableparams`` and the text after eqobjective2); C_D = 0.30 and A_f = 2.3 m^2 are
 our choice (a compact electric car, C_D A_f = 0.69 m^2); rho_air = 1.2041 kg/m^3 (dry
@@ -30,7 +36,7 @@ import numpy as np
 ArrayLike = Union[float, np.ndarray]
 
 __all__ = ["VehicleParams", "CAV", "traction_power_w", "positive_traction_power_w",
-           "traction_energy_j", "JOULES_PER_KWH"]
+           "traction_energy_j", "kinetic_energy_j", "dissipated_energy_j", "JOULES_PER_KWH"]
 
 JOULES_PER_KWH = 3.6e6
 
@@ -110,3 +116,26 @@ def traction_energy_j(speed_mps: np.ndarray, accel_mps2: np.ndarray, dt_s: Array
     if positive_only:
         p = np.maximum(p, 0.0)
     return float(np.sum(np.asarray(p) * dt))
+
+
+def kinetic_energy_j(speed_mps: ArrayLike, params: VehicleParams = CAV) -> ArrayLike:
+    """``1/2 k_m m v^2`` [J]: the kinetic energy (rotating parts included) whose rate of
+    change is the acceleration term ``k_m m a v`` of :func:`traction_power_w`."""
+    v = np.asarray(speed_mps, dtype=float)
+    k = 0.5 * params.inertia_kg * v ** 2
+    return k if k.ndim else float(k)
+
+
+def dissipated_energy_j(traction_j: float, entry_speed_mps: float, exit_speed_mps: float,
+                        params: VehicleParams = CAV) -> float:
+    """Traction energy at equal boundary states [J]:
+    ``E - (K(v_exit) - K(v_entry))`` with ``K`` of :func:`kinetic_energy_j`.
+
+    For the positive-only traction energy ``E = sum max(P, 0) dt`` this is what road
+    load (aero + rolling + grade) and the brakes took on the stretch: ``E = W_road +
+    Delta K + W_brake`` with ``W_brake = sum max(-P, 0) dt``, so a run that only leaves
+    faster differs by its extra road load, and one that brakes and re-accelerates pays
+    its braking.  With the signed traction energy it is ``W_road`` alone.
+    """
+    return float(traction_j) - (kinetic_energy_j(exit_speed_mps, params)
+                                - kinetic_energy_j(entry_speed_mps, params))

@@ -92,6 +92,9 @@ def main(argv=None) -> int:
 
 #: (summary key, label, scale, format) of the side-by-side table.
 _ROWS = (("energy_road_load_J", "CAV energy, road-load model [kJ]", 1e-3, "{:.1f}"),
+         ("energy_road_load_dissipated_J", "... less kinetic-energy change [kJ]", 1e-3, "{:.1f}"),
+         ("v_entry_mps", "speed at segment entry [m/s]", 1.0, "{:.2f}"),
+         ("v_exit_mps", "speed at segment exit [m/s]", 1.0, "{:.2f}"),
          ("energy_battery_consumed_J", "CAV energy, SUMO battery [kJ]", 1e-3, "{:.1f}"),
          ("travel_time_s", "travel time over 700 m [s]", 1.0, "{:.1f}"),
          ("stops", "stops", 1, "{:d}"),

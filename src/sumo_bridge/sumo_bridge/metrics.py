@@ -8,6 +8,13 @@ contributes the fraction of that distance that lies inside.
   step's acceleration and ``v_mid`` the mean of the speeds at both ends of the step
   (exact for the kinetic-energy term).  ``P`` is :mod:`ecolc_model.vehicle`'s, the one
   road-load implementation, with the scenario's vehicle description.
+* Energy at equal boundary states: the same traction energy less the change of kinetic
+  energy between the CAV's segment entry and exit, ``E - (K(v_exit) - K(v_entry))``
+  (:func:`ecolc_model.vehicle.dissipated_energy_j`): what road load and the brakes took
+  on the segment.  ``v_entry``/``v_exit`` are the speeds at the segment's ends, ``v^2``
+  interpolated linearly in distance within the step that crosses an end (exact under the
+  step's constant acceleration, and the same share of the step's kinetic-energy term that
+  the energy counts, so the correction removes exactly what the sum charged).
 * SUMO's own models on the same samples (:mod:`sumo_bridge.sumo_energy`): MMPEVEM
   battery energy and an HBEFA4 petrol car's fuel, computed once at the end of the run.
 * Battery energy: SUMO's ``vehicle.getElectricityConsumption`` (Wh/s during the step)
@@ -27,21 +34,26 @@ from typing import Any, Callable, Dict, List, Optional
 
 from ecolc_model import vehicle
 
-__all__ = ["CavMetrics", "SegmentEnergy", "road_load_model", "STOP_SPEED_MPS"]
+__all__ = ["CavMetrics", "SegmentEnergy", "road_load_model", "road_load_params", "STOP_SPEED_MPS"]
 
 STOP_SPEED_MPS = 0.1
 J_PER_WH = 3600.0
 
 
-def road_load_model(cav_energy) -> tuple:
-    """``(power_fn(v, a) -> W, model_name)`` for the scenario's CAV."""
-    params = dataclasses.replace(
+def road_load_params(cav_energy) -> vehicle.VehicleParams:
+    """The scenario's CAV (``scenario.cav_energy``) as the road-load model's description."""
+    return dataclasses.replace(
         vehicle.CAV, mass_kg=cav_energy.mass_kg,
         rotating_mass_factor=cav_energy.rotating_mass_factor,
         rolling_resistance=cav_energy.rolling_resistance,
         drag_coefficient=cav_energy.drag_coefficient,
         frontal_area_m2=cav_energy.frontal_area_m2,
         air_density_kgpm3=cav_energy.air_density_kgpm3)
+
+
+def road_load_model(cav_energy) -> tuple:
+    """``(power_fn(v, a) -> W, model_name)`` for the scenario's CAV."""
+    params = road_load_params(cav_energy)
 
     def power_fn(speed_mps: float, accel_mps2: float) -> float:
         return float(vehicle.positive_traction_power_w(speed_mps, accel_mps2, params))
@@ -89,6 +101,13 @@ class SegmentEnergy:
                                                  if self.distance_m > 0 else None)}
 
 
+def _boundary_speed(x0: float, v0: float, x1: float, v1: float, boundary_m: float) -> float:
+    """Speed where a step from ``(x0, v0)`` to ``(x1, v1)`` crosses ``boundary_m``:
+    ``v^2`` linear in distance (constant acceleration over the step)."""
+    f = (boundary_m - x0) / (x1 - x0)
+    return math.sqrt(max(0.0, v0 * v0 + f * (v1 * v1 - v0 * v0)))
+
+
 def _inside_fraction(x0: float, x1: float, lo: float, hi: float) -> float:
     if x1 - x0 <= 1e-9:
         return 1.0 if lo <= x1 <= hi else 0.0
@@ -100,11 +119,15 @@ class CavMetrics:
     """Accumulates the CAV's metrics step by step."""
 
     def __init__(self, segment_start_m: float, segment_end_m: float, step_s: float,
-                 power_fn: Callable[[float, float], float]) -> None:
+                 power_fn: Callable[[float, float], float],
+                 vehicle_params: vehicle.VehicleParams = vehicle.CAV) -> None:
         self.start_m = segment_start_m
         self.end_m = segment_end_m
         self.step_s = step_s
         self._power = power_fn
+        self.vehicle_params = vehicle_params  # the mass of the kinetic-energy correction
+        self.entry_speed_mps: Optional[float] = None
+        self.exit_speed_mps: Optional[float] = None
         self._prev: Optional[tuple] = None  # (t, x, v)
         self.energy_road_load_J = 0.0
         self.energy_battery_J = 0.0
@@ -128,6 +151,7 @@ class CavMetrics:
         if self._prev is None:
             if x >= self.start_m and self.entry_s is None and x <= self.end_m:
                 self.entry_s = time_s
+                self.entry_speed_mps = v
         else:
             t0, x0, v0 = self._prev
             w = _inside_fraction(x0, x, self.start_m, self.end_m)
@@ -140,8 +164,10 @@ class CavMetrics:
                 self.energy_battery_consumed_J += max(0.0, e_batt)
             if self.entry_s is None and x0 < self.start_m <= x:
                 self.entry_s = t0 + (self.start_m - x0) / (x - x0) * (time_s - t0)
+                self.entry_speed_mps = _boundary_speed(x0, v0, x, v, self.start_m)
             if self.exit_s is None and x0 < self.end_m <= x:
                 self.exit_s = t0 + (self.end_m - x0) / (x - x0) * (time_s - t0)
+                self.exit_speed_mps = _boundary_speed(x0, v0, x, v, self.end_m)
         inside = self.start_m <= x <= self.end_m
         if v >= STOP_SPEED_MPS:
             self._moved = True
@@ -170,6 +196,21 @@ class CavMetrics:
         t, v, a, dt, w = (list(c) for c in zip(*self.profile)) if self.profile else ([],) * 5
         return cycle_totals(t, v, a, dt, w)
 
+    def boundary_energy(self) -> Dict[str, Any]:
+        """Entry and exit speeds, the kinetic-energy change between them and the road-load
+        energy at equal boundary states (None until the CAV has left the segment)."""
+        v0, v1 = self.entry_speed_mps, self.exit_speed_mps
+        done = self.completed and v0 is not None and v1 is not None
+        p = self.vehicle_params
+        return {
+            "v_entry_mps": v0,
+            "v_exit_mps": v1 if done else None,
+            "segment_kinetic_energy_change_J": (vehicle.kinetic_energy_j(v1, p)
+                                                - vehicle.kinetic_energy_j(v0, p)) if done else None,
+            "energy_road_load_dissipated_J": (vehicle.dissipated_energy_j(
+                self.energy_road_load_J, v0, v1, p) if done else None),
+        }
+
     def as_dict(self) -> Dict[str, Any]:
         fin = lambda x: None if (x is None or not math.isfinite(x)) else x  # noqa: E731
         ratio = (self.energy_battery_consumed_J / self.energy_road_load_J
@@ -187,4 +228,5 @@ class CavMetrics:
             "stops": self.stops,
             "min_gap_m": fin(self.min_gap_m),
             "min_ttc_s": fin(self.min_ttc_s),
+            **self.boundary_energy(),
         }

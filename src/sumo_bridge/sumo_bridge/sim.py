@@ -38,7 +38,7 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from .metrics import CavMetrics, SegmentEnergy, road_load_model
+from .metrics import CavMetrics, SegmentEnergy, road_load_model, road_load_params
 from .records import (CAV_DONE, CAV_DRIVING, CAV_WAITING, EgoState, PhaseInterval, Spat,
                       StepResult, V2VReport, VehicleTruth)
 from .run_files import RunFiles, find_sumo_binary, generate_run_files
@@ -207,7 +207,8 @@ class SumoSession:
         g = self.scenario.geometry
         power_fn, self.energy_model = road_load_model(self.scenario.cav_energy)
         self._metrics = CavMetrics(g.segment_start_m, g.segment_end_m,
-                                   self.scenario.simulation.step_s, power_fn)
+                                   self.scenario.simulation.step_s, power_fn,
+                                   road_load_params(self.scenario.cav_energy))
         self._segment_energy = SegmentEnergy(g.segment_start_m, g.segment_end_m, power_fn)
 
     def start(self) -> "SumoSession":
