@@ -67,6 +67,8 @@ vehicle_types:                  # Krauss + LC2013 (speed gain); SUMO defaults ot
     lc_speed_gain: 1.0
     lc_keep_right: 0.0          # only speed-gain lane changes (paper, LC model)
     lc_cooperative: 1.0
+    lc_strategic: 1.0          # eagerness for mandatory lane changes (-1: none)
+    lc_assertive: 1.0          # > 1 accepts smaller gaps in the target lane
     color: "1,1,0"
   cv:                           # headway 0.9 s; table's "imperfection 1" read as
     length_m: 5.0               # perfection 1 -> sigma 0 (text: CVs less imperfect)
@@ -83,6 +85,8 @@ vehicle_types:                  # Krauss + LC2013 (speed gain); SUMO defaults ot
     lc_speed_gain: 1.0
     lc_keep_right: 0.0
     lc_cooperative: 1.0
+    lc_strategic: 1.0          # eagerness for mandatory lane changes (-1: none)
+    lc_assertive: 1.0          # > 1 accepts smaller gaps in the target lane
     color: "0,0.6,1"
   slow:                         # the paper's "bus" row: decel 3 m/s^2, slower top speed
     length_m: 5.0
@@ -99,6 +103,8 @@ vehicle_types:                  # Krauss + LC2013 (speed gain); SUMO defaults ot
     lc_speed_gain: 1.0
     lc_keep_right: 0.0
     lc_cooperative: 1.0
+    lc_strategic: 1.0          # eagerness for mandatory lane changes (-1: none)
+    lc_assertive: 1.0          # > 1 accepts smaller gaps in the target lane
     color: "0.5,0.5,0.5"
   cav:                          # automated: no dawdling, keeps its lane
     length_m: 5.0
@@ -115,6 +121,8 @@ vehicle_types:                  # Krauss + LC2013 (speed gain); SUMO defaults ot
     lc_speed_gain: 0.0
     lc_keep_right: 0.0
     lc_cooperative: 0.0
+    lc_strategic: 1.0          # eagerness for mandatory lane changes (-1: none)
+    lc_assertive: 1.0          # > 1 accepts smaller gaps in the target lane
     color: "1,0,0"
 
 cav_energy:                     # SUMO battery device + road-load model of the summary
@@ -135,3 +143,8 @@ glosa:                          # SUMO GLOSA device (cav_mode 'glosa')
   range_m: 350.0
   min_speed_mps: 5.0
   max_speedfactor: 1.0          # never exceed the speed limit
+
+# worlds with mandatory lane changes (scenarios/README.md); null = none, the paper's world
+lane_drop: null                 # {lane, end_m}: a lane that ends before the signal
+bus_stop: null                  # {lane, start_m, length_m, dwell_s, vehicle_type}
+on_ramp: null                   # {merge_m, length_m, volume_vph, slow_share, speed_limit_mps}

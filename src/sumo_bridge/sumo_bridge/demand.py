@@ -27,11 +27,15 @@ from typing import List, Tuple
 
 import numpy as np
 
+from .corridor_layout import RAMP_ROUTE_ID, ROUTE_ID
+
 __all__ = ["PlannedVehicle", "draw_vehicles", "connected_probability", "DemandError"]
 
 _PURPOSE_DEPART = 0
 _PURPOSE_SLOW = 1
 _PURPOSE_CONNECTED = 2
+#: the on-ramp's random streams (a lane index no corridor has)
+_RAMP_STREAM = 1000
 
 
 class DemandError(ValueError):
@@ -47,6 +51,7 @@ class PlannedVehicle:
     lane: int
     depart_s: float
     connected: bool
+    route: str = ROUTE_ID       # or RAMP_ROUTE_ID: a vehicle of the on-ramp
 
 
 def connected_probability(mpr: float, slow_share: float) -> float:
@@ -77,6 +82,19 @@ def _lane_vehicles(scenario, lane: int) -> List[PlannedVehicle]:
     return out
 
 
+def _ramp_vehicles(scenario) -> List[PlannedVehicle]:
+    """The on-ramp's vehicles: as a lane's, with the ramp's volume and slow share."""
+    r, d = scenario.on_ramp, scenario.demand
+    n = int(round(r.volume_vph * d.window_s / 3600.0))
+    departs = np.round(np.sort(_lane_rng(scenario.seed, _RAMP_STREAM, _PURPOSE_DEPART)
+                               .uniform(0.0, d.window_s, n)), 2)
+    slow = _lane_rng(scenario.seed, _RAMP_STREAM, _PURPOSE_SLOW).random(n) < r.slow_share
+    p_conn = connected_probability(d.mpr, r.slow_share)
+    conn = (_lane_rng(scenario.seed, _RAMP_STREAM, _PURPOSE_CONNECTED).random(n) < p_conn) & ~slow
+    return [PlannedVehicle(f"r.{k:03d}", "slow" if slow[k] else ("cv" if conn[k] else "hv"), 0,
+                           float(departs[k]), bool(conn[k]), RAMP_ROUTE_ID) for k in range(n)]
+
+
 def _choose_cav(vehicles: List[PlannedVehicle], rule) -> Tuple[int, PlannedVehicle]:
     connected = [i for i, v in enumerate(vehicles) if v.connected]
     if len(connected) > rule.index_from_end:
@@ -100,4 +118,6 @@ def draw_vehicles(scenario) -> List[PlannedVehicle]:
             idx, cav = _choose_cav(vehicles, scenario.controlled_cav)
             vehicles[idx] = cav
         lanes.extend(vehicles)
+    if scenario.on_ramp is not None:
+        lanes.extend(_ramp_vehicles(scenario))
     return sorted(lanes, key=lambda v: (v.depart_s, v.lane, v.vehicle_id))

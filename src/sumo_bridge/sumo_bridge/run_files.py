@@ -189,7 +189,7 @@ def _make_network(work: Path, nodes: str, edges: str, net: str) -> None:
 def _manifest(scenario, vehicles, cav_id: str) -> dict:
     counts = {}
     for v in vehicles:
-        key = f"lane{v.lane}"
+        key = f"lane{v.lane}" if v.route == sumo_xml.ROUTE_ID else "ramp"
         c = counts.setdefault(key, {"hv": 0, "cv": 0, "slow": 0, "cav": 0})
         c[v.vtype] += 1
     sumo_version = _sumo_version()
@@ -205,6 +205,20 @@ def _manifest(scenario, vehicles, cav_id: str) -> dict:
     }
 
 
+def signal_links(net_file: Path, tls_id: str) -> int:
+    """How many links the signal controls in the network (the length of the state
+    strings netconvert gave its own program): one per open lane at the stop line, or
+    more where netconvert fans a lane out."""
+    import xml.etree.ElementTree as ET
+
+    for logic in ET.parse(net_file).getroot().iter("tlLogic"):
+        if logic.get("id") == tls_id:
+            phase = logic.find("phase")
+            if phase is not None:
+                return len(phase.get("state", ""))
+    raise GenerationError(f"{net_file}: no tlLogic {tls_id!r} with a phase")
+
+
 def _write_all(scenario, work: Path) -> Tuple[PlannedVehicle, ...]:
     """Write every file into ``work``; returns the planned vehicles."""
     try:
@@ -217,9 +231,15 @@ def _write_all(scenario, work: Path) -> Tuple[PlannedVehicle, ...]:
     _make_network(work, "corridor.nod.xml", "corridor.edg.xml", "corridor.net.xml")
     (work / "routes.rou.xml").write_text(sumo_xml.routes_xml(scenario, vehicles),
                                          encoding="utf-8")
-    (work / "tls.add.xml").write_text(sumo_xml.tls_xml(scenario), encoding="utf-8")
+    (work / "tls.add.xml").write_text(
+        sumo_xml.tls_xml(scenario, signal_links(work / "corridor.net.xml", scenario.signal.intersection_id)),
+        encoding="utf-8")
+    additional = "tls.add.xml"
+    if scenario.bus_stop is not None:
+        (work / "stops.add.xml").write_text(sumo_xml.stops_xml(scenario), encoding="utf-8")
+        additional += ",stops.add.xml"
     (work / "run.sumocfg").write_text(
-        sumo_xml.sumocfg_xml(scenario, "corridor.net.xml", "routes.rou.xml", "tls.add.xml"),
+        sumo_xml.sumocfg_xml(scenario, "corridor.net.xml", "routes.rou.xml", additional),
         encoding="utf-8")
     (work / "scenario.yaml").write_text(
         yaml.safe_dump(scenario_to_dict(scenario), sort_keys=False), encoding="utf-8")

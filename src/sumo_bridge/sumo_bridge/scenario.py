@@ -50,6 +50,9 @@ __all__ = [
     "CavEnergy",
     "Glosa",
     "VehicleTypes",
+    "LaneDrop",
+    "BusStop",
+    "OnRamp",
     "Scenario",
     "load_scenario",
     "default_scenario_path",
@@ -237,9 +240,15 @@ class VehicleType:
     speed_factor: float = _spec(1.0, 0.1, 2.0)
     speed_dev: float = _spec(0.1, 0.0, 1.0)
     lc_model: str = _spec("LC2013", choices=("LC2013",))
-    lc_speed_gain: float = _spec(1.0, 0.0, 100.0)
-    lc_keep_right: float = _spec(0.0, 0.0, 100.0)
-    lc_cooperative: float = _spec(1.0, 0.0, 1.0)
+    lc_speed_gain: float = _spec(1.0, 0.0, 100.0, doc="LC2013 lcSpeedGain")
+    lc_keep_right: float = _spec(0.0, 0.0, 100.0, doc="LC2013 lcKeepRight")
+    lc_cooperative: float = _spec(1.0, 0.0, 1.0, doc="LC2013 lcCooperative")
+    lc_strategic: float = _spec(
+        1.0, -1.0, 100.0, doc="LC2013 lcStrategic: eagerness for mandatory (route) lane "
+                              "changes, higher = earlier; -1 switches them off")
+    lc_assertive: float = _spec(
+        1.0, 0.0, 100.0, lo_open=True,
+        doc="LC2013 lcAssertive: > 1 accepts smaller gaps in the target lane")
     color: str = _spec("1,1,0")
 
 
@@ -306,6 +315,42 @@ class VehicleTypes:
 
 
 @dataclass(frozen=True)
+class LaneDrop:
+    """A lane that ends before the signal: from ``end_m`` to the corridor's end it is
+    closed (SUMO ``disallow="all"``), so its vehicles must change lanes before ``end_m``
+    (LC2013's strategic changes)."""
+
+    lane: int = _spec(0, 0, 5, doc="the lane that ends (SUMO index)")
+    end_m: float = _spec(350.0, 1.0, 10000.0, doc="where it ends, metres along the corridor")
+
+
+@dataclass(frozen=True)
+class BusStop:
+    """A bus stop (SUMO ``busStop``) in one lane upstream of the signal; every vehicle of
+    ``vehicle_type`` stops there for ``dwell_s``, and the vehicles behind it wait or
+    change lanes (LC2013)."""
+
+    lane: int = _spec(0, 0, 5, doc="the stop's lane (SUMO index)")
+    start_m: float = _spec(300.0, 1.0, 10000.0, doc="its upstream end, corridor metres")
+    length_m: float = _spec(20.0, 5.0, 200.0)
+    dwell_s: float = _spec(15.0, 0.5, 600.0, doc="how long each bus stands at it")
+    vehicle_type: str = _spec("slow", choices=("slow", "hv", "cv"), doc="the vehicles that stop")
+
+
+@dataclass(frozen=True)
+class OnRamp:
+    """A one-lane on-ramp that joins the rightmost lane at ``merge_m`` (a priority
+    junction: the ramp yields to the main road).  Its vehicles depart at random times
+    over ``demand.window_s``, connected with the probability of ``demand.mpr``."""
+
+    merge_m: float = _spec(300.0, 1.0, 10000.0, doc="where the ramp joins lane 0, corridor metres")
+    length_m: float = _spec(150.0, 20.0, 2000.0, doc="ramp length up to the merge")
+    volume_vph: float = _spec(400.0, 0.0, 3600.0, doc="veh/h on the ramp")
+    slow_share: float = _spec(0.0, 0.0, 1.0, doc="share of slow vehicles on the ramp")
+    speed_limit_mps: float = _spec(15.0, 1.0, 70.0)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete scenario.  Build it with :func:`load_scenario`."""
 
@@ -322,6 +367,10 @@ class Scenario:
     vehicle_types: VehicleTypes = field(default_factory=VehicleTypes)
     cav_energy: CavEnergy = field(default_factory=CavEnergy)
     glosa: Glosa = field(default_factory=Glosa)
+    # worlds with mandatory lane changes; null (the paper's world) = none
+    lane_drop: Optional[LaneDrop] = _spec(None)
+    bus_stop: Optional[BusStop] = _spec(None)
+    on_ramp: Optional[OnRamp] = _spec(None)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> "Scenario":
         """A copy with dotted-key overrides applied (validated)."""
@@ -456,11 +505,57 @@ def _cross_check(s: Scenario) -> None:
             f"cav_energy.initial_charge_Wh: {_num_text(s.cav_energy.initial_charge_Wh)} is out "
             f"of range [0, {_num_text(s.cav_energy.battery_capacity_Wh)}] "
             f"(battery_capacity_Wh)")
+    problems += _feature_problems(s)
     if "." in s.controlled_cav.vehicle_id:
         problems.append(f"controlled_cav.vehicle_id: {s.controlled_cav.vehicle_id!r} "
                         f"must not contain '.' (reserved for generated ids like 'l0.003')")
     if problems:
         raise ScenarioError(problems=problems)
+
+
+def _feature_problems(s: Scenario) -> list:
+    """Cross-checks of the lane drop, bus stop and on-ramp against the corridor."""
+    problems = []
+    lanes, signal = s.geometry.lanes, s.geometry.signal_m
+    n = _num_text
+    for name in ("lane_drop", "bus_stop"):
+        f = getattr(s, name)
+        if f is not None and not 0 <= f.lane < lanes:
+            problems.append(f"{name}.lane: {f.lane} is out of range [0, {lanes - 1}] "
+                            f"(geometry.lanes = {lanes})")
+    if s.lane_drop is not None:
+        d = s.lane_drop
+        if d.lane == s.controlled_cav.lane:
+            problems.append(f"lane_drop.lane: {d.lane} is the CAV's lane (controlled_cav.lane); "
+                            f"the CAV keeps its lane")
+        if lanes < 2:
+            problems.append("lane_drop.lane: a lane drop needs geometry.lanes >= 2")
+        if not d.end_m < signal - 10.0:
+            problems.append(f"lane_drop.end_m: {n(d.end_m)} is out of range [1, {n(signal - 10.0)}) "
+                            f"(at least 10 m before the stop line, geometry.signal_m = {n(signal)})")
+    if s.bus_stop is not None:
+        b = s.bus_stop
+        if not b.start_m + b.length_m <= signal - 10.0:
+            problems.append(f"bus_stop.start_m: {n(b.start_m)} is out of range [1, "
+                            f"{n(signal - 10.0 - b.length_m)}] (the stop, {n(b.length_m)} m, ends "
+                            f"at least 10 m before the stop line at {n(signal)})")
+        d = s.lane_drop
+        if d is not None and d.lane == b.lane and b.start_m + b.length_m > d.end_m:
+            problems.append(f"bus_stop.start_m: {n(b.start_m)} is out of range [1, "
+                            f"{n(d.end_m - b.length_m)}] (lane {b.lane} ends at lane_drop.end_m "
+                            f"= {n(d.end_m)})")
+    if s.on_ramp is not None:
+        r = s.on_ramp
+        if not r.merge_m < signal - 10.0:
+            problems.append(f"on_ramp.merge_m: {n(r.merge_m)} is out of range [1, {n(signal - 10.0)}) "
+                            f"(at least 10 m before the stop line at {n(signal)})")
+        if s.lane_drop is not None and abs(r.merge_m - s.lane_drop.end_m) < 1.0:
+            problems.append(f"on_ramp.merge_m: {n(r.merge_m)} must differ from lane_drop.end_m "
+                            f"by at least 1 m (two junctions)")
+        if s.bus_stop is not None and s.bus_stop.start_m < r.merge_m < s.bus_stop.start_m + s.bus_stop.length_m:
+            problems.append(f"on_ramp.merge_m: {n(r.merge_m)} lies inside the bus stop "
+                            f"[{n(s.bus_stop.start_m)}, {n(s.bus_stop.start_m + s.bus_stop.length_m)}]")
+    return problems
 
 
 # --------------------------------------------------------------------------------------

@@ -83,29 +83,45 @@ def _import_backend(backend: str):
 
 
 class _Corridor:
-    """Maps (road id, lane position) to metres along the corridor."""
+    """Maps (road id, lane position) to metres along the corridor.
 
-    def __init__(self, sumo, route_edges: Sequence[str]) -> None:
+    ``off_edges`` (the on-ramp) are roads off the corridor: a vehicle there, or on the
+    junction lane that leads from one of them onto the corridor, is not on the corridor
+    yet (:meth:`on_corridor`), so it is in neither the ground truth nor V2V."""
+
+    def __init__(self, sumo, route_edges: Sequence[str], off_edges: Sequence[str] = ()) -> None:
         self.offset_m: Dict[str, float] = {}
         self.scale: Dict[str, float] = {}
+        self.off_roads: set = set(off_edges)
+        for edge in off_edges:
+            for idx in range(sumo.edge.getLaneNumber(edge)):
+                for link in sumo.lane.getLinks(f"{edge}_{idx}"):
+                    if link[4] and link[4].startswith(":"):
+                        self.off_roads.add(link[4].rsplit("_", 1)[0])
+        # the network lies on the x axis (netconvert's normalisation off): an edge starts
+        # at the x of its shape, so a junction of some length (the on-ramp's merge) keeps
+        # positions right; internal (junction) lanes run at their geometric speed
         x = 0.0
         for edge in route_edges:
             lane0 = f"{edge}_0"
-            length = sumo.lane.getLength(lane0)
-            self.offset_m[edge] = x
+            self.offset_m[edge] = sumo.lane.getShape(lane0)[0][0]
             self.scale[edge] = 1.0
             for idx in range(sumo.edge.getLaneNumber(edge)):
                 for link in sumo.lane.getLinks(f"{edge}_{idx}"):
                     internal = link[4]
                     if internal and internal.startswith(":"):
                         iedge = internal.rsplit("_", 1)[0]
+                        self.off_roads.discard(iedge)   # shared with the main road: on it
                         ilen = sumo.lane.getLength(internal)
                         shape = sumo.lane.getShape(internal)
                         geo = sum(math.dist(a, b) for a, b in zip(shape[:-1], shape[1:]))
-                        self.offset_m[iedge] = x + length
+                        self.offset_m[iedge] = shape[0][0]
                         self.scale[iedge] = geo / ilen if ilen > 0 else 0.0
-            x += length
+            x = self.offset_m[edge] + sumo.lane.getLength(lane0)
         self.length_m = x
+
+    def on_corridor(self, road_id: str) -> bool:
+        return road_id not in self.off_roads
 
     def position_m(self, road_id: str, lane_pos_m: float) -> float:
         off = self.offset_m.get(road_id)
@@ -246,9 +262,12 @@ class SumoSession:
         try:
             s.start(self._sumo_command())
             self._loaded = True
-            from .sumo_xml import DOWNSTREAM_EDGE, TLS_PROGRAM_ID, UPSTREAM_EDGE
+            from .corridor_layout import UPSTREAM_EDGE, corridor_layout
+            from .sumo_xml import TLS_PROGRAM_ID
 
-            self._corridor = _Corridor(s, (UPSTREAM_EDGE, DOWNSTREAM_EDGE))
+            layout = corridor_layout(self.scenario)
+            self._corridor = _Corridor(s, layout.route_edges,
+                                       (layout.ramp.edge_id,) if layout.ramp else ())
             tls = self.scenario.signal.intersection_id
             if s.trafficlight.getProgram(tls) != TLS_PROGRAM_ID:
                 s.trafficlight.setProgram(tls, TLS_PROGRAM_ID)
@@ -357,9 +376,11 @@ class SumoSession:
                 vtype = self._vtype[vid] = v.getTypeID(vid)
                 if vtype not in VTYPES:
                     raise SimulationError(f"vehicle {vid!r} has unknown type {vtype!r}")
+            road = v.getRoadID(vid)
+            if not self._corridor.on_corridor(road):
+                continue            # on the on-ramp: not on the corridor yet
             lane = v.getLaneIndex(vid)
             lanes_now[vid] = lane
-            road = v.getRoadID(vid)
             tr = VehicleTruth(vid, vtype, lane, self._corridor.position_m(road, v.getLanePosition(vid)),
                               v.getSpeed(vid), v.getAcceleration(vid))
             truth.append(tr)

@@ -2,8 +2,9 @@
 
 Network: nodes ``entry`` (x = 0), the signal node (x = ``geometry.signal_m``) and
 ``exit`` (x = ``geometry.length_m``) on the x axis, edges ``upstream`` and
-``downstream``.  With netconvert's normalisation disabled, corridor position equals the
-x coordinate and the stop line sits exactly at ``signal_m``.
+``downstream``; a lane drop or an on-ramp splits the upstream road
+(:mod:`sumo_bridge.corridor_layout`).  With netconvert's normalisation disabled,
+corridor position equals the x coordinate and the stop line sits exactly at ``signal_m``.
 """
 
 from __future__ import annotations
@@ -11,17 +12,17 @@ from __future__ import annotations
 from typing import Iterable, List
 from xml.sax.saxutils import quoteattr
 
+from .corridor_layout import (DOWNSTREAM_EDGE, RAMP_ROUTE_ID, ROUTE_ID, UPSTREAM_EDGE,
+                              corridor_layout)
 from .demand import PlannedVehicle
 
 __all__ = [
-    "UPSTREAM_EDGE", "DOWNSTREAM_EDGE", "ROUTE_ID", "TLS_PROGRAM_ID",
-    "nodes_xml", "edges_xml", "routes_xml", "tls_xml", "sumocfg_xml", "vtype_xml",
+    "UPSTREAM_EDGE", "DOWNSTREAM_EDGE", "ROUTE_ID", "TLS_PROGRAM_ID", "BUS_STOP_ID",
+    "nodes_xml", "edges_xml", "routes_xml", "tls_xml", "stops_xml", "sumocfg_xml", "vtype_xml",
 ]
 
-UPSTREAM_EDGE = "upstream"
-DOWNSTREAM_EDGE = "downstream"
-ROUTE_ID = "corridor"
 TLS_PROGRAM_ID = "ecolc"
+BUS_STOP_ID = "bus_stop"
 
 
 def _num(x: float) -> str:
@@ -35,25 +36,29 @@ def _attrs(**kv) -> str:
 
 
 def nodes_xml(scenario) -> str:
-    g = scenario.geometry
-    tls = scenario.signal.intersection_id
-    return (
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<nodes>\n"
-        f"    <node {_attrs(id='entry', x='0', y='0', type='priority')}/>\n"
-        f"    <node {_attrs(id=tls, x=_num(g.signal_m), y='0', type='traffic_light')}/>\n"
-        f"    <node {_attrs(id='exit', x=_num(g.length_m), y='0', type='priority')}/>\n"
-        "</nodes>\n")
+    lines = ["<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<nodes>\n"]
+    for n in corridor_layout(scenario).nodes:
+        lines.append(f"    <node {_attrs(id=n.node_id, x=_num(n.x_m), y=_num(n.y_m), type=n.node_type)}/>\n")
+    return "".join(lines) + "</nodes>\n"
 
 
 def edges_xml(scenario) -> str:
-    g = scenario.geometry
-    tls = scenario.signal.intersection_id
-    common = dict(numLanes=str(g.lanes), speed=_num(g.speed_limit_mps), width=_num(g.lane_width_m))
-    return (
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<edges>\n"
-        f"    <edge {_attrs(id=UPSTREAM_EDGE, **{'from': 'entry'}, to=tls, **common)}/>\n"
-        f"    <edge {_attrs(id=DOWNSTREAM_EDGE, **{'from': tls}, to='exit', **common)}/>\n"
-        "</edges>\n")
+    layout = corridor_layout(scenario)
+    width = _num(scenario.geometry.lane_width_m)
+    lines = ["<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<edges>\n"]
+    for e in layout.main_edges + ((layout.ramp,) if layout.ramp else ()):
+        attrs = {"id": e.edge_id, "from": e.from_node, "to": e.to_node,
+                 "numLanes": str(e.lanes), "speed": _num(e.speed_mps), "width": width}
+        if e.priority is not None:
+            attrs["priority"] = str(e.priority)
+        if not e.closed_lanes:
+            lines.append(f"    <edge {_attrs(**attrs)}/>\n")
+            continue
+        lines.append(f"    <edge {_attrs(**attrs)}>\n")
+        for lane in e.closed_lanes:     # a dropped lane: there, but nobody may use it
+            lines.append(f"        <lane {_attrs(index=str(lane), disallow='all')}/>\n")
+        lines.append("    </edge>\n")
+    return "".join(lines) + "</edges>\n"
 
 
 def vtype_xml(type_id: str, vt, scenario, indent: str = "    ") -> str:
@@ -65,7 +70,8 @@ def vtype_xml(type_id: str, vt, scenario, indent: str = "    ") -> str:
         maxSpeed=_num(vt.max_speed_mps), speedFactor=_num(vt.speed_factor),
         speedDev=_num(vt.speed_dev), carFollowModel="Krauss", laneChangeModel=vt.lc_model,
         lcSpeedGain=_num(vt.lc_speed_gain), lcKeepRight=_num(vt.lc_keep_right),
-        lcCooperative=_num(vt.lc_cooperative), color=vt.color)
+        lcCooperative=_num(vt.lc_cooperative), lcStrategic=_num(vt.lc_strategic),
+        lcAssertive=_num(vt.lc_assertive), color=vt.color)
     params: List[tuple] = []
     if type_id == "cav":
         e = scenario.cav_energy
@@ -102,12 +108,21 @@ def routes_xml(scenario, vehicles: Iterable[PlannedVehicle]) -> str:
            "<routes>\n"]
     for type_id in ("hv", "cv", "slow", "cav"):
         out.append(vtype_xml(type_id, getattr(vts, type_id), scenario))
-    out.append(f"    <route {_attrs(id=ROUTE_ID, edges=f'{UPSTREAM_EDGE} {DOWNSTREAM_EDGE}')}/>\n")
+    layout = corridor_layout(scenario)
+    out.append(f"    <route {_attrs(id=ROUTE_ID, edges=' '.join(layout.route_edges))}/>\n")
+    if layout.ramp is not None:
+        out.append(f"    <route {_attrs(id=RAMP_ROUTE_ID, edges=' '.join(layout.ramp_route_edges))}/>\n")
+    stop = scenario.bus_stop
     for v in vehicles:
-        attrs = _attrs(id=v.vehicle_id, type=v.vtype, route=ROUTE_ID, depart=_num(v.depart_s),
+        attrs = _attrs(id=v.vehicle_id, type=v.vtype, route=v.route, depart=_num(v.depart_s),
                        departLane=str(v.lane), departPos="base",
                        departSpeed=scenario.demand.depart_speed)
-        if v.vtype == "cav":
+        if (stop is not None and v.route == ROUTE_ID and v.lane == stop.lane
+                and v.vtype == stop.vehicle_type):
+            out.append(f"    <vehicle {attrs}>\n"
+                       f"        <stop {_attrs(busStop=BUS_STOP_ID, duration=_num(stop.dwell_s))}/>\n"
+                       "    </vehicle>\n")
+        elif v.vtype == "cav":
             charge = _num(scenario.cav_energy.initial_charge_Wh)
             out.append(f"    <vehicle {attrs}>\n"
                        f"        <param {_attrs(key='device.battery.chargeLevel', value=charge)}/>\n"
@@ -118,10 +133,21 @@ def routes_xml(scenario, vehicles: Iterable[PlannedVehicle]) -> str:
     return "".join(out)
 
 
-def tls_xml(scenario) -> str:
-    """Fixed-time program green -> yellow -> red for every lane of the signal."""
+def stops_xml(scenario) -> str:
+    """The bus stop (``<busStop>`` on the main edge that holds it), or no stop."""
+    lines = ["<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n"]
+    b = scenario.bus_stop
+    if b is not None:
+        edge, pos = corridor_layout(scenario).edge_at(b.start_m)
+        lines.append(f"    <busStop {_attrs(id=BUS_STOP_ID, lane=f'{edge.edge_id}_{b.lane}', startPos=_num(pos), endPos=_num(pos + b.length_m))}/>\n")
+    return "".join(lines) + "</additional>\n"
+
+
+def tls_xml(scenario, n_links: int | None = None) -> str:
+    """Fixed-time program green -> yellow -> red for every link of the signal (``n_links``,
+    the network's; default one per lane)."""
     s = scenario.signal
-    n = scenario.geometry.lanes
+    n = scenario.geometry.lanes if n_links is None else int(n_links)
     phases = [(s.green_s, "G" * n), (s.yellow_s, "y" * n), (s.red_s, "r" * n)]
     lines = ["<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<additional>\n",
              f"    <tlLogic {_attrs(id=s.intersection_id, type='static', programID=TLS_PROGRAM_ID, offset=_num(s.offset_s))}>\n"]
@@ -133,6 +159,7 @@ def tls_xml(scenario) -> str:
 
 
 def sumocfg_xml(scenario, net: str, routes: str, additional: str) -> str:
+    """``additional``: one file name or several separated by commas."""
     sim = scenario.simulation
     b = lambda x: "true" if x else "false"  # noqa: E731
     return (
