@@ -38,6 +38,7 @@ ecolc_predictor:
     lane_change.vehicle_length_m: 5.0
     lane_change_model: true
     oracle: false
+    oracle_mode: full
     period_s: 1.0
     v2v_source_node: sumo_bridge
     use_sim_time: true

@@ -208,3 +208,7 @@ ecolc_predictor:
   oracle:
     type: bool
     description: 'evaluation only (eco-oracle): use the true future lane changes of /eval/future_lane_changes'
+  oracle_mode:
+    type: string
+    choices: [full, cut_ins]
+    description: 'evaluation only (eco-oracle): full = every told lane change acts on the cells (rho_LC), entrants with the cell-position sigma; cut_ins = only the told cut-ins in front of the CAV, standard PW cells, entrants with the measured sigma'

@@ -113,3 +113,26 @@ def test_eco_oracle_without_events_file_is_a_clear_start_up_error(tmp_path):
     run = run_scenario(None, "eco-oracle", tmp_path / "x", record=False, overrides={"simulation.end_s": 60.0})
     assert run.exit_code != 0
     assert "oracle_events_file" in (run.summary.get("error") or "")
+
+
+def test_clean_oracle_told_no_cut_in_drives_exactly_as_eco_nolc(tmp_path):
+    """``oracle_mode: cut_ins``: told lane changes none of which is into the CAV's lane
+    leave the run bit for bit eco-nolc's; the full oracle's rho_LC moves it."""
+    import json
+
+    from ecolc_system.run_graph import run_scenario
+
+    short = {"simulation.end_s": 120.0}
+    base = run_scenario(None, "eco-nolc", tmp_path / "nolc", record=False, overrides=short, executor="loopback")
+    told = [e for e in json.loads((tmp_path / "nolc" / "lane_changes.json").read_text()) if e["to_lane"] != 1]
+    assert len(told) >= 3
+    (tmp_path / "told.json").write_text(json.dumps(told))
+    energy = {}
+    for mode in ("cut_ins", "full"):
+        run = run_scenario(None, "eco-oracle", tmp_path / mode, record=False, overrides=short, executor="loopback",
+                           node_params={"SumoBridge": {"oracle_events_file": str(tmp_path / "told.json")},
+                                        "PredictorNode": {"oracle_mode": mode}})
+        assert run.exit_code == 0 and run.summary["error"] is None
+        energy[mode] = run.summary["energy_road_load_J"]
+    assert energy["cut_ins"] == base.summary["energy_road_load_J"]
+    assert energy["full"] != base.summary["energy_road_load_J"]

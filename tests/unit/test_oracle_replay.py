@@ -89,3 +89,23 @@ def test_compare_uses_only_seeds_all_three_completed():
     assert e["eco-oracle_vs_eco-nolc"]["change_pct"] == pytest.approx([-4.0])
     assert e["eco-lc_vs_eco-nolc"]["change_pct"] == pytest.approx([-1.0])
     assert e["capture_ratio"] is None          # one pair: no CI, so no ratio
+
+
+def test_the_clean_oracle_mode_reaches_the_oracle_runs_predictor_and_its_own_folders(tmp_path, monkeypatch):
+    import json
+
+    from ecolc_eval import lc_runs, oracle_replay
+
+    assert oracle_replay.series_dir("eco-nolc", 2) == "oracle_from_eco-nolc_p2"
+    assert oracle_replay.series_dir("eco-nolc", 2, "cut_ins") == "oracle_from_eco-nolc_cut_ins_p2"
+    told = tmp_path / "eco-nolc" / "s1"
+    told.mkdir(parents=True)
+    (told / oracle_replay.EVENTS_FILE).write_text(json.dumps([]))
+    seen = []
+    monkeypatch.setattr(lc_runs, "run_all", lambda specs, root, workers: seen.extend(specs))
+    oracle_replay.run_series(tmp_path, "eco-nolc", [1], 1, 1, oracle_replay.SETTINGS["paper"], "cut_ins")
+    (spec,) = seen
+    assert spec.controller == "eco-oracle" and spec.name == "oracle_from_eco-nolc_cut_ins_p1/s1"
+    assert spec.node_params["PredictorNode"] == {"lane_change.variant": "paper", "lane_change.threshold": 2.5,
+                                                 "oracle_mode": "cut_ins"}
+    assert spec.node_params["SumoBridge"]["oracle_events_file"].endswith("eco-nolc/s1/lane_changes.json")

@@ -92,3 +92,53 @@ def test_a_lane_change_far_behind_the_ego_is_not_in_front():
     pred = core.predict(0.0, rho, v, np.full_like(v, 0.5), ego=ego)
     assert not any(pred.in_front_of_ego)
     assert np.all(pred.preceding.source == SOURCE_MEASURED_LEADER)
+
+
+def _told_world():
+    rho, v = uniform(0.03, 10.0)
+    rho[0, 10:20] = 0.06                  # a denser slow lane, so a told change moves density
+    ego = EgoState(position_m=100.0, speed_mps=10.0, lane=1, has_leader=True, gap_m=80.0,
+                   leader_speed_mps=10.0, vehicle_id="cav")
+    from ecolc_model.lane_change import LaneChangeEvent
+    cut_in = LaneChangeEvent(3.0, 150.0, 0, 1, 9.0, "entrant")           # between CAV and leader
+    elsewhere = LaneChangeEvent(2.0, 600.0, 0, 1, 9.0, "far_ahead")      # far past the leader
+    return rho, v, np.full_like(v, 0.25), ego, cut_in, elsewhere
+
+
+def test_clean_oracle_tells_only_the_cut_in_and_keeps_the_standard_pw_cells():
+    rho, v, var, ego, cut_in, elsewhere = _told_world()
+    full = TrafficPredictorCore(settings=PredictorSettings()).predict(
+        0.0, rho, v, var, ego=ego, lane_change_override=[cut_in, elsewhere])
+    clean = TrafficPredictorCore(settings=PredictorSettings(oracle_mode="cut_ins")).predict(
+        0.0, rho, v, var, ego=ego, lane_change_override=[cut_in, elsewhere])
+    nolc = TrafficPredictorCore(settings=PredictorSettings(lane_change_model=False)).predict(
+        0.0, rho, v, var, ego=ego)
+    # full: the told changes move density (rho_LC); clean: exactly eco-nolc's cells
+    assert not np.array_equal(full.rho, nolc.rho)
+    np.testing.assert_array_equal(clean.rho, nolc.rho)
+    np.testing.assert_array_equal(clean.v, nolc.v)
+    assert [e.vehicle_id for e in full.events] == ["far_ahead", "entrant"] and full.in_front_of_ego == [False, True]
+    assert [e.vehicle_id for e in clean.events] == ["entrant"] and clean.in_front_of_ego == [True]
+    # the entrant from t = 3 s, rear bumper at 145 m; sigma: measured 0.5 m, not sqrt(0.5^2 + 15^2/12) = 4.36 m
+    k = 3
+    assert clean.cut_in.source[k] == SOURCE_PREDICTED_CUT_IN and clean.cut_in.position_m[k] == pytest.approx(145.0)
+    assert clean.cut_in.sigma_m[k] == pytest.approx(0.5)
+    assert full.cut_in.sigma_m[k] == pytest.approx(math.sqrt(0.25 + 225.0 / 12.0))
+    np.testing.assert_array_equal(clean.preceding.position_m, nolc.preceding.position_m)
+
+
+def test_clean_oracle_without_a_told_cut_in_predicts_as_eco_nolc():
+    rho, v, var, ego, _, elsewhere = _told_world()
+    clean = TrafficPredictorCore(settings=PredictorSettings(oracle_mode="cut_ins")).predict(
+        0.0, rho, v, var, ego=ego, lane_change_override=[elsewhere])
+    nolc = TrafficPredictorCore(settings=PredictorSettings(lane_change_model=False)).predict(
+        0.0, rho, v, var, ego=ego)
+    np.testing.assert_array_equal(clean.rho, nolc.rho)
+    assert clean.events == [] and clean.cut_in is None
+    for field in ("position_m", "speed_mps", "sigma_m", "source"):
+        np.testing.assert_array_equal(getattr(clean.preceding, field), getattr(nolc.preceding, field))
+
+
+def test_oracle_mode_is_checked():
+    with pytest.raises(ValueError, match="oracle_mode must be one of full, cut_ins"):
+        PredictorSettings(oracle_mode="clean")

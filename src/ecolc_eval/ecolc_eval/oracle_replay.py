@@ -2,11 +2,21 @@
 
     python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
                                        [--starts eco-nolc eco-lc] [--setting shipped|paper]
+                                       [--oracle-mode full|cut_ins]
                                        [--runs-dir runs/oracle] [--out results/oracle.json]
                                        [--report results/REPORT.md]
 
 ``--setting paper`` runs everything with the paper's controller and LC model
 (:data:`SETTINGS`; into ``runs/oracle_paper`` and ``results/oracle_paper.json``).
+
+``--oracle-mode`` says what eco-oracle's predictor does with what it is told
+(``ecolc_predictor.prediction``, ``PredictorSettings.oracle_mode``): ``full`` (default)
+feeds every told lane change into the modified PW cells (rho_LC) and starts a told
+entrant with the cell-position sigma, the oracle of the paper's method; ``cut_ins`` is the
+clean ceiling of cut-in foresight: only the told cut-ins in front of the CAV, the cells
+rolled out as eco-nolc's (standard PW), the entrant with the measured position's sigma.
+Its passes go to ``oracle_from_<start>_cut_ins_p<k>`` beside the baselines, its document
+to ``results/oracle[_<setting>]_cut_ins.json``; both readings are kept, one file each.
 
 ``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
 (``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
@@ -202,9 +212,13 @@ def write_report_section(results_dir: Path, report: Path) -> None:
     report.write_text(replace_section(text, ORACLE_SECTION_HEAD, oracle_section(load_docs(results_dir))))
 
 
-def series_dir(start: str, k: int) -> str:
+#: what eco-oracle's predictor does with the told lane changes (PredictorSettings.oracle_mode)
+ORACLE_MODES = ("full", "cut_ins")
+
+
+def series_dir(start: str, k: int, oracle_mode: str = "full") -> str:
     """Run folder (under the runs root) of pass ``k`` of the series told first by ``start``."""
-    return f"oracle_from_{start}_p{k}"
+    return f"oracle_from_{start}{'' if oracle_mode == 'full' else '_' + oracle_mode}_p{k}"
 
 
 def with_params(setting: Mapping, extra: Mapping) -> dict:
@@ -216,7 +230,7 @@ def with_params(setting: Mapping, extra: Mapping) -> dict:
 
 
 def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, workers: int,
-               setting: Mapping = SETTINGS["shipped"]) -> list:
+               setting: Mapping = SETTINGS["shipped"], oracle_mode: str = "full") -> list:
     """The passes of one series (pass 1 told by ``start``'s runs), each scored by :func:`foresight`."""
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
@@ -224,15 +238,16 @@ def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, work
     passes = []
     for k in range(1, n_passes + 1):
         ready = [s for s in seeds if (told_from[s] / EVENTS_FILE).is_file()]
-        specs = [RecordedRunSpec(f"{series_dir(start, k)}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
+        specs = [RecordedRunSpec(f"{series_dir(start, k, oracle_mode)}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
                                  with_params(setting, {"SumoBridge": {
-                                     "oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())}}),
+                                     "oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())},
+                                     "PredictorNode": {"oracle_mode": oracle_mode}}),
                                  False) for s in ready]
         print(f"told first by {start}, pass {k}: {len(specs)} eco-oracle runs", flush=True)
         run_all(specs, root, workers=workers)
         per_seed = {}
         for s in ready:
-            d = root / series_dir(start, k) / f"s{s}"
+            d = root / series_dir(start, k, oracle_mode) / f"s{s}"
             lived_summary = _run_summary(d)
             if lived_summary is None or not (d / EVENTS_FILE).is_file():
                 continue
@@ -246,13 +261,14 @@ def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, work
 
 
 def series_readings(root: Path, start: str, seeds: Sequence[int], passes: Sequence[Mapping],
-                    summaries: Mapping[str, Mapping[int, Mapping]]) -> dict:
+                    summaries: Mapping[str, Mapping[int, Mapping]], oracle_mode: str = "full") -> dict:
     """The series' two readings of the oracle (last pass; first in-front-exact pass)."""
     n = len(passes)
-    last = {s: v for s in seeds if (v := _run_summary(root / series_dir(start, n) / f"s{s}")) is not None}
+    last = {s: v for s in seeds
+            if (v := _run_summary(root / series_dir(start, n, oracle_mode) / f"s{s}")) is not None}
     chosen = first_exact_pass(passes)
     consistent = {s: v for s, k in chosen.items()
-                  if (v := _run_summary(root / series_dir(start, k) / f"s{s}")) is not None}
+                  if (v := _run_summary(root / series_dir(start, k, oracle_mode) / f"s{s}")) is not None}
     readings = {"last_pass": compare(last, summaries), "consistent": compare(consistent, summaries)}
     readings["consistent"]["pass_per_seed"] = chosen
     for name, runs in (("last_pass", last), ("consistent", consistent)):
@@ -269,6 +285,9 @@ def main(argv=None) -> int:
                     help="whose runs tell pass 1 of a series (each its own series)")
     ap.add_argument("--setting", default="shipped", choices=sorted(SETTINGS),
                     help="the controller and LC model of every run (shipped defaults or the paper's)")
+    ap.add_argument("--oracle-mode", default="full", choices=ORACLE_MODES,
+                    help="full: every told lane change feeds the cells (rho_LC); cut_ins: only the told cut-ins "
+                         "in front of the CAV, standard PW cells, entrants with the measured sigma")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--runs-dir", help="default runs/oracle (shipped) or runs/oracle_<setting>")
     ap.add_argument("--out", help="default results/oracle.json (shipped) or results/oracle_<setting>.json")
@@ -280,7 +299,7 @@ def main(argv=None) -> int:
 
     suffix = "" if args.setting == "shipped" else f"_{args.setting}"
     args.runs_dir = args.runs_dir or f"runs/oracle{suffix}"
-    args.out = args.out or f"results/oracle{suffix}.json"
+    args.out = args.out or f"results/oracle{suffix}{'' if args.oracle_mode == 'full' else '_' + args.oracle_mode}.json"
     setting = SETTINGS[args.setting]
     root = Path(args.runs_dir)
     wall0 = time.monotonic()
@@ -292,14 +311,15 @@ def main(argv=None) -> int:
                  for name in ("eco-nolc", "eco-lc")}
     series = {}
     for start in args.starts:
-        passes = run_series(root, start, args.seeds, args.passes, args.workers, setting)
-        series[start] = {"passes": passes, "readings": series_readings(root, start, args.seeds, passes, summaries)}
+        passes = run_series(root, start, args.seeds, args.passes, args.workers, setting, args.oracle_mode)
+        series[start] = {"passes": passes,
+                         "readings": series_readings(root, start, args.seeds, passes, summaries, args.oracle_mode)}
     doc = {
         "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
         "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
                   "the previous lockstep run of the same seed; a series starts from eco-nolc's or eco-lc's run "
                   "and iterates passes",
-        "setting": args.setting, "node_params": setting, "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
+        "setting": args.setting, "node_params": setting, "oracle_mode": args.oracle_mode, "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
         "lc_horizon_s": 6.0, "n_passes": args.passes,
         "baselines_completed": {k: len(v) for k, v in summaries.items()},
         "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])

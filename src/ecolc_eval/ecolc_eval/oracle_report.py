@@ -11,7 +11,9 @@ from ecolc_eval.markdown import fmt_num as _num, md_table
 ORACLE_SECTION_HEAD = "### The ceiling: eco-oracle, told the true lane changes of the next 6 s (issue 9)"
 #: the paper's eco-lc vs eco-nolc at 1300 veh/h/lane, 70 % MPR, threshold 2.5
 PAPER_LC_GAIN_PCT = -9.2
-METRIC_NAMES = {"energy_road_load_J": "road-load energy", "travel_time_s": "travel time",
+METRIC_NAMES = {"energy_road_load_J": "road-load energy",
+                "energy_road_load_dissipated_J": "road-load energy at equal boundary states",
+                "travel_time_s": "travel time",
                 "energy_mmpevem_J": "SUMO MMPEVEM energy"}
 
 
@@ -105,9 +107,13 @@ def setting_block(doc: Mapping) -> str:
     setting = doc.get("setting", "shipped")
     what = ("the shipped defaults" if setting == "shipped" else
             f"setting `{setting}`: node parameters {json.dumps(doc.get('node_params'))}")
-    parts = [f"#### Setting: {setting}\n\n" + (
+    mode = doc.get("oracle_mode", "full")
+    mode_text = ("every told lane change acts on the cells (rho_LC), a told entrant starts with the cell-position "
+                 "sigma" if mode == "full" else "only the told cut-ins in front of the CAV, cells rolled out as "
+                 "eco-nolc's (standard PW), a told entrant with the measured position's sigma")
+    parts = [f"#### Setting: {setting}, oracle mode {mode}\n\n" + (
         f"`{doc['command']}` ({_wall(doc)}), seeds {doc['seeds'][0]}-"
-        f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, {what}. "
+        f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, {what}; oracle mode `{mode}`: {mode_text}. "
         f"{doc['method']}. A pass's traffic can differ from the run it was told about (the CAV's "
         "behaviour changes other drivers' decisions, and SUMO's per-lane random draws with them), so each "
         "pass is scored on how exact its foresight was. Cut-ins in front of the CAV per run without an "

@@ -55,12 +55,13 @@ class PredictorNode(Node):
         self.period_s = float(self.declare_parameter("period_s", 1.0).value)
         self.lc_enabled = bool(self.declare_parameter("lane_change_model", True).value)
         # evaluation only (eco-oracle): the true future lane changes the bridge publishes on
-        # /eval/future_lane_changes replace the LC model's prediction
+        # /eval/future_lane_changes replace the LC model's prediction (how: oracle_mode)
         self.oracle = bool(self.declare_parameter("oracle", False).value)
         self.future = FutureLaneChanges()
         settings = PredictorSettings(horizon_s=float(self.declare_parameter("horizon_s", 10.0).value),
                                      dt_s=float(self.declare_parameter("dt_s", 1.0).value),
-                                     lane_change_model=self.lc_enabled)
+                                     lane_change_model=self.lc_enabled,
+                                     oracle_mode=str(self.declare_parameter("oracle_mode", "full").value))
         self.cell = CellModelParams(**declare_dataclass_params(self, "cell", CellModelParams, CELL_PARAMS))
         self.lc = LaneChangeParams(**declare_dataclass_params(self, "lane_change", LaneChangeParams, LC_PARAMS))
         self.cycle = PredictorCycle(self.cell, self.lc, settings, self.period_s)
@@ -134,10 +135,8 @@ class PredictorNode(Node):
         self.diagnostics.set("cycles", self.n_cycles)
         self.diagnostics.set("lane_changes_predicted_last_cycle", len(pred.events))
         self.diagnostics.set("cut_ins_predicted_last_cycle", sum(pred.in_front_of_ego))
-        if not out.ego_used:
-            self.diagnostics.set_level(WARN, "no recent /ego/state: no preceding-vehicle trajectory")
-        else:
-            self.diagnostics.set_level(OK, "predicting")
+        self.diagnostics.set_level(*((OK, "predicting") if out.ego_used else
+                                     (WARN, "no recent /ego/state: no preceding-vehicle trajectory")))
         self.diagnostics.publish(to_time_msg(est.t_s))
 
 

@@ -24,6 +24,18 @@ One call of :meth:`TrafficPredictorCore.predict` (every 1 s, docs/method.md):
 
 The CAV itself never changes lanes in the model (``frozen_ids``), and its future
 position, needed to tell "in front of ego", is taken at constant speed.
+
+Told lane changes (evaluation only, the oracle; ``PredictorSettings.oracle_mode``):
+
+* ``full`` -- every told lane change acts on the modified PW model through eq.
+  (rhoLCestimation), as a predicted one would, and a told entrant starts with the
+  cell-position uncertainty: the oracle of the paper's method;
+* ``cut_ins`` -- only the told cut-ins in front of the CAV are used: the cells roll out
+  with the standard PW model (rho_LC = 0, eco-nolc's prediction), the other told lane
+  changes are dropped, and the entrant starts with the measured position's sigma
+  (``leader_sigma0_m``; its position is known). A run with no told cut-in is then
+  predicted exactly as eco-nolc predicts it, so the oracle's difference to eco-nolc is
+  the foresight of cut-ins alone.
 """
 from __future__ import annotations
 
@@ -41,6 +53,9 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
 from ecolc_model.reports import VehicleReport
 
+#: How told lane changes are used (module docstring).
+ORACLE_MODES = ("full", "cut_ins")
+
 #: The one preceding-trajectory type, built from samples with a SOURCE_* each.
 PrecedingPrediction = PrecedingTrajectory.from_sources
 
@@ -54,6 +69,12 @@ class PredictorSettings:
     vehicle_length_m: float = 5.0
     leader_sigma0_m: float = 0.5          # ego sensor's gap accuracy
     integration_substep_s: float = 0.25   # to move the preceding vehicle along cell speeds
+    oracle_mode: str = "full"             # told lane changes: "full" or "cut_ins" (module docstring)
+
+    def __post_init__(self) -> None:
+        if self.oracle_mode not in ORACLE_MODES:
+            raise ValueError(f"PredictorSettings.oracle_mode must be one of {', '.join(ORACLE_MODES)}, "
+                             f"got {self.oracle_mode!r}")
 
 
 @dataclass
@@ -90,11 +111,18 @@ class TrafficPredictorCore:
                 lane_change_override: Optional[Sequence[LaneChangeEvent]] = None) -> Prediction:
         """One prediction at ``t0_s``. ``lane_change_override`` (evaluation only, the
         oracle controller): these lane changes, e.g. the true ones of the next
-        ``lc_params.horizon_s``, replace the LC model's prediction; they act on the
-        modified PW model through eq. (rhoLCestimation) like predicted ones."""
+        ``lc_params.horizon_s``, replace the LC model's prediction; with ``oracle_mode``
+        ``full`` they act on the modified PW model through eq. (rhoLCestimation) like
+        predicted ones, with ``cut_ins`` only the cut-ins in front of the CAV are kept."""
         s = self.settings
         frozen = (ego.vehicle_id,) if ego is not None and ego.vehicle_id else ()
-        if lane_change_override is not None:
+        told_only_cut_ins = lane_change_override is not None and s.oracle_mode == "cut_ins"
+        if told_only_cut_ins:
+            out = cm.rollout(rho, v, self.cell_params, horizon_s=s.horizon_s, dt_s=s.dt_s,
+                             t0_s=t0_s, signal=signal)
+            times, rho_k, v_k = out.times_s, out.rho, out.v
+            events = self._told_in_window(t0_s, lane_change_override)
+        elif lane_change_override is not None:
             times, rho_k, v_k, events = self._given_lane_changes(t0_s, rho, v, signal, lane_change_override)
         elif s.lane_change_model:
             out = self._lc.predict(rho, v, t0_s, reports=reports, signal=signal, frozen_ids=frozen,
@@ -108,17 +136,24 @@ class TrafficPredictorCore:
         if ego is not None:
             v0 = np.clip(v, 0.0, self.cell_params.v0_mps)
             pred.preceding, pred.cut_in, pred.cut_in_probability, pred.in_front_of_ego = \
-                self._preceding(t0_s, v0, v_k, v_var, ego, events)
+                self._preceding(t0_s, v0, v_k, v_var, ego, events, located=told_only_cut_ins)
         else:
             pred.in_front_of_ego = [False] * len(events)
+        if told_only_cut_ins:
+            kept = [(ev, f) for ev, f in zip(pred.events, pred.in_front_of_ego) if f]
+            pred.events, pred.in_front_of_ego = [ev for ev, _ in kept], [True] * len(kept)
         return pred
+
+    def _told_in_window(self, t0_s, given) -> list:
+        """The told lane changes within the LC horizon, in time order."""
+        t_hi = t0_s + self.lc_params.horizon_s + 1e-9
+        return sorted((ev for ev in given if t0_s - 1e-9 <= ev.time_s <= t_hi), key=lambda e: e.time_s)
 
     def _given_lane_changes(self, t0_s, rho, v, signal, given):
         s = self.settings
         n_lanes, n_cells = rho.shape
         k_steps = int(round(s.horizon_s / s.dt_s))
-        t_hi = t0_s + self.lc_params.horizon_s + 1e-9
-        events = sorted((ev for ev in given if t0_s - 1e-9 <= ev.time_s <= t_hi), key=lambda e: e.time_s)
+        events = self._told_in_window(t0_s, given)
         rho_lc, v_lc = events_to_lane_change_density(events, n_lanes, n_cells, k_steps, s.dt_s, t0_s=t0_s,
                                                      origin_m=self.origin_m, cell_params=self.cell_params,
                                                      lc_params=self.lc_params)
@@ -147,8 +182,10 @@ class TrafficPredictorCore:
         k = min(int((t_to - t0_s) / s.dt_s + 1e-9), len(fields) - 1)
         return x, self._speed_at(fields[k], lane, x), spread_m
 
-    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoState, events):
-        """(measured leader, first cut-in, its probability, in-front flag per event)."""
+    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoState, events, located: bool = False):
+        """(measured leader, first cut-in, its probability, in-front flag per event).
+        ``located``: the entrant's position is known (a told one in ``cut_ins`` mode), so it
+        starts with the measured position's sigma, not the cell-position uncertainty."""
         s = self.settings
         n = len(v_k)
         times = t0_s + s.dt_s * np.arange(n + 1)
@@ -189,7 +226,8 @@ class TrafficPredictorCore:
         cpos, cspd, csig = np.full(n + 1, np.nan), np.full(n + 1, np.nan), np.full(n + 1, np.nan)
         csrc = np.full(n + 1, SOURCE_NONE, dtype=np.uint8)
         x = ev.position_m - s.vehicle_length_m
-        sigma0_sq, spread = s.leader_sigma0_m ** 2 + self.cell_params.cell_length_m ** 2 / 12.0, 0.0
+        sigma0_sq = s.leader_sigma0_m ** 2 + (0.0 if located else self.cell_params.cell_length_m ** 2 / 12.0)
+        spread = 0.0
         cpos[k_ev], cspd[k_ev], csig[k_ev], csrc[k_ev] = x, ev.speed_mps, math.sqrt(sigma0_sq), SOURCE_PREDICTED_CUT_IN
         for k in range(k_ev + 1, n + 1):
             x, speed, d_spread = self._move(ev.to_lane, x, fields, times[k - 1], times[k], t0_s, v_var)
