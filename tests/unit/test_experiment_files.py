@@ -85,3 +85,16 @@ def test_shipped_default_100_is_combined_default_with_100_seeds():
     first_20 = {canonical_json(c.to_dict()) for c in configs if c.seed <= 20}
     assert first_20 == combined      # its seeds 1-20 are combined_default's runs (one cache entry)
     assert all(c.node_params == {} and c.mpr == 0.7 for c in configs)   # shipped controller
+
+
+@pytest.mark.parametrize("world", ["lane_drop", "bus_stop", "on_ramp"])
+def test_the_pre_declared_world_grids_use_fresh_seeds_and_their_world(world):
+    shipped, paper = _configs(f"worlds_{world}_shipped"), _configs(f"worlds_{world}_paper")
+    other = {c.seed for p in EXPERIMENTS.glob("*.yaml") if not p.name.startswith("worlds_")
+             for c in load_grid(p)}
+    for configs in (shipped, paper):
+        assert {c.seed for c in configs} == set(range(401, 501)) and not other & set(range(401, 501))
+        assert {c.controller for c in configs} == {"krauss", "eco-nolc", "eco-lc"}
+        assert {Path(c.scenario_path).name for c in configs} == {f"{world}.yaml"}
+    assert all(not c.node_params for c in shipped)
+    assert all(dict(c.node_params["ControllerNode"]) == PAPER_CONTROLLER for c in paper if c.controller in MPC)

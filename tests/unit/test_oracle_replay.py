@@ -102,8 +102,12 @@ def test_the_clean_oracle_mode_reaches_the_oracle_runs_predictor_and_its_own_fol
     told.mkdir(parents=True)
     (told / oracle_replay.EVENTS_FILE).write_text(json.dumps([]))
     seen = []
-    monkeypatch.setattr(lc_runs, "run_all", lambda specs, root, workers: seen.extend(specs))
-    oracle_replay.run_series(tmp_path, "eco-nolc", [1], 1, 1, oracle_replay.SETTINGS["paper"], "cut_ins")
+    worlds = []
+    monkeypatch.setattr(lc_runs, "run_all", lambda specs, root, workers, scenario_path=None:
+                        (seen.extend(specs), worlds.append(scenario_path)))
+    oracle_replay.run_series(tmp_path, "eco-nolc", [1], 1, 1, oracle_replay.SETTINGS["paper"], "cut_ins",
+                             "scenarios/lane_drop.yaml")
+    assert worlds == ["scenarios/lane_drop.yaml"]
     (spec,) = seen
     assert spec.controller == "eco-oracle" and spec.name == "oracle_from_eco-nolc_cut_ins_p1/s1"
     assert spec.node_params["PredictorNode"] == {"lane_change.variant": "paper", "lane_change.threshold": 2.5,

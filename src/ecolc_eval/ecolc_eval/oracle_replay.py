@@ -2,7 +2,7 @@
 
     python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
                                        [--starts eco-nolc eco-lc] [--setting shipped|paper]
-                                       [--oracle-mode full|cut_ins]
+                                       [--oracle-mode full|cut_ins] [--scenario scenarios/X.yaml]
                                        [--runs-dir runs/oracle] [--out results/oracle.json]
                                        [--report results/REPORT.md]
 
@@ -17,6 +17,8 @@ clean ceiling of cut-in foresight: only the told cut-ins in front of the CAV, th
 rolled out as eco-nolc's (standard PW), the entrant with the measured position's sigma.
 Its passes go to ``oracle_from_<start>_cut_ins_p<k>`` beside the baselines, its document
 to ``results/oracle[_<setting>]_cut_ins.json``; both readings are kept, one file each.
+``--scenario`` runs every run in another world (``scenarios/lane_drop.yaml`` ...): into
+``runs/oracle[_<setting>]_<world>`` and ``results/oracle[_<setting>]_<world>[_cut_ins].json``.
 
 ``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
 (``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
@@ -230,7 +232,8 @@ def with_params(setting: Mapping, extra: Mapping) -> dict:
 
 
 def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, workers: int,
-               setting: Mapping = SETTINGS["shipped"], oracle_mode: str = "full") -> list:
+               setting: Mapping = SETTINGS["shipped"], oracle_mode: str = "full",
+               scenario_path: str | None = None) -> list:
     """The passes of one series (pass 1 told by ``start``'s runs), each scored by :func:`foresight`."""
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
@@ -244,7 +247,7 @@ def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, work
                                      "PredictorNode": {"oracle_mode": oracle_mode}}),
                                  False) for s in ready]
         print(f"told first by {start}, pass {k}: {len(specs)} eco-oracle runs", flush=True)
-        run_all(specs, root, workers=workers)
+        run_all(specs, root, workers=workers, scenario_path=scenario_path)
         per_seed = {}
         for s in ready:
             d = root / series_dir(start, k, oracle_mode) / f"s{s}"
@@ -288,6 +291,7 @@ def main(argv=None) -> int:
     ap.add_argument("--oracle-mode", default="full", choices=ORACLE_MODES,
                     help="full: every told lane change feeds the cells (rho_LC); cut_ins: only the told cut-ins "
                          "in front of the CAV, standard PW cells, entrants with the measured sigma")
+    ap.add_argument("--scenario", default=None, help="the world of every run (default: the shipped default)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--runs-dir", help="default runs/oracle (shipped) or runs/oracle_<setting>")
     ap.add_argument("--out", help="default results/oracle.json (shipped) or results/oracle_<setting>.json")
@@ -297,21 +301,25 @@ def main(argv=None) -> int:
         ap.error("--passes must be >= 1")
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
-    suffix = "" if args.setting == "shipped" else f"_{args.setting}"
+    suffix = ("" if args.setting == "shipped" else f"_{args.setting}") + \
+        ("" if args.scenario in (None, "default") else f"_{Path(args.scenario).stem}")
     args.runs_dir = args.runs_dir or f"runs/oracle{suffix}"
     args.out = args.out or f"results/oracle{suffix}{'' if args.oracle_mode == 'full' else '_' + args.oracle_mode}.json"
     setting = SETTINGS[args.setting]
+    if args.scenario not in (None, "default"):
+        args.scenario = str(Path(args.scenario).resolve())
     root = Path(args.runs_dir)
     wall0 = time.monotonic()
     base = [RecordedRunSpec(f"{c}/s{s}", s, c, MPR, VOLUME_VPHPL, with_params(setting, {}), False)
             for s in args.seeds for c in ("eco-nolc", "eco-lc")]
     print(f"{len(base)} baseline runs into {root}", flush=True)
-    run_all(base, root, workers=args.workers)
+    run_all(base, root, workers=args.workers, scenario_path=args.scenario)
     summaries = {name: {s: v for s in args.seeds if (v := _run_summary(root / name / f"s{s}")) is not None}
                  for name in ("eco-nolc", "eco-lc")}
     series = {}
     for start in args.starts:
-        passes = run_series(root, start, args.seeds, args.passes, args.workers, setting, args.oracle_mode)
+        passes = run_series(root, start, args.seeds, args.passes, args.workers, setting, args.oracle_mode,
+                            args.scenario)
         series[start] = {"passes": passes,
                          "readings": series_readings(root, start, args.seeds, passes, summaries, args.oracle_mode)}
     doc = {
@@ -319,7 +327,8 @@ def main(argv=None) -> int:
         "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
                   "the previous lockstep run of the same seed; a series starts from eco-nolc's or eco-lc's run "
                   "and iterates passes",
-        "setting": args.setting, "node_params": setting, "oracle_mode": args.oracle_mode, "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
+        "setting": args.setting, "node_params": setting, "oracle_mode": args.oracle_mode,
+        "scenario": args.scenario or "default", "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
         "lc_horizon_s": 6.0, "n_passes": args.passes,
         "baselines_completed": {k: len(v) for k, v in summaries.items()},
         "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])

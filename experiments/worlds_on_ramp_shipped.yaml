@@ -1,0 +1,25 @@
+# PRE-DECLARED, NOT YET RUN: the ceiling of cut-in foresight in a world with mandatory
+# lane changes (an on-ramp joining the slow lane 200 m before the signal; scenarios/on_ramp.yaml), with
+#   the shipped controller and LC model (the code's defaults).
+# Fixed before any run of this file: 70 % MPR, the world's own volumes, fresh seeds 401-500
+# that no other shipped grid uses; calibration of the predictor for this world, if any, on
+# seeds 601-640 only, and the power check (`python -m ecolc_eval.power` on those seeds) decides
+# whether 100 pairs resolve a 2 % change of either energy measure (raw segment traction and
+# the energy at equal boundary states); if not, seeds from 501 on are added before the runs.
+# Compared on identical seeds: eco-nolc vs krauss, eco-lc vs eco-nolc; the ceiling (eco-oracle
+# vs eco-nolc) and the capture ratio come from the oracle on the same seeds:
+#   python -m ecolc_eval.oracle_replay --scenario scenarios/on_ramp.yaml --oracle-mode cut_ins --seeds $(seq 401 500)
+#   python -m ecolc_eval.oracle_replay --scenario scenarios/on_ramp.yaml --seeds $(seq 401 500)   (the full oracle, second reading)
+#   python -m ecolc_eval.sweep experiments/worlds_on_ramp_shipped.yaml --workers 2 --output results/worlds_on_ramp_shipped_runs.json
+name: worlds_on_ramp_shipped
+description: "pre-declared, not yet run: an on-ramp joining the slow lane 200 m before the signal, shipped controller, 70 % MPR, seeds 401-500"
+scenario: scenarios/on_ramp.yaml
+controllers: [krauss, eco-nolc, eco-lc]
+seeds: [401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420,
+        421, 422, 423, 424, 425, 426, 427, 428, 429, 430, 431, 432, 433, 434, 435, 436, 437, 438, 439, 440,
+        441, 442, 443, 444, 445, 446, 447, 448, 449, 450, 451, 452, 453, 454, 455, 456, 457, 458, 459, 460,
+        461, 462, 463, 464, 465, 466, 467, 468, 469, 470, 471, 472, 473, 474, 475, 476, 477, 478, 479, 480,
+        481, 482, 483, 484, 485, 486, 487, 488, 489, 490, 491, 492, 493, 494, 495, 496, 497, 498, 499, 500]
+mprs: [0.7]
+quick:
+  seeds: 3
