@@ -16,7 +16,7 @@ SLSQP's identity-initialised BFGS likes).
 * Objective (eqobjective2), road-load power plus penalties::
 
       J = sum_{k=0}^{N-1} [ E(P_k) + w1 a_k^2 + w2 (a_k - a_{k-1})^2 ]
-          + w3 sum s1^2 + w4 sum s2^2  [+ cm (v0^2 - v_N^2) / (2 dt)]
+          + w3 sum s1^2 + w4 sum s2^2  [+ cm (v0^2 - min(v_N, v_g)^2) / (2 dt)]
           [+ w3 max(0, x_target - d(t_target))^2]
           [+ w_pace sum_{k=1}^{N} max(0, x_p,k - x_k - d_min - h_pace v_k)^2]
           [+ w5 sum s3^2]
@@ -29,7 +29,11 @@ SLSQP's identity-initialised BFGS likes).
   bracketed terms are our additions and optional (``terminal_kinetic_energy``,
   ``arrival_target``, ``pace_weight`` and, for a predicted cut-in kept apart from the
   measured leader, its slack s3 of weight w5 = probability * w4; see ``MpcParams``); the
-  hinge terms are C1, their gradients are continuous.  It is divided by
+  hinge terms are C1, their gradients are continuous.  v_g is the glide speed of a
+  queue-aware arrival still ahead (``SignalPlan.glide_speed_mps``; v0 otherwise): the
+  terminal term credits kinetic energy only up to the speed that reaches the line when
+  the queue has cleared, since more would be braked away there (the min is a softplus of
+  scale 1 m^2/s^2).  It is divided by
   ``cost_scale`` for the solver.
 * Constraints (eqcons), every one linear in z, written ``c(z) >= 0``; regime "free"
   (signal out of range / behind): eqspdbound, eqaccbound (bounds), eqdmax, eqdmin; regime
@@ -56,9 +60,12 @@ from ecolc_model.vehicle import traction_power_w
 
 from .mpc_params import MpcParams
 from .mpc_types import MpcInput
+from .safe_set import leader_advance_m, leader_stop_distance_m
 from .signal_plan import SignalPlan, plan_signal
 
 __all__ = ["LinearDynamics", "ConstraintRows", "MpcProblem", "build_problem"]
+
+_GLIDE_SMOOTHING_M2PS2 = 1.0  # softplus scale of the capped terminal credit [m^2/s^2]
 
 
 class LinearDynamics:
@@ -89,7 +96,10 @@ class LinearDynamics:
 
 @dataclass
 class ConstraintRows:
-    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cs z[scol] + c0 >= 0``."""
+    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cq v[kq]^2 + cs z[scol] + c0 >= 0``.
+
+    Every row is linear in z but for the optional ``cq v^2`` term, which only the
+    safe-set rows use (a stopping distance; with ``cq <= 0`` the row is convex)."""
 
     names: List[Tuple[str, int, int]] = field(default_factory=list)  # (block, start, stop)
     kx: List[np.ndarray] = field(default_factory=list)
@@ -97,12 +107,14 @@ class ConstraintRows:
     cx: List[np.ndarray] = field(default_factory=list)
     kv: List[np.ndarray] = field(default_factory=list)
     cv: List[np.ndarray] = field(default_factory=list)
+    kq: List[np.ndarray] = field(default_factory=list)
+    cq: List[np.ndarray] = field(default_factory=list)
     scol: List[np.ndarray] = field(default_factory=list)
     cs: List[np.ndarray] = field(default_factory=list)
     c0: List[np.ndarray] = field(default_factory=list)
     count: int = 0
 
-    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0,
+    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0, kq=0, cq=0.0,
             scol=-1, cs=0.0, c0=0.0) -> None:
         if m == 0:
             return
@@ -116,15 +128,17 @@ class ConstraintRows:
         self.cx.append(full(cx, float))
         self.kv.append(full(kv, int))
         self.cv.append(full(cv, float))
+        self.kq.append(full(kq, int))
+        self.cq.append(full(cq, float))
         self.scol.append(full(scol, int))
         self.cs.append(full(cs, float))
         self.c0.append(full(c0, float))
         self.count += m
 
     def stacked(self) -> Dict[str, np.ndarray]:
-        keys = ("kx", "tx", "cx", "kv", "cv", "scol", "cs", "c0")
+        keys = ("kx", "tx", "cx", "kv", "cv", "kq", "cq", "scol", "cs", "c0")
         if self.count == 0:
-            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "scol") else float)
+            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "kq", "scol") else float)
                     for k in keys}
         return {k: np.concatenate(getattr(self, k)) for k in keys}
 
@@ -155,8 +169,12 @@ class MpcProblem:
         self.v0 = float(inp.ego_speed_mps)
         self.a_prev = float(inp.last_accel_mps2)
         self._r = rows.stacked()
+        self._quad = np.nonzero(self._r["cq"] != 0.0)[0]  # rows with a v^2 term
         self._jac = self._build_jacobian()
         self._arrival = self._build_arrival()
+        # the terminal credit for kinetic energy stops at the glide speed (signal_plan)
+        glide = None if signal is None else signal.glide_speed_mps
+        self._v_cap = glide if glide is not None and glide < p.speed_max_mps else None
 
     def _build_arrival(self):
         """(k, tau - k dt, target position, d/da row) of the arrival target, or None."""
@@ -248,6 +266,9 @@ class MpcProblem:
              + p.pace_weight * excess.dot(excess))
         if p.terminal_kinetic_energy:
             j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
+            if self._v_cap is not None:
+                u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
+                j += self.cm * _GLIDE_SMOOTHING_M2PS2 * np.logaddexp(0.0, u) / (2.0 * p.dt_s)
         return float(j)
 
     def objective(self, z: np.ndarray) -> float:
@@ -269,6 +290,9 @@ class MpcProblem:
         g_a[:-1] -= 2.0 * p.w_jerk * da[1:]
         if p.terminal_kinetic_energy:
             g_a -= self.cm * v[-1]  # d/da_j of -cm v_N^2 / (2 dt), dv_N/da_j = dt
+            if self._v_cap is not None:
+                u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
+                g_a += self.cm * v[-1] * 0.5 * (1.0 + np.tanh(0.5 * u))
         deficit = self.arrival_deficit(x, v)
         if deficit > 0.0:
             g_a -= 2.0 * p.w_slack_max_gap * deficit * self._arrival[3]
@@ -300,8 +324,9 @@ class MpcProblem:
             return np.zeros(0)
         x, v = self.dyn.states(z[:self.n], self.x0, self.v0)
         zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
+        vq = v[r["kq"]]
         return (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
-                + r["cs"] * zs[r["scol"]] + r["c0"])
+                + r["cq"] * vq * vq + r["cs"] * zs[r["scol"]] + r["c0"])
 
     def _build_jacobian(self) -> np.ndarray:
         r = self._r
@@ -316,9 +341,24 @@ class MpcProblem:
         jac[np.nonzero(has)[0], r["scol"][has]] = r["cs"][has]
         return jac
 
+    @property
+    def is_linear(self) -> bool:
+        """True when every row is linear in z (the Jacobian does not depend on z)."""
+        return self._quad.size == 0
+
     def jacobian(self, z: Optional[np.ndarray] = None) -> np.ndarray:
-        """Constant analytic Jacobian of :meth:`constraints` (all rows are linear)."""
-        return self._jac
+        """Analytic Jacobian of :meth:`constraints`: the constant linear part, plus
+        ``2 cq v_kq dv_kq/da`` on the rows with a v^2 term (needs ``z`` then)."""
+        if self._quad.size == 0:
+            return self._jac
+        if z is None:
+            raise ValueError("the safe-set rows make the Jacobian depend on z")
+        _, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+        rows = self._quad
+        kq = self._r["kq"][rows]
+        jac = self._jac.copy()
+        jac[rows, :self.n] += (2.0 * self._r["cq"][rows] * v[kq])[:, None] * self.dyn.Sv[kq]
+        return jac
 
     def block(self, name: str) -> slice:
         for nm, start, stop in self.rows.names:
@@ -391,6 +431,52 @@ def _ramp_distance(v0_mps: float, p: MpcParams, k: np.ndarray) -> np.ndarray:
     return p.dt_s * np.cumsum(v)[k - 1]
 
 
+def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.ndarray,
+                       t_k: np.ndarray, off_s2: int, present: np.ndarray) -> None:
+    """The safe set of :mod:`ecolc_controller.safe_set` as rows.
+
+    Hard, on k = 1..safe_set_steps, against the measured leader braking at b_l from now
+    (gap0, v_l), in both discretisations (MPC ``x_k``; SUMO ``x_k + dt (v_k - v_0)``):
+
+        x0 + gap0 + adv_l(k dt) - d_min - x_k              >= 0    (worst-case gap)
+        x0 + gap0 + v_l^2/(2 b_l) - d_min - x_k - D(v_k)  >= 0    (stopping room)
+
+    with D(v) = v^2/(2 b_e) + v dt/2.  Soft (slack s2), on the later steps with a
+    predicted leader (rear x_p, speed v_p, sigma): x_p - beta sigma + v_p^2/(2 b_l) -
+    d_min - x_k - D(v_k) + s2_k >= 0.  The MPC row at k = 1 of the gap does not depend
+    on the plan and is left to the plan check.
+    """
+    ss = p.safe_set
+    dt, n_hard = p.dt_s, min(p.safe_set_steps, p.horizon_steps)
+    quad = -1.0 / (2.0 * ss.ego_decel_mps2)
+    if inp.has_measured_leader:
+        x0, v0 = inp.ego_position_m, inp.ego_speed_mps
+        kh = k[:n_hard]
+        vl = inp.measured_leader_speed_mps
+        front = x0 + inp.measured_gap_m - ss.gap_min_m
+        gap_c0 = front + leader_advance_m(vl, dt * kh, ss)
+        room_c0 = front + leader_stop_distance_m(vl, ss)
+        kg = kh[kh >= 2]
+        rows.add("safe_gap_mpc", kg.size, kx=kg, cx=-1.0, c0=gap_c0[kh >= 2])
+        rows.add("safe_gap_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, c0=gap_c0 + dt * v0)
+        rows.add("safe_room_mpc", kh.size, kx=kh, cx=-1.0, kv=kh, cv=-0.5 * dt, kq=kh, cq=quad,
+                 c0=room_c0)
+        rows.add("safe_room_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, kv=kh, cv=-0.5 * dt, kq=kh,
+                 cq=quad, c0=room_c0 + dt * v0)
+    traj = inp.leader
+    if traj is None or off_s2 < 0:
+        return
+    xp, vp, sp, _ = traj.sample(t_k)
+    later = present & (k > n_hard) & np.isfinite(vp)
+    if not np.any(later):
+        return
+    kl = k[later]
+    stop_l = np.maximum(vp[later], 0.0) ** 2 / (2.0 * ss.leader_decel_mps2)
+    rows.add("safe_room_predicted", kl.size, kx=kl, cx=-1.0, kv=kl, cv=-0.5 * dt, kq=kl, cq=quad,
+             scol=off_s2 + kl - 1, cs=p.slack_unit,
+             c0=xp[later] - p.confidence_beta * np.maximum(sp[later], 0.0) + stop_l - ss.gap_min_m)
+
+
 def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = None
                   ) -> MpcProblem:
     """Assemble the constraint rows of eqcons for one input."""
@@ -406,7 +492,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
         if 0.0 < ahead <= p.spat_range_m:
             regime = "spat"
             signal = plan_signal(inp.time_s, x0, inp.ego_speed_mps, inp.spat, inp.leader,
-                                 p, inp.ramp_up)
+                                 p, inp.ramp_up, inp.vehicles_ahead)
 
     xp, sig, present = _leader_on_grid(inp, p, t_k)
     beta = p.confidence_beta
@@ -436,6 +522,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # hard floor (our addition): x_k <= x_p - gap_floor (x_1 does not depend on a)
     kf = kp[kp >= 2]
     rows.add("gap_floor", kf.size, kx=kf, cx=-1.0, c0=xp[kf - 1] - p.gap_floor_m)
+    _add_safe_set_rows(rows, inp, p, k, t_k, off_s2, present)
     if use_s3:
         kc = k[presc]
         rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-p.time_headway_min_s,
@@ -467,6 +554,10 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
             if ki == 0:
                 continue  # d(t) = x0 + v0 tau does not depend on the plan
             rows.add(name, 1, kx=ki, tx=tau - ki * dt, cx=sign, c0=c0)
-    pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) else None
+    # the pace term keeps up with the leader; not while gliding to a queue or a green
+    # that is still ahead (arriving earlier gains nothing then)
+    gliding = signal is not None and signal.glide_speed_mps is not None
+    pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) \
+        and not gliding else None
     w5 = float(np.clip(inp.cut_in_probability, 0.0, 1.0)) * p.w_slack_min_gap
     return MpcProblem(inp, p, dyn, regime, signal, rows, use_s1, use_s2, use_s3, w5, pace)
