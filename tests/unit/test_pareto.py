@@ -39,3 +39,16 @@ def test_a_run_without_the_weight_counts_at_the_shipped_default():
     points = [p for p in summarise(outs)["points"] if p["controller"] == "eco-nolc"]
     assert [(p["mpc.pace_weight"], p["n_runs"], p["default"]) for p in points] == \
         [(shipped, 2, True), (shipped + 5.0, 1, False)]
+
+
+def test_the_energy_at_equal_boundary_states_is_paired_beside_the_raw_one():
+    outs = [_o("krauss", 1, 100.0, 50.0), _o("krauss", 2, 200.0, 60.0),
+            _o("eco-nolc", 1, 80.0, 55.0, 10.0), _o("eco-nolc", 2, 180.0, 60.0, 10.0)]
+    for o, diss in zip(outs, (90.0, 150.0, 90.0, 150.0)):     # eco-nolc only exits faster
+        o["metrics"]["energy_road_load_dissipated_J"] = diss
+    doc = summarise(outs)
+    eco = next(p for p in doc["points"] if p["controller"] == "eco-nolc")
+    assert eco["energy_road_load_dissipated_J_vs_krauss_pct"]["mean"] == pytest.approx(0.0)
+    assert eco["energy_road_load_J_vs_krauss_pct"]["mean"] == pytest.approx(-15.0)
+    table = markdown(doc)
+    assert "at equal boundary states vs Krauss [%]" in table and "| -15.0 [" in table and "| +0.0 [" in table

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-METRICS = ("energy_road_load_J", "energy_mmpevem_J", "fuel_hbefa4_petrol_g",
+METRICS = ("energy_road_load_J", "energy_road_load_dissipated_J", "energy_mmpevem_J", "fuel_hbefa4_petrol_g",
            "energy_all_road_load_J_per_m", "travel_time_s")
 BASELINES = ("krauss", "glosa")
 
@@ -125,10 +125,11 @@ def _fmt(entry: Mapping | None, digits: int = 1) -> str:
 def markdown(doc: Mapping) -> str:
     """A table: one row per point, changes vs Krauss with 95 % CIs."""
     param = doc["param"]
-    head = ["controller", param, "road-load energy vs Krauss [%]", "travel time vs Krauss [%]",
+    head = ["controller", param, "road-load energy vs Krauss [%]",
+            "at equal boundary states vs Krauss [%]", "travel time vs Krauss [%]",
             "MMPEVEM vs Krauss [%]", "petrol fuel vs Krauss [%]", "all vehicles J/m vs Krauss [%]",
             "energy vs GLOSA [%]", "travel time vs GLOSA [%]", "cut-ins in front per run",
-            "eco-lc vs eco-nolc energy [%]"]
+            "eco-lc vs eco-nolc energy [%]", "eco-lc vs eco-nolc at equal boundary states [%]"]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for p in doc["points"]:
         cut = p.get("lane_changes_in_front") or {}
@@ -136,11 +137,13 @@ def markdown(doc: Mapping) -> str:
         lines.append("| " + " | ".join([
             p["controller"], "-" if p.get(param) is None
             else f"{p[param]:g}" + (" (default)" if p.get("default") else ""),
-            _fmt(p.get("energy_road_load_J_vs_krauss_pct")), _fmt(p.get("travel_time_s_vs_krauss_pct")),
+            _fmt(p.get("energy_road_load_J_vs_krauss_pct")),
+            _fmt(p.get("energy_road_load_dissipated_J_vs_krauss_pct")), _fmt(p.get("travel_time_s_vs_krauss_pct")),
             _fmt(p.get("energy_mmpevem_J_vs_krauss_pct")), _fmt(p.get("fuel_hbefa4_petrol_g_vs_krauss_pct")),
             _fmt(p.get("energy_all_road_load_J_per_m_vs_krauss_pct")),
             _fmt(p.get("energy_road_load_J_vs_glosa_pct")), _fmt(p.get("travel_time_s_vs_glosa_pct")),
-            cut_text, _fmt(p.get("energy_road_load_J_vs_eco-nolc_pct"))]) + " |")
+            cut_text, _fmt(p.get("energy_road_load_J_vs_eco-nolc_pct")),
+            _fmt(p.get("energy_road_load_dissipated_J_vs_eco-nolc_pct"))]) + " |")
     return "\n".join(lines) + "\n"
 
 
