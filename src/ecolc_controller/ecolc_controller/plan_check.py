@@ -29,7 +29,8 @@ import numpy as np
 
 from ecolc_model.ego import EgoState
 
-from .mpc_types import GREEN, MpcResult, SpatInfo
+from ecolc_model.signal import GREEN, SpatInfo
+from .mpc_types import MpcResult
 from .safe_set import SafeSetParams, plan_in_safe_set
 
 __all__ = ["PlanCheckParams", "PlanCheck", "check_plan", "signal_crossing",

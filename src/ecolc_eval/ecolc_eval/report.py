@@ -19,7 +19,7 @@ import math
 from typing import Any, Mapping, Sequence
 
 from ecolc_eval import paper
-from ecolc_eval.markdown import fmt_num as _num, md_table, replace_section  # noqa: F401 (re-exported)
+from ecolc_eval.markdown import fmt_num as _num, md_table
 from ecolc_eval.analysis import find_change, find_point, x_sort_key, x_text
 
 ENERGY = "energy_road_load_J"
@@ -169,8 +169,8 @@ def _trajectory_rows(doc: Mapping | None, metric: str = ENERGY) -> list[list[str
                  paper.TRAJECTORY_ARRIVAL_S, delta, doc)]
     totals = (doc.get("cut_in_prediction") or {}).get("eco-lc")
     if totals and "true_cut_ins" in totals:
-        rows.append(_row("vi+", f"true cut-ins in front of the CAV anticipated by the LC prediction "
-                         f"(recorded eco-lc runs, ≤ 6 s ahead, ± 2 s)", "(not in the paper)",
+        rows.append(_row("vi+", "true cut-ins in front of the CAV anticipated by the LC prediction "
+                         "(recorded eco-lc runs, ≤ 6 s ahead, ± 2 s)", "(not in the paper)",
                          f"{totals['anticipated']} of {totals['true_cut_ins']} in {totals['runs']} runs; "
                          f"{totals['predicted_in_front']} predicted in front, {totals['confirmed']} "
                          f"confirmed; {totals['cut_in_planned_cycles']} of {totals['prediction_cycles']} "
@@ -371,6 +371,8 @@ def experiment_section(doc: Mapping) -> str:
                      fmt_stat(m.get(MMPEVEM), 1e-3), fmt_stat(m.get(PETROL), digits=1),
                      fmt_stat(m.get(ALL), digits=0),
                      fmt_stat(m.get(TRAVEL)), fmt_stat(m.get("stops"), digits=2),
+                     fmt_stat(m.get("min_speed_mps"), digits=1),
+                     fmt_stat(m.get("safety_interventions"), digits=2),
                      fmt_stat(m.get("lane_changes_in_front"), digits=2),
                      fmt_stat(m.get("min_gap_m"), digits=1)])
     parts = [f"### ({doc['roman']}) {doc['title']}", "",
@@ -382,7 +384,8 @@ def experiment_section(doc: Mapping) -> str:
                             "entry speed [m/s]", "exit speed [m/s]", "battery energy [kJ]",
                             "MMPEVEM energy [kJ]", "petrol fuel [g]", "all vehicles [J/m]",
                             "travel time [s]",
-                            "stops", "lane changes in front", "min gap [m]"], rows), ""]
+                            "stops", "min speed [m/s]", "safety interventions",
+                            "lane changes in front", "min gap [m]"], rows), ""]
     comparison_rows = []
     for row in doc.get("comparisons", []):
         m = row["metrics"]
@@ -463,7 +466,7 @@ def accuracy_section(accuracy: Mapping | None, path_text: str) -> str:
     return "\n".join(parts)
 
 
-LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers (issue 9)"
+LC_SECTION_HEAD = "### Lane-change prediction that foresees SUMO's drivers"
 
 
 def lc_prediction_section(calibration: Mapping | None) -> str:
@@ -523,7 +526,7 @@ def lc_prediction_section(calibration: Mapping | None) -> str:
     for name in ("before_paper", "after_lc2013"):
         sc = closed.get(name)
         if sc:
-            prow.append(["previous session (before the controller merge)", name,
+            prow.append(["before the controller merge", name,
                          f"1-20 ({sc.get('runs')} runs)"] + cells(sc))
     if prow:
         parts.append("Closed loop (eco-lc, 1300 veh/h/lane, 70 % MPR; what the predictor published in the "
