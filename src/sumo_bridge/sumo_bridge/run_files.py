@@ -41,6 +41,7 @@ from typing import Optional, Tuple
 import yaml
 
 from . import sumo_xml
+from .corridor_layout import ROUTE_ID
 from .demand import DemandError, PlannedVehicle, draw_vehicles
 from .scenario import ScenarioError, scenario_to_dict
 
@@ -188,7 +189,7 @@ def _make_network(work: Path, nodes: str, edges: str, net: str) -> None:
 def _manifest(scenario, vehicles, cav_id: str) -> dict:
     counts = {}
     for v in vehicles:
-        key = f"lane{v.lane}" if v.route == sumo_xml.ROUTE_ID else "ramp"
+        key = f"lane{v.lane}" if v.route == ROUTE_ID else "ramp"
         c = counts.setdefault(key, {"hv": 0, "cv": 0, "slow": 0, "cav": 0})
         c[v.vtype] += 1
     sumo_version = _sumo_version()

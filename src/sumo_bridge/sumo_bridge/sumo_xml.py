@@ -12,12 +12,11 @@ from __future__ import annotations
 from typing import Iterable, List
 from xml.sax.saxutils import quoteattr
 
-from .corridor_layout import (DOWNSTREAM_EDGE, RAMP_ROUTE_ID, ROUTE_ID, UPSTREAM_EDGE,
-                              corridor_layout)
+from .corridor_layout import RAMP_ROUTE_ID, ROUTE_ID, corridor_layout
 from .demand import PlannedVehicle
 
 __all__ = [
-    "UPSTREAM_EDGE", "DOWNSTREAM_EDGE", "ROUTE_ID", "TLS_PROGRAM_ID", "BUS_STOP_ID",
+    "TLS_PROGRAM_ID", "BUS_STOP_ID",
     "nodes_xml", "edges_xml", "routes_xml", "tls_xml", "stops_xml", "sumocfg_xml", "vtype_xml",
 ]
 
