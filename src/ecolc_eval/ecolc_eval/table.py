@@ -16,6 +16,9 @@ TABLE_METRICS = (
     ("energy_mmpevem_J", "MMPEVEM energy [kJ]", 1e-3),
     ("fuel_hbefa4_petrol_g", "petrol fuel [g]", 1.0),
     ("energy_all_road_load_J_per_m", "all vehicles [J/m]", 1.0),
+    ("stops", "stops", 1.0),
+    ("min_speed_mps", "min speed [m/s]", 1.0),
+    ("safety_interventions", "safety interventions", 1.0),
 )
 
 
