@@ -443,3 +443,23 @@ def test_solver_exception_is_caught(monkeypatch):
     monkeypatch.setattr(mpc_module, "minimize", boom)
     res = EcoMpc(PT).solve(MpcInput(0.0, 0.0, 15.0, 0.0))
     assert not res.success and "synthetic" in res.message
+
+
+def test_a_green_the_safe_set_cannot_make_is_given_up_for_the_next():
+    """70 m before the line at 8.6 m/s, the green ending 5.5 s from now, the measured
+    leader 13.5 m ahead at 9.9 m/s and predicted to speed up (so it clears the line): the
+    line is reachable with full acceleration, but not while keeping the safe set behind
+    that leader (about +1 m/s^2 at most).  The first solve is infeasible; the MPC then
+    plans for the next green and stops before the line."""
+    spat = SpatInfo(70.0, (PhaseInterval(GREEN, -10.0, 6.0), PhaseInterval(YELLOW, 6.0, 8.0),
+                           PhaseInterval(RED, 8.0, 28.0), PhaseInterval(GREEN, 28.0, 48.0)))
+    ts = DT * np.arange(N + 1)
+    lead = PrecedingTrajectory(ts, 13.5 + 9.9 * ts + 0.5 * 1.5 * np.minimum(ts, 3.4) ** 2,
+                               9.9 + 1.5 * np.minimum(ts, 3.4), np.zeros(N + 1))
+    inp = MpcInput(0.0, 0.0, 8.6, 0.0, leader=lead, spat=spat, measured_gap_m=13.5,
+                   measured_leader_speed_mps=9.9)
+    first = build_problem(inp, P)
+    assert first.signal.t_red_s is not None and first.signal.t_red_s <= 6.0
+    res = EcoMpc(PT).solve(inp, use_warm_start=False)
+    assert res.feasible and res.info.get("next_green")
+    assert np.all(res.positions_m < 70.0)  # waits for the green at 28 s

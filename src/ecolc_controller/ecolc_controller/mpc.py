@@ -36,8 +36,10 @@ STATUS_BAD_INPUT = -30
 STATUS_EXCEPTION = -40
 
 
-class _Timeout(Exception):
-    pass
+def _passes_a_green(prob: MpcProblem) -> bool:
+    """The plan had to cross the line within a green (eqdsig's right-hand row)."""
+    sig = prob.signal
+    return sig is not None and sig.status == "target_green" and sig.t_red_s is not None
 
 
 class EcoMpc:
@@ -75,8 +77,8 @@ class EcoMpc:
         return np.concatenate((prev[shift:], np.full(shift, prev[-1])))
 
     # ---------------------------------------------------------------- solve
-    def build(self, inp: MpcInput) -> MpcProblem:
-        return build_problem(inp, self.params, self._dyn)
+    def build(self, inp: MpcInput, skip_greens: int = 0) -> MpcProblem:
+        return build_problem(inp, self.params, self._dyn, skip_greens)
 
     def solve(self, inp: MpcInput, gradients: Optional[str] = None,
               use_warm_start: bool = True) -> MpcResult:
@@ -97,8 +99,25 @@ class EcoMpc:
         guess = self.warm_start(inp.time_s) if use_warm_start else None
         z0 = prob.initial_point(guess)
         res = self._run_slsqp(prob, z0, mode, t_start)
+        if not res.feasible and _passes_a_green(prob):
+            # The green it aimed for cannot be made within the constraints (a leader the
+            # safe set keeps it behind): plan for the next one, within the same time limit.
+            retry = self._next_green(inp, guess, mode, t_start)
+            if retry is not None:
+                res = retry
         self.remember(inp.time_s, res.accels_mps2)
         return res
+
+    def _next_green(self, inp: MpcInput, guess, mode: str, t_start: float) -> Optional[MpcResult]:
+        try:
+            prob = self.build(inp, skip_greens=1)
+        except Exception:  # defensive, as the first build
+            return None
+        if prob.signal is None or prob.signal.status == "unavoidable":
+            return None
+        res = self._run_slsqp(prob, prob.initial_point(guess), mode, t_start)
+        res.info["next_green"] = True
+        return res if res.feasible else None
 
     def _run_slsqp(self, prob: MpcProblem, z0: np.ndarray, mode: str,
                    t_start: float) -> MpcResult:

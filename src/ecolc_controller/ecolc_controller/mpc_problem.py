@@ -477,9 +477,10 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
              c0=xp[later] - p.confidence_beta * np.maximum(sp[later], 0.0) + stop_l - ss.gap_min_m)
 
 
-def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = None
-                  ) -> MpcProblem:
-    """Assemble the constraint rows of eqcons for one input."""
+def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = None,
+                  skip_greens: int = 0) -> MpcProblem:
+    """Assemble the constraint rows of eqcons for one input (``skip_greens``: aim past
+    that many reachable greens, :func:`signal_plan.plan_signal`)."""
     n, dt = p.horizon_steps, p.dt_s
     dyn = dyn or LinearDynamics(n, dt)
     k = np.arange(1, n + 1)
@@ -492,7 +493,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
         if 0.0 < ahead <= p.spat_range_m:
             regime = "spat"
             signal = plan_signal(inp.time_s, x0, inp.ego_speed_mps, inp.spat, inp.leader,
-                                 p, inp.ramp_up, inp.vehicles_ahead)
+                                 p, inp.ramp_up, inp.vehicles_ahead, skip_greens)
 
     xp, sig, present = _leader_on_grid(inp, p, t_k)
     beta = p.confidence_beta

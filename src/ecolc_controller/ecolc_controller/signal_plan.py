@@ -146,8 +146,12 @@ def _arrival_target(t0_s, x0_m, v0_mps, green_start_s, t_late_s, d_pass_m, leade
 
 def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
                 leader: Optional[PrecedingTrajectory], p: MpcParams,
-                ramp_up: Optional[bool] = None, vehicles_ahead: float = 0.0) -> SignalPlan:
-    """Choose the earliest reachable green and the signal constraints (eqspdspat, eqdsig)."""
+                ramp_up: Optional[bool] = None, vehicles_ahead: float = 0.0,
+                skip_greens: int = 0) -> SignalPlan:
+    """Choose the earliest reachable green and the signal constraints (eqspdspat, eqdsig).
+
+    ``skip_greens`` passes over that many reachable greens (the MPC's second try when the
+    first one turned out infeasible, e.g. behind a leader it must keep its safe set to)."""
     n, dt = p.horizon_steps, p.dt_s
     line = spat.stop_line_m
     d_stop = line - p.stop_line_margin_m
@@ -168,6 +172,9 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
             continue  # cannot reach the line before this green ends
         if not _leader_clears(leader, t_late, d_pass, p):
             continue  # the predicted leader still blocks the line then
+        if skip_greens > 0:
+            skip_greens -= 1
+            continue
         d_stop_eff = d_stop
         if start > t0_s:
             x_brake = _position_at(start - t0_s, x_lo, v_lo, dt)
