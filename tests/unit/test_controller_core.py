@@ -242,3 +242,31 @@ def test_a_close_engagement_is_planned_not_braked_by_reflex():
     the MPC plans itself (no fallback at all)."""
     modes, room, gap = _follow(30.0, 11.0, 9.0, 10.0)
     assert set(modes) <= {OPTIMAL, "hold"} and room >= -1e-3 and gap >= 2.5
+
+
+def test_creeping_behind_a_queue_that_starts_needs_no_intervention():
+    """Standing 2.6 m behind a stopped leader that moves off after 3 s (1.5 m/s^2 to
+    10 m/s): the plans creep, accelerate and brake inside the safe set, and every held step
+    still passes the filter from the state SUMO's update reached."""
+    core = ControllerCore(dataclasses.replace(PT, timeout_s=5.0))
+    x, v, xl, vl = 0.0, 0.0, 2.6, 0.0
+    modes = []
+    for k in range(60):
+        t = 0.5 * k
+        ego = EgoState(time_s=t, position_m=x, speed_mps=v, accel_mps2=0.0, has_leader=True,
+                       gap_m=xl - x, leader_speed_mps=vl)
+        replan = k % 2 == 0
+        ts = t + 0.5 * np.arange(21)
+        vls = np.clip(1.5 * (ts - 3.0), 0.0, 10.0)
+        xls = xl + np.concatenate(([0.0], np.cumsum(vls[1:] * 0.5)))
+        lead = PrecedingTrajectory(ts, xls, vls, np.full(21, 0.5))
+        step = core.step(t, ego, FRESH if replan else dataclasses.replace(FRESH, prediction_s=0.5),
+                         replan=replan, leader=lead if replan else None)
+        modes.append(step.decision.mode)
+        v = max(v + 0.5 * step.decision.accel_mps2, 0.0)
+        x += 0.5 * v
+        vl = float(np.clip(1.5 * (t + 0.5 - 3.0), 0.0, 10.0))
+        xl += 0.5 * vl
+        assert xl - x >= 2.5 - 1e-6
+    assert set(modes) <= {OPTIMAL, "hold"}, [(0.5 * i, m) for i, m in enumerate(modes) if m not in (OPTIMAL, "hold")]
+    assert v > 5.0

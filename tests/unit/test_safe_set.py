@@ -12,18 +12,29 @@ P = SafeSetParams()  # d_min 2.5 m, b_l = b_e = 4.5 m/s^2, dt 0.5 s
 
 
 def test_stopping_distance_by_hand():
-    # 10^2 / (2 * 4.5) + 10 * 0.5 / 2 = 11.111 + 2.5
-    assert stopping_distance_m(10.0, P) == pytest.approx(13.6111, abs=1e-4)
+    # above b dt / 2 = 1.125 m/s: 10^2 / (2 * 4.5) + 10 * 0.5 / 2 + 4.5 * 0.25 / 8
+    assert stopping_distance_m(10.0, P) == pytest.approx(11.1111 + 2.5 + 0.140625, abs=1e-4)
+    # below: one step at v
+    assert stopping_distance_m(1.0, P) == pytest.approx(0.5)
     assert stopping_distance_m(-1.0, P) == 0.0
 
 
-def test_stopping_distance_is_the_discrete_one_of_the_mpc_model():
-    # x' = x + v dt, v' = v - b dt: braking from 9 m/s (a whole number of steps)
-    v, x = 9.0, 0.0
-    while v > 0.0:
+def _mpc_stop(v):
+    """Distance to a stop with x' = x + v dt, braking at b (the last step only as hard as
+    it takes to stop)."""
+    x = 0.0
+    while v > 1e-12:
         x += v * P.dt_s
-        v -= P.ego_decel_mps2 * P.dt_s
-    assert x == pytest.approx(stopping_distance_m(9.0, P))
+        v = max(v - P.ego_decel_mps2 * P.dt_s, 0.0)
+    return x
+
+
+def test_stopping_distance_bounds_the_mpc_models_from_above_and_tightly():
+    for v in np.linspace(0.0, 16.0, 321):
+        gap = float(stopping_distance_m(v, P)) - _mpc_stop(v)
+        assert -1e-9 <= gap <= P.ego_decel_mps2 * P.dt_s ** 2 / 8 + 1e-9, (v, gap)
+    # equal on the linear piece (one step at v), within b dt^2 / 8 above it
+    assert float(stopping_distance_m(0.8, P)) == pytest.approx(_mpc_stop(0.8))
 
 
 def test_room_does_not_fall_while_braking_in_either_discretisation():
@@ -40,10 +51,12 @@ def test_room_does_not_fall_while_braking_in_either_discretisation():
 
 def test_max_safe_speed_by_hand():
     # gap 10 m, leader 10.06 m/s, CAV 9.2 m/s (the engagement scene of seed 7012):
-    # room L = 10 + 10.06^2/9 - 2.5 = 18.7448 m
-    # MPC:  v'^2/9 + 0.25 v' <= L - 4.6  ->  v' = 10.2139
-    # SUMO: v'^2/9 + 0.75 v' <= L        ->  v' = 10.0449 (the smaller)
-    assert max_safe_speed_after_step(10.0, 10.06, 9.2, P) == pytest.approx(10.0449, abs=1e-3)
+    # room L = 10 + 10.06^2/9 - 2.5 = 18.7448 m; D's constant 4.5 * 0.25 / 8 = 0.1406 m
+    # MPC:  v'^2/9 + 0.25 v' <= L - 4.6 - 0.1406  ->  v' = 10.1579
+    # SUMO: v'^2/9 + 0.75 v' <= L - 0.1406        ->  v' = 9.9977 (the smaller)
+    assert max_safe_speed_after_step(10.0, 10.06, 9.2, P) == pytest.approx(9.9977, abs=1e-3)
+    # creeping: 0.1 m of room, standing: 2 v' dt <= 0.1 -> 0.1 m/s (the linear piece)
+    assert max_safe_speed_after_step(2.6, 0.0, 0.0, P) == pytest.approx(0.1)
     assert max_safe_speed_after_step(1.0, 0.0, 5.0, P) == -math.inf  # inside d_min already
 
 
@@ -70,5 +83,5 @@ def test_plan_in_safe_set_by_hand():
     min_gap, min_room = plan_in_safe_set(14.0, 10.0, tau, adv, np.array([10.0, 10.0]), P)
     # leader advance after 1 s: 10 - 2.25 = 7.75 -> gap 14 + 7.75 - 10 = 11.75
     assert min_gap == pytest.approx(11.75)
-    # R after 1 s: 14 + 11.111 - 10 - 13.611 - 2.5 = -1.0
-    assert min_room == pytest.approx(-1.0, abs=1e-3)
+    # R after 1 s: 14 + 11.111 - 10 - 13.752 - 2.5 = -1.141
+    assert min_room == pytest.approx(-1.1406, abs=1e-3)

@@ -17,13 +17,13 @@ def test_a_safe_candidate_is_kept():
 
 def test_an_unsafe_candidate_is_lowered_to_the_boundary_only():
     # 11 m/s, 12 m behind a 10 m/s leader: the plan's +0.3 would leave the set; by hand
-    # L = 12 + 100/9 - 2.5 = 20.611; MPC: v'^2/9 + 0.25 v' <= L - 5.5 -> v' = 10.591
-    # (SUMO: v'^2/9 + 0.75 v' <= L -> 10.661), so a = (10.591 - 11) / 0.5 = -0.818
+    # L = 12 + 100/9 - 2.5 = 20.611; MPC: v'^2/9 + 0.25 v' <= L - 5.5 - 0.1406 -> v' = 10.537
+    # (SUMO: v'^2/9 + 0.75 v' <= L - 0.1406 -> 10.61), so a = (10.537 - 11) / 0.5 = -0.926
     v, gap, vl = 11.0, 12.0, 10.0
     out = filter_acceleration(0.3, v, gap, vl, p=S)
     v_max = max_safe_speed_after_step(gap, vl, v, S.safe_set)
     assert out.limiter == "leader" and out.accel_mps2 == pytest.approx((v_max - v) / S.dt_s)
-    assert out.accel_mps2 == pytest.approx(-0.818, abs=2e-3)
+    assert out.accel_mps2 == pytest.approx(-0.926, abs=2e-3)
     # far milder than the safe law's reflex there (its IDM term brakes at a_min)
     assert safe_acceleration(v, gap, vl, p=S).accel_mps2 == S.accel_min_mps2
 

@@ -60,7 +60,8 @@ from ecolc_model.vehicle import traction_power_w
 
 from .mpc_params import MpcParams
 from .mpc_types import MpcInput
-from .safe_set import leader_advance_m, leader_stop_distance_m
+from .safe_set import (leader_advance_m, leader_stop_distance_m, stopping_distance_m,
+                       stopping_distance_slope)
 from .signal_plan import SignalPlan, plan_signal
 
 __all__ = ["LinearDynamics", "ConstraintRows", "MpcProblem", "build_problem"]
@@ -96,10 +97,12 @@ class LinearDynamics:
 
 @dataclass
 class ConstraintRows:
-    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cq v[kq]^2 + cs z[scol] + c0 >= 0``.
+    """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cq D(v[kq]) + cs z[scol] + c0 >= 0``.
 
-    Every row is linear in z but for the optional ``cq v^2`` term, which only the
-    safe-set rows use (a stopping distance; with ``cq <= 0`` the row is convex)."""
+    Every row is linear in z but for the optional ``cq D(v)`` term, which only the
+    safe-set rows use: D is the safe set's stopping distance
+    (:func:`ecolc_controller.safe_set.stopping_distance_m`, C1 and convex; with
+    ``cq <= 0`` the row is convex)."""
 
     names: List[Tuple[str, int, int]] = field(default_factory=list)  # (block, start, stop)
     kx: List[np.ndarray] = field(default_factory=list)
@@ -169,7 +172,8 @@ class MpcProblem:
         self.v0 = float(inp.ego_speed_mps)
         self.a_prev = float(inp.last_accel_mps2)
         self._r = rows.stacked()
-        self._quad = np.nonzero(self._r["cq"] != 0.0)[0]  # rows with a v^2 term
+        self._quad = np.nonzero(self._r["cq"] != 0.0)[0]  # rows with a stopping distance
+        self._ss = p.safe_set
         self._jac = self._build_jacobian()
         self._arrival = self._build_arrival()
         # the terminal credit for kinetic energy stops at the glide speed (signal_plan)
@@ -324,9 +328,12 @@ class MpcProblem:
             return np.zeros(0)
         x, v = self.dyn.states(z[:self.n], self.x0, self.v0)
         zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
-        vq = v[r["kq"]]
-        return (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
-                + r["cq"] * vq * vq + r["cs"] * zs[r["scol"]] + r["c0"])
+        out = (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
+               + r["cs"] * zs[r["scol"]] + r["c0"])
+        q = self._quad
+        if q.size:
+            out[q] += r["cq"][q] * stopping_distance_m(v[r["kq"][q]], self._ss)
+        return out
 
     def _build_jacobian(self) -> np.ndarray:
         r = self._r
@@ -348,7 +355,7 @@ class MpcProblem:
 
     def jacobian(self, z: Optional[np.ndarray] = None) -> np.ndarray:
         """Analytic Jacobian of :meth:`constraints`: the constant linear part, plus
-        ``2 cq v_kq dv_kq/da`` on the rows with a v^2 term (needs ``z`` then)."""
+        ``cq D'(v_kq) dv_kq/da`` on the stopping-distance rows (needs ``z`` then)."""
         if self._quad.size == 0:
             return self._jac
         if z is None:
@@ -357,7 +364,8 @@ class MpcProblem:
         rows = self._quad
         kq = self._r["kq"][rows]
         jac = self._jac.copy()
-        jac[rows, :self.n] += (2.0 * self._r["cq"][rows] * v[kq])[:, None] * self.dyn.Sv[kq]
+        slope = stopping_distance_slope(v[kq], self._ss)
+        jac[rows, :self.n] += (self._r["cq"][rows] * slope)[:, None] * self.dyn.Sv[kq]
         return jac
 
     def block(self, name: str) -> slice:
@@ -436,19 +444,19 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
     """The safe set of :mod:`ecolc_controller.safe_set` as rows.
 
     Hard, on k = 1..safe_set_steps, against the measured leader braking at b_l from now
-    (gap0, v_l), in both discretisations (MPC ``x_k``; SUMO ``x_k + dt (v_k - v_0)``):
+    (gap0, v_l), in both discretisations (MPC ``x_k``; SUMO ``x_k + dt (v_k - v_0)``) and,
+    from k = 2, SUMO's up to k - 1 then the MPC's (``x_k + dt (v_k-1 - v_0)``):
 
         x0 + gap0 + adv_l(k dt) - d_min - x_k              >= 0    (worst-case gap)
         x0 + gap0 + v_l^2/(2 b_l) - d_min - x_k - D(v_k)  >= 0    (stopping room)
 
-    with D(v) = v^2/(2 b_e) + v dt/2.  Soft (slack s2), on the later steps with a
+    with D the safe set's stopping distance.  Soft (slack s2), on the later steps with a
     predicted leader (rear x_p, speed v_p, sigma): x_p - beta sigma + v_p^2/(2 b_l) -
     d_min - x_k - D(v_k) + s2_k >= 0.  The MPC row at k = 1 of the gap does not depend
     on the plan and is left to the plan check.
     """
     ss = p.safe_set
     dt, n_hard = p.dt_s, min(p.safe_set_steps, p.horizon_steps)
-    quad = -1.0 / (2.0 * ss.ego_decel_mps2)
     if inp.has_measured_leader:
         x0, v0 = inp.ego_position_m, inp.ego_speed_mps
         kh = k[:n_hard]
@@ -459,10 +467,17 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
         kg = kh[kh >= 2]
         rows.add("safe_gap_mpc", kg.size, kx=kg, cx=-1.0, c0=gap_c0[kh >= 2])
         rows.add("safe_gap_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, c0=gap_c0 + dt * v0)
-        rows.add("safe_room_mpc", kh.size, kx=kh, cx=-1.0, kv=kh, cv=-0.5 * dt, kq=kh, cq=quad,
-                 c0=room_c0)
-        rows.add("safe_room_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, kv=kh, cv=-0.5 * dt, kq=kh,
-                 cq=quad, c0=room_c0 + dt * v0)
+        rows.add("safe_room_mpc", kh.size, kx=kh, cx=-1.0, kq=kh, cq=-1.0, c0=room_c0)
+        rows.add("safe_room_sumo", kh.size, kx=kh, tx=dt, cx=-1.0, kq=kh, cq=-1.0,
+                 c0=room_c0 + dt * v0)
+        # SUMO's update up to k - 1, the MPC's for step k: the held step, re-checked from
+        # the state SUMO reached, must pass the safety filter (which takes the further of
+        # the two advances) even when the plan accelerates and then brakes
+        km = kh[kh >= 2]
+        rows.add("safe_gap_held", km.size, kx=km, cx=-1.0, kv=km - 1, cv=-dt,
+                 c0=gap_c0[kh >= 2] + dt * v0)
+        rows.add("safe_room_held", km.size, kx=km, cx=-1.0, kv=km - 1, cv=-dt, kq=km, cq=-1.0,
+                 c0=room_c0 + dt * v0)
     traj = inp.leader
     if traj is None or off_s2 < 0:
         return
@@ -472,7 +487,7 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
         return
     kl = k[later]
     stop_l = np.maximum(vp[later], 0.0) ** 2 / (2.0 * ss.leader_decel_mps2)
-    rows.add("safe_room_predicted", kl.size, kx=kl, cx=-1.0, kv=kl, cv=-0.5 * dt, kq=kl, cq=quad,
+    rows.add("safe_room_predicted", kl.size, kx=kl, cx=-1.0, kq=kl, cq=-1.0,
              scol=off_s2 + kl - 1, cs=p.slack_unit,
              c0=xp[later] - p.confidence_beta * np.maximum(sp[later], 0.0) + stop_l - ss.gap_min_m)
 
@@ -544,7 +559,9 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
         rows.add("v_optimal", kl.size, kv=kl, cv=1.0, scol=off_s1 + kl - 1, cs=p.slack_unit,
                  c0=-v_lower[kl - 1])
         line = inp.spat.stop_line_m
-        # eqdsig: d(t_green) <= d_signal <= d(t_red); d(t) = x_k + v_k (tau - k dt)
+        # eqdsig: d(t_green) <= d_signal <= d(t_red); d(t) = x_k + v_k (tau - k dt), and
+        # the same in SUMO's discretisation, d(t) = x_k + dt (v_k - v_0) + v_k+1 (tau - k dt),
+        # which the plan check also tests (a crossing on red in either is rejected)
         for name, t_ev, sign, c0 in (
                 ("signal_green", signal.t_green_s, -1.0, signal.stop_position_m),
                 ("signal_red", signal.t_red_s, 1.0, -(line + p.stop_line_margin_m))):
@@ -552,9 +569,12 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
                 continue
             tau = t_ev - inp.time_s
             ki = int(min(max(np.floor(tau / dt), 0), n))
-            if ki == 0:
-                continue  # d(t) = x0 + v0 tau does not depend on the plan
-            rows.add(name, 1, kx=ki, tx=tau - ki * dt, cx=sign, c0=c0)
+            frac = tau - ki * dt
+            if ki > 0:  # at ki = 0, d(t) = x0 + v0 tau does not depend on the plan
+                rows.add(name, 1, kx=ki, tx=frac, cx=sign, c0=c0)
+            if tau > 0.0:
+                rows.add(name + "_sumo", 1, kx=ki, tx=dt, cx=sign, kv=min(ki + 1, n),
+                         cv=sign * frac, c0=c0 - sign * dt * inp.ego_speed_mps)
     # the pace term keeps up with the leader; while gliding to a queue or a green that is
     # still ahead only with MpcParams.pace_while_gliding (the gap it opens invites cut-ins)
     gliding = signal is not None and signal.glide_speed_mps is not None

@@ -6,14 +6,21 @@ on, stops at least ``d_min`` behind the point where the leader stops if it brake
 ``b_l`` right now (the safe-state idea of responsibility-sensitive safety, and the form
 of the paper's safe speed, eqsafespeed)::
 
-    R = gap + v_l^2 / (2 b_l) - D(v) - d_min >= 0,     D(v) = v^2 / (2 b_e) + v dt / 2
+    R = gap + v_l^2 / (2 b_l) - D(v) - d_min >= 0
 
-``D`` is the CAV's stopping distance in the plan's discrete model: with the MPC's
-eqxstate ``x' = x + v dt``, braking at ``b_e`` from ``v`` covers exactly
-``v^2/(2 b_e) + v dt/2``, so R does not fall while the CAV brakes at ``b_e``; with
-SUMO's Euler update ``x' = x + v' dt`` it covers ``v dt`` less.  The set is therefore
-invariant under full braking in both discretisations, which is what lets a plan that
-ends inside it be followed by another one.
+``D`` bounds the CAV's stopping distance in the plan's discrete model from above and is
+C1 and convex::
+
+    D(v) = v dt                                   for v <= b_e dt / 2
+         = v^2 / (2 b_e) + v dt / 2 + b_e dt^2/8  above
+
+With the MPC's eqxstate ``x' = x + v dt``, braking at ``b_e`` (the last step only as
+hard as it takes to stop) covers ``v^2/(2 b_e) + v dt/2 + b_e dt^2 f(1-f)/2`` where
+``f`` is the fractional part of ``v / (b_e dt)``, at most the constant above; below
+``b_e dt`` it is one step at ``v``.  Under that braking R never falls, in both
+discretisations (SUMO's Euler update ``x' = x + v' dt`` advances less), so the set is
+invariant: a plan that ends inside it can be followed by another one, and a CAV that
+creeps in a queue stays inside it too.
 
 A *plan* is inside the safe set (``plan_in_safe_set``) when, over the steps that will
 be applied before the next re-plan, with the measured leader braking at ``b_l`` from
@@ -32,7 +39,8 @@ from typing import Tuple
 
 import numpy as np
 
-__all__ = ["SafeSetParams", "stopping_distance_m", "leader_stop_distance_m",
+__all__ = ["SafeSetParams", "stopping_distance_m", "stopping_distance_slope",
+           "stopping_distance_curvature", "leader_stop_distance_m",
            "leader_advance_m", "stopping_room_m", "max_safe_speed_after_step",
            "plan_in_safe_set"]
 
@@ -48,9 +56,36 @@ class SafeSetParams:
 
 
 def stopping_distance_m(speed_mps, p: SafeSetParams = SafeSetParams()):
-    """D(v) = v^2 / (2 b_e) + v dt / 2: the CAV's discrete stopping distance (module)."""
+    """D(v) of the module docstring [m]: the CAV's discrete stopping distance bound."""
     v = np.maximum(speed_mps, 0.0)
-    return v * v / (2.0 * p.ego_decel_mps2) + 0.5 * p.dt_s * v
+    b, dt = p.ego_decel_mps2, p.dt_s
+    return np.where(v <= 0.5 * b * dt, v * dt, v * v / (2.0 * b) + 0.5 * dt * v + 0.125 * b * dt * dt)
+
+
+def stopping_distance_slope(speed_mps, p: SafeSetParams = SafeSetParams()):
+    """dD/dv (continuous: both pieces have slope dt at v = b_e dt / 2)."""
+    v = np.maximum(speed_mps, 0.0)
+    b, dt = p.ego_decel_mps2, p.dt_s
+    return np.where(v <= 0.5 * b * dt, dt, v / b + 0.5 * dt)
+
+
+def stopping_distance_curvature(speed_mps, p: SafeSetParams = SafeSetParams()):
+    """d2D/dv2 (0 on the linear piece, 1/b_e above)."""
+    v = np.maximum(speed_mps, 0.0)
+    return np.where(v <= 0.5 * p.ego_decel_mps2 * p.dt_s, 0.0, 1.0 / p.ego_decel_mps2)
+
+
+def _largest_speed(lin_s: float, rest_m: float, p: SafeSetParams) -> float:
+    """Largest v' >= 0 with lin_s v' + D(v') <= rest_m (-inf when none)."""
+    if rest_m < 0.0:
+        return -math.inf
+    b, dt = p.ego_decel_mps2, p.dt_s
+    knee = 0.5 * b * dt  # where D changes piece
+    if rest_m <= (lin_s + dt) * knee:
+        return rest_m / (lin_s + dt)
+    lin = lin_s + 0.5 * dt
+    rest = rest_m - 0.125 * b * dt * dt
+    return b * (-lin + math.sqrt(lin * lin + 2.0 * rest / b))
 
 
 def leader_stop_distance_m(leader_speed_mps: float, p: SafeSetParams = SafeSetParams()) -> float:
@@ -87,21 +122,15 @@ def max_safe_speed_after_step(gap_m: float, leader_speed_mps: float, speed_mps: 
     Returns ``-inf`` when no v' >= 0 satisfies them: the state cannot be made safe in
     one step (the caller brakes as hard as it may).
     """
-    b, dt = p.ego_decel_mps2, p.dt_s
+    dt = p.dt_s
     v = max(speed_mps, 0.0)
     room = gap_m + leader_stop_distance_m(leader_speed_mps, p) - p.gap_min_m
     gap_room = gap_m + float(leader_advance_m(leader_speed_mps, dt, p)) - p.gap_min_m
     if room < 0.0 or gap_room < v * dt - 1e-12:
         return -math.inf
 
-    def largest(lin: float, rest: float) -> float:
-        # v'^2 / (2 b) + lin v' <= rest
-        if rest < 0.0:
-            return -math.inf
-        return b * (-lin + math.sqrt(lin * lin + 2.0 * rest / b))
-
-    v_mpc = largest(0.5 * dt, room - v * dt)
-    v_sumo = min(largest(1.5 * dt, room), gap_room / dt)
+    v_mpc = _largest_speed(0.0, room - v * dt, p)
+    v_sumo = min(_largest_speed(dt, room, p), gap_room / dt)
     return min(v_mpc, v_sumo)
 
 
