@@ -39,7 +39,7 @@ def bridge(tmp_path, *ros_args):
 
 def test_a_misspelt_p_name_names_the_closest_valid_one(tmp_path):
     one_error(bridge(tmp_path, "-p", "cav_mod:=krauss"),
-              "sumo_bridge.cav_mod: unknown parameter; closest valid name: cav_mode")
+              "sumo_bridge: cav_mod: unknown parameter; closest valid name: cav_mode")
     assert not (tmp_path / "run" / "summary.json").exists()     # nothing ran
 
 
@@ -47,18 +47,18 @@ def test_a_misspelt_key_in_a_params_file_for_the_node_or_all_nodes(tmp_path):
     own = tmp_path / "controller.yaml"
     own.write_text("ecolc_controller:\n  ros__parameters:\n    mpc.w_jerkk: 300.0\n")
     one_error(run([RUN, "ecolc_controller", "controller", "--ros-args", "--params-file", str(own)], tmp_path),
-              "ecolc_controller.mpc.w_jerkk: unknown parameter; closest valid name: mpc.w_jerk")
+              "ecolc_controller: mpc.w_jerkk: unknown parameter; closest valid name: mpc.w_jerk")
     every = tmp_path / "all.yaml"
     every.write_text("/**:\n  ros__parameters:\n    perod_s: 0.5\n")
     one_error(run([RUN, "ecolc_estimator", "estimator", "--ros-args", "--params-file", str(every)], tmp_path),
-              "ecolc_estimator.perod_s: unknown parameter; closest valid name: period_s")
+              "ecolc_estimator: perod_s: unknown parameter; closest valid name: period_s")
 
 
 def test_a_value_outside_its_schema_range(tmp_path):
     one_error(bridge(tmp_path, "-p", "realtime_factor:=-2.0"),
-              "sumo_bridge.realtime_factor: -2.0 is out of range [0.01, 1000]")
+              "sumo_bridge: realtime_factor: -2.0 is out of range [0.01, 1000]")
     one_error(run([RUN, "ecolc_predictor", "predictor", "--ros-args", "-p", "horizon_s:=0.0"], tmp_path),
-              "ecolc_predictor.horizon_s: 0.0 is out of range [0.5, 120]")
+              "ecolc_predictor: horizon_s: 0.0 is out of range [0.5, 120]")
 
 
 @pytest.mark.parametrize("content, expected", [

@@ -1,7 +1,8 @@
 """ecolc_system.compare: answers to the recording's last step are not "extra"."""
 from ecolc_msgs.msg import TrafficState
 
-from ecolc_system.compare import ESTIMATE, compare_topic
+from ecolc_system.compare import compare_topic
+from ecolc_system.open_loop_bag import ESTIMATE
 
 S = 1_000_000_000
 

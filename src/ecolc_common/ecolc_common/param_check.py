@@ -72,19 +72,19 @@ def value_problems(node: str, params: Mapping[str, Any], schema: Mapping[str, Ma
     for key, value in params.items():
         spec = schema.get(key)
         if spec is None:
-            found.append(f"{node}.{key}: not in the schema")
+            found.append(f"{node}: {key}: not in the schema")
             continue
         if not TYPES[spec["type"]](value):
-            found.append(f"{node}.{key}: {value!r} is not a {spec['type']}")
+            found.append(f"{node}: {key}: {value!r} is not a {spec['type']}")
             continue
         if isinstance(value, float) and math.isnan(value):
             if not spec.get("nan_allowed"):
-                found.append(f"{node}.{key}: NaN not allowed")
+                found.append(f"{node}: {key}: NaN not allowed")
             continue
         if "min" in spec and not spec["min"] <= value <= spec["max"]:
-            found.append(f"{node}.{key}: {value} is out of range [{spec['min']}, {spec['max']}]")
+            found.append(f"{node}: {key}: {value} is out of range [{spec['min']}, {spec['max']}]")
         if "choices" in spec and value not in spec["choices"]:
-            found.append(f"{node}.{key}: {value!r} is not one of {spec['choices']}")
+            found.append(f"{node}: {key}: {value!r} is not one of {spec['choices']}")
     return found
 
 
@@ -103,7 +103,7 @@ def unknown_name_problems(node: str, override_names: Iterable[str], declared: It
         if name.startswith("qos_overrides."):
             continue
         near = closest_name(name, declared)
-        found.append(f"{node}.{name}: unknown parameter" + (f"; closest valid name: {near}" if near else ""))
+        found.append(f"{node}: {name}: unknown parameter" + (f"; closest valid name: {near}" if near else ""))
     return found
 
 

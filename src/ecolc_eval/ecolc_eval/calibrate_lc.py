@@ -1,4 +1,4 @@
-"""Calibrate the lane-change model on seeds disjoint from the evaluation seeds (issue 9 §3).
+"""Calibrate the lane-change model on seeds disjoint from the evaluation seeds.
 
     python -m ecolc_eval.calibrate_lc [--workers 2] [--out results/lc_calibration.json]
                                      [--runs-dir runs/lc_calibration] [--rounds 1] [--record-only]
@@ -145,7 +145,6 @@ def main(argv=None) -> int:
     ap.add_argument("--record-only", action="store_true", help="record the calibration runs, do not fit")
     args = ap.parse_args(argv)
     from ecolc_eval.lc_runs import run_all, run_ok
-    from ecolc_model.params import LaneChangeParams
 
     wall0 = time.monotonic()
     # held-out runs first, then the fit seeds (a recording cut short still has both splits)

@@ -114,7 +114,7 @@ BY_NAME = {e.name: e for e in EXPERIMENTS}
 
 def experiments_dir() -> Path:
     """``experiments/`` of the checkout (or of the current folder)."""
-    from sumo_bridge.paths import project_root
+    from ecolc_common.checkout import project_root
 
     return (project_root() or Path.cwd()) / "experiments"
 

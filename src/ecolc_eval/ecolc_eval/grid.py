@@ -52,7 +52,7 @@ class GridError(UserError):
 
 def resolve_scenario(value: str | None, base_dir: Path) -> Path:
     """The scenario file a sweep names (``None`` or ``default``: the shipped one)."""
-    from sumo_bridge.paths import project_root
+    from ecolc_common.checkout import project_root
     from sumo_bridge.scenario import default_scenario_path
 
     if value in (None, "default"):

@@ -1,4 +1,4 @@
-"""Why in-front lane-change predictions are false (issue 9): each predicted in-front
+"""Why in-front lane-change predictions are false: each predicted in-front
 change of a replay (:mod:`ecolc_eval.lc_replay`) classified against the recorded ground
 truth (``/sim/ground_truth`` of the bag), and each missed true cut-in against what the
 predictor said about that vehicle.
@@ -236,7 +236,7 @@ def main(argv=None) -> int:
             r["seed"] = s
             recs.append(r)
         for vid, chs in truth.changes.items():
-            for (tc, a, b, _x) in chs:
+            for (tc, _a, b, _x) in chs:
                 # the state of the step before the change (SUMO decided on it)
                 accepted.append(gap_ratios(truth, truth.cv_ids, tc - 0.5, vid, b))
         for m in missed(run, pred.in_front):

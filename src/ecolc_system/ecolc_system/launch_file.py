@@ -33,7 +33,7 @@ __all__ = ["LAUNCH_FILE", "LaunchNode", "LaunchDescription", "LaunchError", "loa
            "entry_module", "check_horizon", "launch_value", "file_params", "resolved_params", "vehicle_node_names"]
 
 def _checkout() -> Path:
-    from sumo_bridge.paths import project_root
+    from ecolc_common.checkout import project_root
 
     return project_root() or Path(__file__).resolve().parents[3]
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import shlex
 import signal
 import subprocess
@@ -87,19 +86,19 @@ def launch_problems(desc) -> list[str]:
             try:
                 load_key(key_file)
             except KeyFileError as exc:
-                problems.append(f"{node.name}.auth_key_file: {exc}")
+                problems.append(f"{node.name}: auth_key_file: {exc}")
         if node.name == "sumo_bridge" and not problems:
             problems += _scenario_problems(params)
     return _one_line_per_argument(problems, [n.name for n in desc.nodes])
 
 
 def _one_line_per_argument(problems: list[str], names: list[str]) -> list[str]:
-    """``a.x: why`` and ``b.x: why`` (one launch argument given to two nodes) become
+    """``a: x: why`` and ``b: x: why`` (one launch argument given to two nodes) become
     ``a, b: x: why``."""
     grouped: dict[str, list[str]] = {}
     for text in problems:
-        node, dot, rest = text.partition(".")
-        if dot and node in names:
+        node, sep, rest = text.partition(": ")
+        if sep and node in names:
             grouped.setdefault(rest, []).append(node)
         else:
             grouped.setdefault(text, [])

@@ -7,8 +7,6 @@ from pathlib import Path
 
 from ecolc_common.checkout import project_root
 
-__all__ = ["project_root", "new_run_dir"]
-
 
 def new_run_dir(scenario_name: str, label: str) -> Path:
     """``runs/<UTC time>-<scenario>-<label>`` under the checkout (or the current folder)."""
