@@ -2,7 +2,7 @@
 
 rclpy helpers of the nodes (they work on a node or on ROS messages):
 
-- ``node_util``: parameters declared from dataclass defaults, the nodes' ``main()`` loop
+- ``node_util``: parameters declared from dataclass defaults and checked at start, the nodes' ``main()`` loop
 - ``qos``: the QoS profile of every topic
 - ``diagnostics``: the /diagnostics counters and level of a node
 - ``input_gate``: a node's bound-source parameter and gate for a subscribed topic
@@ -21,4 +21,7 @@ cycles) and the evaluation import too:
 - ``source_gate``: accept an input only from its bound source; merge arrays by vehicle id
 - ``msg_auth``: the per-launch key and the tags of ``/ego/accel_cmd`` and ``/v2v``
 - ``cli``: command-line entry points whose user errors read as one line (``UserError``)
+- ``param_check``: every parameter of a node checked at start (names, schema ranges,
+  params files, ``-p`` values)
+- ``checkout``: where the ecolc checkout is (``project_root``)
 """

@@ -88,9 +88,7 @@ class EstimatorNode(Node):
     def _on_v2v(self, msg: V2VArray) -> None:
         if self.v2v_gate.admit(msg):
             self._do(self.trigger.on_v2v(to_seconds(msg.header.stamp), convert.reports_from_msg(msg), self._now_s()))
-        elif self.v2v_gate.gate.key_mismatch:
-            # a configuration error no later array repairs: predict only, but on the
-            # array's step, so that a lockstep bridge still gets each step's estimate
+        elif self.v2v_gate.gate.key_mismatch:   # predict only, on the array's step (a lockstep bridge goes on)
             self._do(self.trigger.on_v2v(to_seconds(msg.header.stamp), [], self._now_s()))
 
     def _on_spat(self, msg: SPaT) -> None:

@@ -168,8 +168,8 @@ def wait_for_nodes(names, procs: dict, timeout_s: float) -> bool:
         context.try_shutdown()
 
 
-def _stop(procs: dict, timeout_s: float) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+def _stop(procs: dict, timeout_s: float, signals=(signal.SIGINT, signal.SIGTERM, signal.SIGKILL)) -> None:
+    for sig in signals:
         alive = [p for p in procs.values() if p.poll() is None]
         if not alive:
             return
@@ -211,9 +211,18 @@ def main(argv=None) -> int:
     for node in first:
         start(node)
     if first and not wait_for_nodes([n.name for n in first], procs, opts.start_timeout):
-        print(f"[launch] not every node came up within {opts.start_timeout:.0f} s (or one ended): stopping",
+        ended = {name: p.returncode for name, p in procs.items() if p.poll() is not None}
+        # the others may still be importing: SIGTERM ends them without a KeyboardInterrupt traceback
+        _stop(procs, opts.stop_timeout, (signal.SIGTERM, signal.SIGKILL))
+        for t in prefixers:
+            t.join(timeout=2.0)
+        if ended:
+            name, code = next(iter(ended.items()))
+            print(f"[launch] {name} ended during start-up with status {code}: stopped the others",
+                  file=sys.stderr, flush=True)
+            return code or 1
+        print(f"[launch] not every node came up within {opts.start_timeout:.0f} s: stopped them",
               file=sys.stderr, flush=True)
-        _stop(procs, opts.stop_timeout)
         return 1
     for node in desc.nodes:
         if node.shutdown_on_exit:
