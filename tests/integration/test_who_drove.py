@@ -80,3 +80,14 @@ def test_sumo_driving_an_external_cav_is_an_error(tmp_path):
     assert summary["error"].startswith("cav_mode external, but SUMO drove the CAV for ")
     driven = summary["driven_by"]
     assert driven["controller_steps"] == 0 and driven["sumo_steps"] == driven["sumo_steps_after_engagement"] > 0
+
+
+def test_a_misspelt_node_parameter_of_an_in_process_run_is_refused(tmp_path):
+    from ecolc_common.param_check import ParameterError
+    from ecolc_system.run_graph import run_scenario
+
+    with pytest.raises(ParameterError, match="ecolc_controller: mpc.w_jerkk: unknown parameter; "
+                                             "closest valid name: mpc.w_jerk"):
+        run_scenario(None, "eco-nolc", tmp_path / "run", record=False,
+                     node_params={"ControllerNode": {"mpc.w_jerkk": 300.0}})
+    assert not (tmp_path / "run" / "summary.json").exists()

@@ -29,6 +29,8 @@ from pathlib import Path
 
 from rclpy.parameter import Parameter
 
+from ecolc_common.node_util import build_checked
+
 from ecolc_system.graph import InProcessGraph, start_when_matched, wait_recorded
 from ecolc_system.loopback import LoopbackError, LoopbackGraph
 from ecolc_system.launch_file import check_horizon, load_launch, node_class, resolved_params, vehicle_node_names
@@ -241,8 +243,11 @@ def run_scenario(scenario: str | Path | None, controller: str, run_dir: Path, *,
 
 
 def _add_nodes(graph, specs) -> dict:
-    """Node name -> the node, each spec's class added to ``graph`` with its parameters and remaps."""
-    return {spec.name: graph.add(spec.cls, parameter_overrides=_params(spec.params), cli_args=spec.cli_args)
+    """Node name -> the node, each spec's class added to ``graph`` with its parameters and
+    remaps; its parameters checked as at a node's start (a misspelt ``node_params`` name
+    or a value out of its schema is a ``ParameterError``, never silently ignored)."""
+    return {spec.name: graph.add(build_checked, spec.cls, parameter_overrides=_params(spec.params),
+                                 cli_args=spec.cli_args)
             for spec in specs}
 
 

@@ -31,6 +31,7 @@ from rclpy.parameter import Parameter
 
 from ecolc_common import msg_auth
 from ecolc_common.diagnostics import OK, DiagnosticsReporter
+from ecolc_common.node_util import build_checked
 from ecolc_common.qos import DATA_QOS
 from ecolc_msgs.msg import V2VArray
 from ecolc_system.impairments import ImpairmentSpec, V2VImpairer
@@ -119,7 +120,7 @@ def add_eco_graph(graph, run_dir: Path, *, controller: str = "eco-lc", overrides
         cli_args = spec.cli_args
         if spec.executable == "bridge" and impairment is not None:
             cli_args = BRIDGE_REMAP + (spec.cli_args or [])[1:]
-        nodes[spec.executable] = graph.add(spec.cls, cli_args=cli_args, parameter_overrides=[
+        nodes[spec.executable] = graph.add(build_checked, spec.cls, cli_args=cli_args, parameter_overrides=[
             Parameter(k, value=v) for k, v in spec.params.items()])
     return nodes
 
