@@ -10,11 +10,15 @@ from ecolc_eval.run_config import canonical_json
 #: (metric, column heading, scale factor) of the table.
 TABLE_METRICS = (
     ("energy_road_load_J", "road-load energy [kJ]", 1e-3),
+    ("energy_road_load_dissipated_J", "dissipated E-dK [kJ]", 1e-3),
     ("energy_battery_consumed_J", "battery energy [kJ]", 1e-3),
     ("travel_time_s", "travel time [s]", 1.0),
     ("energy_mmpevem_J", "MMPEVEM energy [kJ]", 1e-3),
     ("fuel_hbefa4_petrol_g", "petrol fuel [g]", 1.0),
     ("energy_all_road_load_J_per_m", "all vehicles [J/m]", 1.0),
+    ("stops", "stops", 1.0),
+    ("min_speed_mps", "min speed [m/s]", 1.0),
+    ("safety_interventions", "safety interventions", 1.0),
 )
 
 

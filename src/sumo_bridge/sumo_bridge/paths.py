@@ -7,6 +7,8 @@ from pathlib import Path
 
 from ecolc_common.checkout import project_root
 
+__all__ = ["new_run_dir"]
+
 
 def new_run_dir(scenario_name: str, label: str) -> Path:
     """``runs/<UTC time>-<scenario>-<label>`` under the checkout (or the current folder)."""
