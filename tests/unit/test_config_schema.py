@@ -60,8 +60,8 @@ def test_launch_file_values_fit_the_schemas(args):
 
 def test_schema_check_catches_bad_values():
     schema = schemas()["ecolc_controller"]
-    assert problems("c", {"horizon_s": 10}, schema) == ["c.horizon_s: 10 is not a double"]
+    assert problems("c", {"horizon_s": 10}, schema) == ["c: horizon_s: 10 is not a double"]
     assert problems("c", {"mpc.accel_min_mps2": 1.0}, schema)[0].endswith("out of range [-15, -0.01]")
-    assert problems("c", {"mpc.w_acel": 1.0}, schema) == ["c.mpc.w_acel: not in the schema"]
+    assert problems("c", {"mpc.w_acel": 1.0}, schema) == ["c: mpc.w_acel: not in the schema"]
     assert problems("c", {"map_stop_line_m": math.nan}, schema) == []
-    assert problems("b", {"clock_mode": "fast"}, schemas()["sumo_bridge"])[0].startswith("b.clock_mode: 'fast'")
+    assert problems("b", {"clock_mode": "fast"}, schemas()["sumo_bridge"])[0].startswith("b: clock_mode: 'fast'")

@@ -10,7 +10,7 @@ DECLARED = {"cav_mode": "external", "realtime_factor": 1.0, "use_sim_time": Fals
 
 def test_an_unknown_override_names_itself_and_its_closest_valid_name():
     assert unknown_name_problems("sumo_bridge", ["cav_mod", "cav_mode", "use_sim_time"], DECLARED) == [
-        "sumo_bridge.cav_mod: unknown parameter; closest valid name: cav_mode"]
+        "sumo_bridge: cav_mod: unknown parameter; closest valid name: cav_mode"]
     assert closest_name("mpc.w_jerkk", ["mpc.w_jerk", "mpc.w_accel", "horizon_s"]) == "mpc.w_jerk"
     assert unknown_name_problems("x", ["qos_overrides./clock.publisher.depth"], DECLARED) == []
 
@@ -18,10 +18,10 @@ def test_an_unknown_override_names_itself_and_its_closest_valid_name():
 def test_every_declared_value_is_held_to_its_schema():
     bad = dict(DECLARED, realtime_factor=-2.0, cav_mode="maybe")
     assert node_problems("sumo_bridge", bad, ["realtime_factor"], SCHEMA) == [
-        "sumo_bridge.cav_mode: 'maybe' is not one of ['external', 'krauss']",
-        "sumo_bridge.realtime_factor: -2.0 is out of range [0.01, 1000]"]
+        "sumo_bridge: cav_mode: 'maybe' is not one of ['external', 'krauss']",
+        "sumo_bridge: realtime_factor: -2.0 is out of range [0.01, 1000]"]
     assert node_problems("sumo_bridge", DECLARED, [], SCHEMA) == []
-    assert node_problems("recorder", {"x": 1}, ["y"], SCHEMA) == ["recorder.y: unknown parameter; closest valid name: x"]
+    assert node_problems("recorder", {"x": 1}, ["y"], SCHEMA) == ["recorder: y: unknown parameter; closest valid name: x"]
 
 
 def test_params_file_missing_unparseable_or_misshapen(tmp_path):

@@ -86,19 +86,19 @@ def launch_problems(desc) -> list[str]:
             try:
                 load_key(key_file)
             except KeyFileError as exc:
-                problems.append(f"{node.name}.auth_key_file: {exc}")
+                problems.append(f"{node.name}: auth_key_file: {exc}")
         if node.name == "sumo_bridge" and not problems:
             problems += _scenario_problems(params)
     return _one_line_per_argument(problems, [n.name for n in desc.nodes])
 
 
 def _one_line_per_argument(problems: list[str], names: list[str]) -> list[str]:
-    """``a.x: why`` and ``b.x: why`` (one launch argument given to two nodes) become
+    """``a: x: why`` and ``b: x: why`` (one launch argument given to two nodes) become
     ``a, b: x: why``."""
     grouped: dict[str, list[str]] = {}
     for text in problems:
-        node, dot, rest = text.partition(".")
-        if dot and node in names:
+        node, sep, rest = text.partition(": ")
+        if sep and node in names:
             grouped.setdefault(rest, []).append(node)
         else:
             grouped.setdefault(text, [])
@@ -168,8 +168,8 @@ def wait_for_nodes(names, procs: dict, timeout_s: float) -> bool:
         context.try_shutdown()
 
 
-def _stop(procs: dict, timeout_s: float) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+def _stop(procs: dict, timeout_s: float, signals=(signal.SIGINT, signal.SIGTERM, signal.SIGKILL)) -> None:
+    for sig in signals:
         alive = [p for p in procs.values() if p.poll() is None]
         if not alive:
             return
@@ -211,9 +211,18 @@ def main(argv=None) -> int:
     for node in first:
         start(node)
     if first and not wait_for_nodes([n.name for n in first], procs, opts.start_timeout):
-        print(f"[launch] not every node came up within {opts.start_timeout:.0f} s (or one ended): stopping",
+        ended = {name: p.returncode for name, p in procs.items() if p.poll() is not None}
+        # the others may still be importing: SIGTERM ends them without a KeyboardInterrupt traceback
+        _stop(procs, opts.stop_timeout, (signal.SIGTERM, signal.SIGKILL))
+        for t in prefixers:
+            t.join(timeout=2.0)
+        if ended:
+            name, code = next(iter(ended.items()))
+            print(f"[launch] {name} ended during start-up with status {code}: stopped the others",
+                  file=sys.stderr, flush=True)
+            return code or 1
+        print(f"[launch] not every node came up within {opts.start_timeout:.0f} s: stopped them",
               file=sys.stderr, flush=True)
-        _stop(procs, opts.stop_timeout)
         return 1
     for node in desc.nodes:
         if node.shutdown_on_exit:
