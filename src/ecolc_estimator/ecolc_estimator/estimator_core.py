@@ -16,6 +16,7 @@ import numpy as np
 
 from ecolc_model.report_filter import ReportFilter, ReportLimits
 from ecolc_model.reports import V2VReport
+from ecolc_estimator.banded_ukf import BandedTrafficUKF
 from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
@@ -68,9 +69,11 @@ class EstimatorCore:
         self.last_t_s: Optional[float] = None
         self.n_resets = 0
 
-    def _new_ukf(self) -> TrafficUKF:
-        return TrafficUKF(self.grid.n_lanes, self.n_cells, self.cell_params, self.ukf_params,
-                          origin_m=self.grid.origin_m)
+    def _new_ukf(self):
+        """The filter ``ukf_params.filter_form`` names: the dense reference or the banded one."""
+        cls = BandedTrafficUKF if self.ukf_params.filter_form == "banded" else TrafficUKF
+        return cls(self.grid.n_lanes, self.n_cells, self.cell_params, self.ukf_params,
+                   origin_m=self.grid.origin_m)
 
     def signal_timing(self, stop_line_m: float, red_intervals) -> cm.SignalTiming:
         cell = cm.stop_line_cell_index(stop_line_m, self.grid.origin_m, self.cell_params.cell_length_m)

@@ -133,6 +133,16 @@ class UKFParams:
       the same lane is that CV, and its speed is not used twice; 3.5 m.
     min_eigenvalue: floor used when P has to be repaired.
     cell_value_offset: interpolation anchor (0.5 = cell centres, 0 = paper edges).
+    Filter form (:class:`~ecolc_estimator.banded_ukf.BandedTrafficUKF`):
+      filter_form: "dense" (default, the reference: this module's filter, a full P
+        per lane) or "banded" (the localized filter, cost linear in cells; needs
+        spacing_form "density"). alpha, beta, kappa scale the banded filter's
+        points by its local dimension, see that module.
+      band_cells: P keeps the covariances of cells at most this far apart; 4.
+      analysis_cells: cells updated together in one local analysis; 8.
+      analysis_halo_cells: a local analysis uses the measurements within this many
+        cells of its group (>= band_cells); 4. band/group/halo were chosen on
+        calibration seeds 301-320 (docs/method.md, "Localized filter").
     """
 
     q_density_per_s: float = 0.01 ** 2
@@ -162,13 +172,22 @@ class UKFParams:
     leader_dedupe_m: float = 3.5
     min_eigenvalue: float = 1e-10
     cell_value_offset: float = 0.5
+    filter_form: str = "dense"
+    band_cells: int = 4
+    analysis_cells: int = 8
+    analysis_halo_cells: int = 4
 
     def __post_init__(self) -> None:
         choices = {"long_spacing": ("clip", "drop"), "spacing_form": ("density", "spacing"),
-                   "coverage_mode": ("count", "smooth"), "uncovered_target": ("prior", "share")}
+                   "coverage_mode": ("count", "smooth"), "uncovered_target": ("prior", "share"),
+                   "filter_form": ("dense", "banded")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"UKFParams.{name} must be one of {allowed}")
+        if not (self.band_cells >= 1 and self.analysis_cells >= 1
+                and self.analysis_halo_cells >= self.band_cells):
+            raise ValueError("UKFParams: band_cells >= 1, analysis_cells >= 1 and "
+                             "analysis_halo_cells >= band_cells are required")
 
     @staticmethod
     def paper(**changes) -> "UKFParams":
