@@ -106,6 +106,43 @@ class _BandIndex:
         return out
 
 
+class _PredictMaps:
+    """Gather indices of one predict with reach ``r`` (cells per step), superposition
+    period ``p = band + 2 r + 1``:
+
+    * ``y_dst``/``y_src``: Cholesky column (c, t) into superposed offset state
+      ``(t, c mod p)`` at cells c .. c + band (``Y[t, m, lane, cell, s]``);
+    * ``pair``: for the covariance of cells (c + d, c), the deviation of state k at
+      cell c + d if c and c + d lie in the window of the same point of state k, else
+      the zero slot; ``(L, C, band + 1, 2, 4 n_res)``;
+    * ``e_shift``: cell c + d of an (L, C, 2) array, or the zero slot beyond the lane.
+    """
+
+    def __init__(self, n_lanes: int, n_cells: int, band: int, r: int) -> None:
+        L, C, b = n_lanes, n_cells, band
+        period = b + 2 * r + 1
+        self.n_res = n_res = min(period, C)
+        lane, c, d, s, t = np.meshgrid(np.arange(L), np.arange(C), np.arange(b + 1), np.arange(2),
+                                       np.arange(2), indexing="ij")
+        ok = (c + d) < C
+        self.y_size = 2 * n_res * L * C * 2
+        self.y_dst = np.ravel_multi_index((t[ok], c[ok] % period, lane[ok], (c + d)[ok], s[ok]),
+                                          (2, n_res, L, C, 2))
+        self.y_src = np.ravel_multi_index((lane[ok], c[ok], d[ok], s[ok], t[ok]), (L, C, b + 1, 2, 2))
+        n_k = 4 * n_res
+        lane, c, d, s, k = np.meshgrid(np.arange(L), np.arange(C), np.arange(b + 1), np.arange(2),
+                                       np.arange(n_k), indexing="ij")
+        m = k % n_res
+        same = ((c - m + r) // period) == ((c + d - m + r) // period)
+        ok = same & ((c + d) < C)
+        zero = n_k * L * C * 2
+        flat = np.ravel_multi_index((k, lane, np.minimum(c + d, C - 1), s), (n_k, L, C, 2))
+        self.pair = np.where(ok, flat, zero).reshape(L, C, 2 * (b + 1), n_k)
+        lane, c, d, s = np.meshgrid(np.arange(L), np.arange(C), np.arange(b + 1), np.arange(2), indexing="ij")
+        flat = np.ravel_multi_index((lane, np.minimum(c + d, C - 1), s), (L, C, 2))
+        self.e_shift = np.where((c + d) < C, flat, L * C * 2)
+
+
 class BandedTrafficUKF:
     """Localized UKF over all lanes and cells (see the module docstring).
 
@@ -132,7 +169,9 @@ class BandedTrafficUKF:
         self.band = min(int(p.band_cells), C - 1)
         self.halo = min(max(int(p.analysis_halo_cells), self.band), C - 1)
         self.group = max(1, min(int(p.analysis_cells), C))
-        self._bidx = _BandIndex(C, self.band)
+        self._bidx = _BandIndex(self.n_lanes * C, self.band)
+        self._outside = _BandIndex(C, self.band).outside
+        self._maps: dict = {}
         self._analysis_maps()
         self.grid = Grid(self.n_lanes, C, cell_params.cell_length_m, self.origin_m)
         self.last_measurements: Optional[MeasurementSet] = None
@@ -221,22 +260,22 @@ class BandedTrafficUKF:
         self._x = x
         diag = self._B[:, :, 0]
         self._B[:, :, 0] = 0.5 * (diag + np.swapaxes(diag, -1, -2))
-        self._B[:, self._bidx.outside] = 0.0
+        self._B[:, self._outside] = 0.0
 
     # ------------------------------------------------------------------ predict
     def _cholesky_columns(self) -> np.ndarray:
-        """Columns of the lower banded Cholesky factor of each lane's P as blocks
-        ``Lb[lane, c, d, s, t] = L[(c+d, s), (c, t)]``; P repaired if needed."""
-        out = np.empty_like(self._B)
-        for lane in range(self.n_lanes):
-            ab = self._bidx.to_lapack(self._B[lane])
-            cb, info = _pbtrf(ab, lower=1, overwrite_ab=0)
-            if info != 0 or not np.all(np.isfinite(cb)):
-                cb = self._repair(lane, ab)
-            out[lane] = self._bidx.from_lapack(cb)
-        return out
+        """Columns of the lower banded Cholesky factor of P as blocks
+        ``Lb[lane, c, d, s, t] = L[(c+d, s), (c, t)]``; P repaired if needed. The lanes
+        are factorised as one chain of cells: nothing couples them (the entries of a
+        lane's last cells with the next lane's first are zero), so each lane's factor
+        is its own."""
+        ab = self._bidx.to_lapack(self._B)
+        cb, info = _pbtrf(ab, lower=1, overwrite_ab=0)
+        if info != 0 or not np.all(np.isfinite(cb)):
+            cb = self._repair(ab)
+        return self._bidx.from_lapack(cb).reshape(self._B.shape)
 
-    def _repair(self, lane: int, ab: np.ndarray) -> np.ndarray:
+    def _repair(self, ab: np.ndarray) -> np.ndarray:
         """Diagonal load 1e-9, 1e-7, ... of the largest variance until P factorises;
         the loaded P is kept."""
         self.n_repairs += 1
@@ -247,13 +286,13 @@ class BandedTrafficUKF:
             loaded[0] += rel * scale
             cb, info = _pbtrf(loaded, lower=1, overwrite_ab=0)
             if info == 0:
-                self._B[lane] = self._bidx.from_lapack(loaded)
-                return cb
-        # not even a load of the largest variance helps: restart from the diagonal
-        loaded = np.zeros_like(ab)
-        loaded[0] = np.maximum(np.abs(ab[0]), self.params.min_eigenvalue * scale)
-        self._B[lane] = self._bidx.from_lapack(loaded)
-        return _pbtrf(loaded, lower=1)[0]
+                break
+        else:   # not even a load of the largest variance helps: keep the variances only
+            loaded = np.zeros_like(ab)
+            loaded[0] = np.maximum(np.abs(ab[0]), self.params.min_eigenvalue * scale)
+            cb = _pbtrf(loaded, lower=1)[0]
+        self._B = self._bidx.from_lapack(loaded).reshape(self._B.shape)
+        return cb
 
     def reach_cells(self, dt_s: float) -> int:
         """Cells a step of ``dt_s`` carries information: one per cell-model sub-step."""
@@ -277,6 +316,14 @@ class BandedTrafficUKF:
         lam = p.alpha ** 2 * (n_loc + p.kappa) - n_loc
         return p.alpha ** 2 - 1.0 - lam / (n_loc + lam)
 
+    def _predict_maps(self, r: int) -> "_PredictMaps":
+        mp = self._maps.get(r)
+        if mp is None:
+            if len(self._maps) > 8:          # irregular periods: do not grow without bound
+                self._maps.clear()
+            mp = self._maps[r] = _PredictMaps(self.n_lanes, self.n_cells, self.band, r)
+        return mp
+
     def predict(self, dt_s: float, *, signal: Optional[cm.SignalTiming] = None, t_s: float = 0.0,
                 rho_lc=None, v_lc=None, inflow_rho=None, inflow_v=None, outflow_rho=None) -> None:
         """Propagate mean and banded covariance by dt_s (arguments as
@@ -289,14 +336,12 @@ class BandedTrafficUKF:
         n_res = min(period, C)
         n_loc = self.local_dimension(dt_s)
         spread, wm = self._weights(n_loc)
+        mp = self._predict_maps(r)
         Lb = self._cholesky_columns()                       # (L, C, b+1, 2, 2)
-        # superposed offsets: Y[lane, t, m, cell, s] = sum of the columns (c, t), c = m mod period
-        Y = np.zeros((L, 2, n_res, C, 2))
-        for d in range(b + 1):
-            cs = np.arange(C - d)
-            Y[:, :, cs % period, cs + d, :] = Lb[:, cs, d].transpose(0, 3, 1, 2)
+        Y = np.zeros(mp.y_size)                             # (2 t, n_res, L, C, 2 s)
+        Y[mp.y_dst] = Lb.reshape(-1)[mp.y_src]
         Y *= spread
-        Y = Y.reshape(L, 2 * n_res, C, 2).transpose(1, 0, 2, 3)      # (2 n_res, L, C, 2)
+        Y = Y.reshape(2 * n_res, L, C, 2)
         x = self._x
         states = np.concatenate((x[None], x[None] + Y, x[None] - Y))  # (1 + 4 n_res, L, C, 2)
         rho_f, v_f = cm.step(states[..., 0], states[..., 1], dt_s, self.cell_params,
@@ -306,26 +351,18 @@ class BandedTrafficUKF:
         f0 = F[0]
         dF = F[1:] - f0[None]                                        # (4 n_res, L, C, 2)
         mean = f0 + wm * dF.sum(axis=0)
-        # every point's deviation in its window of `period` cells (from c - r)
-        dF = dF.reshape(2, 2, n_res, L, C, 2).transpose(3, 0, 1, 2, 4, 5)   # (L, sign, t, m, C, 2)
-        pad = np.zeros(dF.shape[:4] + (C + period + r, 2))
-        pad[..., r:r + C, :] = dF
-        c = np.arange(C)
-        cells = c[:, None] + np.arange(period)[None, :]               # padded index of cell c - r + a
-        D = pad[:, :, :, (c % period)[:, None], cells, :]             # (L, sign, t, C, period, 2)
-        D = D.transpose(0, 3, 1, 2, 4, 5).reshape(L, C, 4, 2 * period)
-        M = np.einsum("lcka,lckb->lcab", D, D).reshape(L, C, period, 2, period, 2)
-        M *= wm
-        Bp = np.zeros((L, C + period, b + 1, 2, 2))                   # padded: index = cell + r
-        for a_col in range(period):
-            for d in range(min(b, period - 1 - a_col) + 1):
-                Bp[:, a_col:a_col + C, d] += M[:, :, a_col + d, :, a_col, :]
-        B = Bp[:, r:r + C]
-        e = f0 - mean
+        # P: within one superposed state the points' windows (cells c - r .. c + b + r)
+        # tile the grid, so the pair (c + d, c) belongs to one point's deviation iff
+        # both cells lie in the same window of that state (mp.pair: the deviation at
+        # c + d where they do, else zero)
+        pair = np.append(dF.reshape(-1), 0.0)[mp.pair]               # (L, C, (b+1) 2, 4 n_res)
+        B = np.matmul(pair, dF.transpose(1, 2, 0, 3)).reshape(L, C, b + 1, 2, 2)
+        B *= wm
         coef = self._beta(n_loc) - self.params.alpha ** 2
         if coef != 0.0:
-            for d in range(b + 1):
-                B[:, :C - d, d] += coef * e[:, d:, :, None] * e[:, :C - d, None, :]
+            e = f0 - mean
+            e_sh = np.append(e.reshape(-1), 0.0)[mp.e_shift]         # (L, C, b+1, 2): e at cell c + d
+            B += coef * e_sh[..., None] * e[:, :, None, None, :]
         B[:, :, 0, 0, 0] += self.params.q_density_per_s * dt_s
         B[:, :, 0, 1, 1] += self.params.q_speed_per_s * dt_s
         self._x, self._B = mean, np.ascontiguousarray(B)
