@@ -24,6 +24,10 @@ ecolc_estimator:
     origin_m: 0.0
     period_s: 0.5
     ukf.alpha: 1.0
+    ukf.analysis_cells: 8
+    ukf.analysis_halo_cells: 4
+    ukf.band_cells: 4
+    ukf.filter_form: dense
     ukf.max_spacing_m: 60.0
     ukf.p0_density_std: 0.03
     ukf.p0_speed_std: 4.0

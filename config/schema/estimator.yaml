@@ -122,6 +122,30 @@ ecolc_estimator:
     min: 0.0001
     max: 1
     description: sigma-point spread alpha
+  ukf.analysis_cells:
+    type: integer
+    unit: '1'
+    min: 1
+    max: 1000
+    description: banded filter, cells updated together in one local analysis
+  ukf.analysis_halo_cells:
+    type: integer
+    unit: '1'
+    min: 1
+    max: 1000
+    description: banded filter, measurements within this many cells of a group are used (>= band_cells)
+  ukf.band_cells:
+    type: integer
+    unit: '1'
+    min: 1
+    max: 1000
+    description: banded filter, P keeps the covariances of cells at most this far apart
+  ukf.filter_form:
+    type: string
+    choices:
+    - dense
+    - banded
+    description: dense (full P per lane, the reference) or banded (localized, cost linear in cells)
   ukf.max_spacing_m:
     type: double
     unit: m

@@ -39,7 +39,8 @@ from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
 CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s", "c0_sq_m2_per_s2",
                "epsilon_veh_per_m", "red_light_cells")
 UKF_PARAMS = ("q_density_per_s", "q_speed_per_s", "sigma_speed_mps", "sigma_spacing_rel",
-              "sigma_spacing_min_m", "max_spacing_m", "p0_density_std", "p0_speed_std", "alpha")
+              "sigma_spacing_min_m", "max_spacing_m", "p0_density_std", "p0_speed_std", "alpha",
+              "filter_form", "band_cells", "analysis_cells", "analysis_halo_cells")
 LIMIT_PARAMS = ("speed_max_mps", "accel_abs_max_mps2", "max_age_s", "future_tolerance_s", "jump_margin_m")
 
 
