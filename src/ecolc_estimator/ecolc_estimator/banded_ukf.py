@@ -392,24 +392,31 @@ class BandedTrafficUKF:
         flat = np.ravel_multi_index(np.broadcast_arrays(lane, col, dd, ss, tt), full)
         zero_slot = int(np.prod(full))
         self._p_gather = np.where(np.broadcast_to(d <= b, flat.shape), flat, zero_slot).reshape(L * K, 2 * w, 2 * w)
-        # posterior written back: column cells of the group (a' = h .. h+g-1), d = 0..b
+        # posterior written back from the rows (cells h .. h+g+b-1) x columns (cells
+        # h .. h+g-1) of each window: B[cell, d] of the group's cells, d = 0..b
         lane = np.arange(L)[:, None, None, None, None, None]
         k = np.arange(K)[None, :, None, None, None, None]
-        ac = h + np.arange(g)[None, None, :, None, None, None]
+        ag = np.arange(g)[None, None, :, None, None, None]
         dv = np.arange(b + 1)[None, None, None, :, None, None]
         s = np.arange(2)[None, None, None, None, :, None]
         t = np.arange(2)[None, None, None, None, None, :]
         win = lane * K + k
-        src = (win * 2 * w + 2 * (ac + dv) + s) * 2 * w + 2 * ac + t
-        cell = k * g + ac - h
+        src = (win * 2 * (g + b) + 2 * (ag + dv) + s) * 2 * g + 2 * ag + t
+        cell = k * g + ag
         dst = np.ravel_multi_index(np.broadcast_arrays(lane, np.minimum(cell, C - 1), dv, s, t),
                                    (L, C, b + 1, 2, 2))
         ok = np.broadcast_to(cell < C, src.shape)
         self._p_src, self._p_dst = src[ok], dst[ok]
         # mean: the group's own cells
         win2 = (np.arange(L)[:, None] * K + np.arange(C)[None, :] // g)
-        a_loc = h + np.arange(C)[None, :] % g
-        self._x_src = np.stack((2 * a_loc, 2 * a_loc + 1), axis=-1) + (win2 * 2 * w)[..., None]
+        a_loc = np.arange(C)[None, :] % g
+        self._x_src = np.stack((2 * a_loc, 2 * a_loc + 1), axis=-1) + (win2 * 2 * g)[..., None]
+        # window means: padded cells k g .. k g + w - 1 of each lane
+        cells = np.arange(K)[:, None] * g + np.arange(w)[None, :]
+        self._x_gather = ((np.arange(L)[:, None, None, None] * c_pad + cells[None, :, :, None]) * 2
+                          + np.arange(2)[None, None, None, :]).reshape(L * K, 2 * w)
+        self._cols = slice(2 * h, 2 * (h + g))            # the group's entries in a window
+        self._rows = slice(2 * h, 2 * (h + g + b))        # ... and the band below them
 
     def build_measurements(self, reports: Sequence[VehicleReport]) -> MeasurementSet:
         """Measurement rows of this step's reports (:mod:`ecolc_estimator.measurements`)."""
@@ -453,18 +460,19 @@ class BandedTrafficUKF:
         # window priors
         x_pad = np.zeros((L, c_pad, 2))
         x_pad[:, h:h + C] = self._x
-        xw = np.lib.stride_tricks.sliding_window_view(x_pad, w, axis=1)[:, ::g][:, :K]   # (L, K, 2, w)
-        xw = xw.transpose(0, 1, 3, 2).reshape(n_win, 2 * w)
+        xw = x_pad.reshape(-1)[self._x_gather]                          # (n_win, 2w)
         B_pad = np.zeros((L, c_pad, b + 1, 2, 2))
         B_pad[:, h:h + C] = self._B
         Pw = np.append(B_pad.reshape(-1), 0.0)[self._p_gather]          # (n_win, 2w, 2w)
         PHt = Pw @ np.swapaxes(H, 1, 2)                                  # (n_win, 2w, m)
         S = H @ PHt
         S[:, np.arange(m_max), np.arange(m_max)] += r_var
-        Kt = np.linalg.solve(S, np.swapaxes(PHt, 1, 2))                  # K^T: (n_win, m, 2w)
-        innov = z - np.einsum("nma,na->nm", H, xw)
-        x_post = xw + np.einsum("nma,nm->na", Kt, innov)
-        P_post = Pw - PHt @ Kt
+        cols, rows = self._cols, self._rows
+        # gain of the group's entries only: K_G^T = S^-1 (P H^T)_G^T
+        Kg = np.linalg.solve(S, np.swapaxes(PHt[:, cols], 1, 2))         # (n_win, m, 2g)
+        innov = z - np.matmul(H, xw[..., None])[..., 0]
+        x_post = xw[:, cols] + np.matmul(innov[:, None, :], Kg)[:, 0]
+        P_post = Pw[:, rows, cols] - PHt[:, rows] @ Kg                    # (n_win, 2(g+b), 2g)
         self._x = x_post.reshape(-1)[self._x_src]
         B = np.zeros(self._B.size)
         B[self._p_dst] = P_post.reshape(-1)[self._p_src]
