@@ -184,6 +184,8 @@ def test_extreme_measurements_keep_it_finite_and_bounded():
             assert np.isfinite(arr).all()
         assert f.rho.min() >= 0.0 and f.rho.max() <= P.rho_jam_veh_per_m
         assert f.v.min() >= 0.0 and f.v.max() <= P.v0_mps
+        for d in range(1, f.band + 1):       # no covariance with cells beyond a lane's end
+            assert np.all(f._B[:, 20 - d:, d] == 0.0)
     assert f.rho_var.min() > 0.0 and f.v_var.min() > 0.0
 
 

@@ -170,7 +170,6 @@ class BandedTrafficUKF:
         self.halo = min(max(int(p.analysis_halo_cells), self.band), C - 1)
         self.group = max(1, min(int(p.analysis_cells), C))
         self._bidx = _BandIndex(self.n_lanes * C, self.band)
-        self._outside = _BandIndex(C, self.band).outside
         self._maps: dict = {}
         self._analysis_maps()
         self.grid = Grid(self.n_lanes, C, cell_params.cell_length_m, self.origin_m)
@@ -241,7 +240,7 @@ class BandedTrafficUKF:
         rho0 = np.broadcast_to(np.asarray(p.rho_prior_veh_per_m if rho_init is None else rho_init, float), shape)
         v0 = np.broadcast_to(np.asarray(self.cell_params.v0_mps if v_init is None else v_init, float), shape)
         self._x = np.stack((rho0, v0), axis=-1).astype(float)
-        self._B = np.zeros((L, C, self.band + 1, 2, 2))
+        self._B = np.zeros((L, C, self.band + 1, 2, 2))     # entries beyond the lane's end stay 0
         if P is None:
             self._B[:, :, 0, 0, 0] = p.p0_density_std ** 2
             self._B[:, :, 0, 1, 1] = p.p0_speed_std ** 2
@@ -254,13 +253,17 @@ class BandedTrafficUKF:
         self._bound()
 
     def _bound(self) -> None:
-        x = np.clip(self._x, self._lo, self._hi)
+        """Mean into [0, rho_jam] x [0, v0] (NaN -> 0), diagonal blocks of P symmetric.
+        (Entries of cells beyond a lane's end are zero by construction: predict and
+        update never write them.)"""
+        x = np.minimum(np.maximum(self._x, self._lo), self._hi)
         if not np.isfinite(x.sum()):
             x = np.clip(np.nan_to_num(x, nan=0.0), self._lo, self._hi)
         self._x = x
         diag = self._B[:, :, 0]
-        self._B[:, :, 0] = 0.5 * (diag + np.swapaxes(diag, -1, -2))
-        self._B[:, self._outside] = 0.0
+        off = 0.5 * (diag[..., 0, 1] + diag[..., 1, 0])
+        diag[..., 0, 1] = off
+        diag[..., 1, 0] = off
 
     # ------------------------------------------------------------------ predict
     def _cholesky_columns(self) -> np.ndarray:
@@ -466,7 +469,7 @@ class BandedTrafficUKF:
         Pw = np.append(B_pad.reshape(-1), 0.0)[self._p_gather]          # (n_win, 2w, 2w)
         PHt = Pw @ np.swapaxes(H, 1, 2)                                  # (n_win, 2w, m)
         S = H @ PHt
-        S[:, np.arange(m_max), np.arange(m_max)] += r_var
+        S.reshape(n_win, -1)[:, ::m_max + 1] += r_var
         cols, rows = self._cols, self._rows
         # gain of the group's entries only: K_G^T = S^-1 (P H^T)_G^T
         Kg = np.linalg.solve(S, np.swapaxes(PHt[:, cols], 1, 2))         # (n_win, m, 2g)
