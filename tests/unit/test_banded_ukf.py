@@ -198,7 +198,7 @@ def test_settings_are_validated_and_the_core_selects_the_filter():
         BandedTrafficUKF(2, 20, P, UKFParams.paper(filter_form="banded"))
     core = EstimatorCore(GridSpec(), P, UKFParams(filter_form="banded"))
     assert isinstance(core.ukf, BandedTrafficUKF)
-    assert isinstance(EstimatorCore(GridSpec(), P, UKFParams()).ukf, TrafficUKF)
+    assert isinstance(EstimatorCore(GridSpec(), P, UKFParams(filter_form="dense")).ukf, TrafficUKF)
     est = core.cycle(0.5, [V2VReport("a", 0, 100.0, 12.0, 0.0, 0.5, True, 20.0, 11.0)])
     assert est.rho_veh_per_m.shape == (2, 57) and est.n_measurements > 0
     assert np.isfinite(est.v_var).all()

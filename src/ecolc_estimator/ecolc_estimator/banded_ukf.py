@@ -72,6 +72,7 @@ from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
 from ecolc_estimator.measurements import Grid, MeasurementSet, build_measurements
+from ecolc_estimator.ukf_core import UKFParams, scaled_beta
 
 _pbtrf = _lapack.dpbtrf
 
@@ -153,8 +154,7 @@ class BandedTrafficUKF:
     """
 
     def __init__(self, n_lanes: int, n_cells: int, cell_params: CellModelParams = CellModelParams(),
-                 ukf_params=None, *, origin_m: float = 0.0, rho_init=None, v_init=None) -> None:
-        from ecolc_estimator.ukf_core import UKFParams
+                 ukf_params: Optional[UKFParams] = None, *, origin_m: float = 0.0, rho_init=None, v_init=None) -> None:
         p = UKFParams() if ukf_params is None else ukf_params
         if n_lanes < 1 or n_cells < 2:
             raise ValueError("need at least one lane and two cells")
@@ -312,13 +312,6 @@ class BandedTrafficUKF:
         spread_sq = p.alpha ** 2 * (n_loc + p.kappa)
         return math.sqrt(spread_sq), 0.5 / spread_sq
 
-    def _beta(self, n_loc: int) -> float:
-        p = self.params
-        if p.beta is not None:
-            return float(p.beta)
-        lam = p.alpha ** 2 * (n_loc + p.kappa) - n_loc
-        return p.alpha ** 2 - 1.0 - lam / (n_loc + lam)
-
     def _predict_maps(self, r: int) -> "_PredictMaps":
         mp = self._maps.get(r)
         if mp is None:
@@ -361,7 +354,7 @@ class BandedTrafficUKF:
         pair = np.append(dF.reshape(-1), 0.0)[mp.pair]               # (L, C, (b+1) 2, 4 n_res)
         B = np.matmul(pair, dF.transpose(1, 2, 0, 3)).reshape(L, C, b + 1, 2, 2)
         B *= wm
-        coef = self._beta(n_loc) - self.params.alpha ** 2
+        coef = scaled_beta(self.params, n_loc) - self.params.alpha ** 2
         if coef != 0.0:
             e = f0 - mean
             e_sh = np.append(e.reshape(-1), 0.0)[mp.e_shift]         # (L, C, b+1, 2): e at cell c + d

@@ -203,6 +203,15 @@ class UKFParams:
         return UKFParams(**base)
 
 
+def scaled_beta(p: "UKFParams", n: int) -> float:
+    """beta of the scaled transform of dimension ``n``; ``p.beta = None`` -> the value
+    giving Wc0 = 0 (``alpha^2 - 1 - lambda / (n + lambda)``)."""
+    if p.beta is not None:
+        return float(p.beta)
+    lam = p.alpha ** 2 * (n + p.kappa) - n
+    return p.alpha ** 2 - 1.0 - lam / (n + lam)
+
+
 class _RobustSqrt:
     """Upper Cholesky factor for filterpy's sigma points, repairing non-PD input."""
 
@@ -494,12 +503,7 @@ class TrafficUKF:
                               fx=fx_single, points=points)
 
     def _beta(self, n: int) -> float:
-        """beta of the scaled transform; None -> the value giving Wc0 = 0."""
-        p = self.params
-        if p.beta is not None:
-            return float(p.beta)
-        lam = p.alpha ** 2 * (n + p.kappa) - n
-        return p.alpha ** 2 - 1.0 - lam / (n + lam)
+        return scaled_beta(self.params, n)
 
     # ------------------------------------------------------------------ state access
     @property
