@@ -17,7 +17,7 @@ Prints, for the default scenario (2 lanes x 57 cells of 15 m):
 * the update's cost against the number of cells, dense and banded filter in the same
   run, on 2 x 57 (114), 2 x 100 (200), 3 x 90 (270) and 3 x 134 (402) cells (the
   3-lane 2 km corridor of bench_stages), with the same reports per cell; the growth
-  exponent is the least-squares slope of log(median) against log(cells).
+  exponent is the least-squares slope of log(CPU median) against log(cells).
 
 Targets: <= 5 ms median for each of the two operations; the banded filter >= 1.8x
 faster than the dense one at 2 x 57 cells, <= 8 ms per update at 402 cells, cost
@@ -257,17 +257,22 @@ def _scaling(args) -> dict:
         row.update({name: stats(times[name], cpu[name]) for name in filters})
         out.append(row)
     cells = np.log([r["cells"] for r in out])
-    expo = {name: float(np.polyfit(cells, np.log([r[name]["median_ms"] for r in out]), 1)[0])
+    # CPU medians: on a shared machine the wall time of the larger sizes also holds the
+    # time other processes had the core (both are printed)
+    expo = {name: float(np.polyfit(cells, np.log([r[name]["cpu_median_ms"] for r in out]), 1)[0])
             for name in ("dense", "banded")}
+    expo_wall = {name: float(np.polyfit(cells, np.log([r[name]["median_ms"] for r in out]), 1)[0])
+                 for name in ("dense", "banded")}
     print("UKF update against the number of cells (same reports per cell; dense = TrafficUKF default):")
     for r in out:
         d, b = r["dense"], r["banded"]
         print(f"  {r['lanes']} x {r['cells_per_lane']:3d} = {r['cells']:3d} cells, {r['cvs']:3d} reports: "
               f"dense median {d['median_ms']:7.2f} ms (cpu {d['cpu_median_ms']:7.2f})  banded median "
               f"{b['median_ms']:6.2f} ms (cpu {b['cpu_median_ms']:6.2f})  {d['median_ms'] / b['median_ms']:5.1f}x")
-    print(f"  growth exponent (log-log slope, {out[0]['cells']}-{out[-1]['cells']} cells): dense "
-          f"{expo['dense']:.2f}, banded {expo['banded']:.2f}")
-    return {"sizes": out, "exponent": expo}
+    print(f"  growth exponent (log-log slope, {out[0]['cells']}-{out[-1]['cells']} cells, cpu medians): dense "
+          f"{expo['dense']:.2f}, banded {expo['banded']:.2f} (wall medians: dense {expo_wall['dense']:.2f}, "
+          f"banded {expo_wall['banded']:.2f})")
+    return {"sizes": out, "exponent": expo, "exponent_wall": expo_wall}
 
 
 if __name__ == "__main__":
