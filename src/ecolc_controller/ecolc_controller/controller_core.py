@@ -9,6 +9,7 @@ positions as published by the predictor) and the signal plan
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
@@ -16,7 +17,9 @@ import numpy as np
 
 from ecolc_controller.mpc import EcoMpc
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.mpc_types import MpcInput, MpcResult, PrecedingTrajectory, SpatInfo, compose_cut_in
+from ecolc_controller.mpc_types import MpcInput, MpcResult, compose_cut_in
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import SpatInfo
 from ecolc_model.ego import EgoState
 from ecolc_controller.supervisor import (ControlDecision, ControlSupervisor, InputAges,
                                          SupervisorParams)
@@ -32,15 +35,17 @@ class ControllerCore:
     """MPC (eq. eqobjective2 s.t. eqcons) + supervisor, one instance per CAV."""
 
     def __init__(self, mpc_params: MpcParams = MpcParams(),
-                 supervisor_params: SupervisorParams = SupervisorParams()):
+                 supervisor_params: Optional[SupervisorParams] = None):
         self.mpc = EcoMpc(mpc_params)
-        self.supervisor = ControlSupervisor(supervisor_params)
+        self.supervisor = ControlSupervisor(supervisor_params if supervisor_params is not None
+                                            else SupervisorParams.from_mpc(mpc_params))
         self.last_applied_mps2 = 0.0
         self.solve_times_s: list[float] = []
 
     def step(self, now_s: float, ego: EgoState, ages: InputAges, *, replan: bool,
              leader: Optional[PrecedingTrajectory] = None, spat: Optional[SpatInfo] = None,
-             cut_in: Optional[PrecedingTrajectory] = None, cut_in_probability: float = 1.0) -> ControlStep:
+             cut_in: Optional[PrecedingTrajectory] = None, cut_in_probability: float = 1.0,
+             vehicles_ahead: float = 0.0) -> ControlStep:
         """Acceleration for the step starting at ``now_s``.
 
         With ``replan`` the MPC is solved first (warm-started from the shifted last
@@ -48,14 +53,20 @@ class ControllerCore:
         entrant's from its entry time on, handled as ``MpcParams.cut_in_mode`` says (the
         paper's "replace" composes them into one leader). The supervisor checks the plan against the measured leader and the
         signal, and falls back to the safe law when it fails or inputs are stale.
+        ``vehicles_ahead`` (estimated, in the CAV's lane, up to the stop line) makes the
+        arrival target queue-aware.
         """
         result = None
         if replan and ego.is_finite():
             if self.mpc.params.cut_in_mode == "replace":
                 leader, cut_in = compose_cut_in(leader, cut_in), None
+            measured = ego.has_leader and ego.leader_is_finite()
             inp = MpcInput(time_s=now_s, ego_position_m=ego.position_m, ego_speed_mps=ego.speed_mps,
                            last_accel_mps2=self.last_applied_mps2, leader=leader, spat=spat,
-                           cut_in=cut_in, cut_in_probability=float(cut_in_probability))
+                           cut_in=cut_in, cut_in_probability=float(cut_in_probability),
+                           measured_gap_m=ego.gap_m if measured else math.nan,
+                           measured_leader_speed_mps=ego.leader_speed_mps if measured else math.nan,
+                           vehicles_ahead=float(vehicles_ahead))
             result = self.mpc.solve(inp)
             self.solve_times_s.append(result.solve_time_s)
         decision = self.supervisor.decide(now_s, ego, ages, result, spat)

@@ -9,14 +9,15 @@ import numpy as np
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds
 from ecolc_controller.controller_cycle import Command, PredictionInput
-from ecolc_controller.mpc_types import PrecedingTrajectory, SpatInfo
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import SpatInfo
 from ecolc_common.ego_conv import ego_state
-from ecolc_controller.supervisor import FALLBACK, HOLD, OPTIMAL
+from ecolc_controller.supervisor import FALLBACK, FILTERED, HOLD, OPTIMAL
 from ecolc_model.ego import EgoState
 from ecolc_msgs import msg as m
 
 MODE_CODE = {OPTIMAL: m.AccelCommand.MODE_OPTIMAL, FALLBACK: m.AccelCommand.MODE_FALLBACK,
-             HOLD: m.AccelCommand.MODE_HOLD}
+             HOLD: m.AccelCommand.MODE_HOLD, FILTERED: m.AccelCommand.MODE_FILTERED}
 
 
 def leader_from_msg(p: m.PrecedingTrajectory) -> Optional[PrecedingTrajectory]:
@@ -32,8 +33,13 @@ def leader_from_msg(p: m.PrecedingTrajectory) -> Optional[PrecedingTrajectory]:
 
 
 def prediction_from_msg(msg: m.TrafficPrediction) -> PredictionInput:
+    lanes, cells = int(msg.n_lanes), int(msg.n_cells)
+    density = np.asarray(msg.density_veh_per_m, dtype=float)
+    now = density[:lanes * cells].reshape(lanes, cells) if lanes * cells and density.size >= lanes * cells \
+        else None   # step 0 of steps x lanes x cells: the estimate the prediction starts from
     return PredictionInput(to_seconds(msg.header.stamp), leader_from_msg(msg.preceding),
-                           leader_from_msg(msg.cut_in), float(msg.cut_in_probability))
+                           leader_from_msg(msg.cut_in), float(msg.cut_in_probability),
+                           now, float(msg.origin_m), float(msg.cell_length_m))
 
 
 def ego_from_msg(msg: m.EgoState) -> EgoState:
@@ -49,6 +55,6 @@ def spat_from_msg(msg: m.SPaT) -> tuple[Optional[SpatInfo], float, float]:
 def command_msg(cmd: Command, header, plan_dt_s: float) -> m.AccelCommand:
     out = m.AccelCommand(accel_mps2=cmd.accel_mps2, plan_dt_s=float(plan_dt_s),
                          planned_accel_mps2=cmd.planned_accels_mps2, mode=MODE_CODE[cmd.mode],
-                         reason=cmd.reason, solve_time_s=cmd.solve_time_s)
+                         reason=cmd.reason, cause=cmd.cause, solve_time_s=cmd.solve_time_s)
     out.header = header
     return out

@@ -1,4 +1,4 @@
-"""Pure helpers of the accuracy measurement (issue 3, part 6): ground truth on the
+"""Pure helpers of the accuracy measurement (:mod:`ecolc_eval.accuracy`): ground truth on the
 cell grid, RMSE accumulators, true lane changes and the matching of predicted lane
 changes to them. No SUMO, no rclpy: everything takes plain records.
 
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, List, Mapping, Sequence, Tuple
+from typing import Dict, Iterable, List, Sequence, Tuple
 
 import numpy as np
 
@@ -292,8 +292,3 @@ def signal_red_intervals(green_s: float, yellow_s: float, red_s: float, offset_s
             out.append((start, end))
         k += 1
     return tuple(out)
-
-
-def mapping_rmse(acc: Mapping[str, SquaredError]) -> Dict[str, float]:
-    """``{name: rmse}`` of a mapping of accumulators."""
-    return {k: v.rmse for k, v in acc.items()}

@@ -1,6 +1,6 @@
 """The per-run evaluation metrics (docs/method.md), picked out of a bridge summary, and the metrics.json document.
 
-The bridge's ``summary.json`` holds most of them today (energy, travel time, stops, gaps,
+The bridge's ``summary.json`` holds most of them (energy, travel time, stops, gaps,
 collisions, SUMO interventions, lane changes in front of the CAV); the lane-change
 prediction scores, cell-state RMSE and compute time per cycle will join it under the
 prefixes of :data:`METRIC_PREFIXES`. Whatever of them a summary has is copied; the whole
@@ -26,7 +26,8 @@ METRIC_KEYS = (
     "energy_all_road_load_J",
     "travel_time_s",                 # over the evaluated segment
     "segment_completed",
-    "stops",
+    "stops",                         # falls below stop_speed_mps (2 m/s) inside the segment
+    "min_speed_mps",
     "min_gap_m",
     "min_ttc_s",
     "collisions",
@@ -36,6 +37,9 @@ METRIC_KEYS = (
     "max_override_mps",
     "lane_changes_in_front",         # ground truth
     "cut_ins",
+    "safety_interventions",          # runs of filtered / safe-law commands, by cause:
+    "safety_interventions_by_cause",
+    "controller_mode_steps",
 )
 
 #: Metrics still to come (lane-change prediction, state estimation, compute time).
