@@ -12,7 +12,7 @@ from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import V2VReport, VehicleReport
-from test_ukf_core import _reports, _rmse, _truth
+from test_ukf_core import _assert_finite_and_in_bounds, _extreme_reports, _reports, _rmse, _truth
 
 P = CellModelParams()
 DX = P.cell_length_m
@@ -176,14 +176,8 @@ def test_extreme_measurements_keep_it_finite_and_bounded():
     f = BandedTrafficUKF(2, 20, P, UKFParams(filter_form="banded"))
     for i in range(60):
         f.predict(0.5, signal=cm.SignalTiming.always_red(15), t_s=i * 0.5)
-        reps = [VehicleReport(f"j{k}", k % 2, float(rng.uniform(0, 280)), float(rng.choice([0.0, 15.0, 40.0])),
-                              True, float(rng.choice([0.0, 0.5, 55.0])), float(rng.choice([0.0, 15.0])))
-                for k in range(int(rng.integers(0, 12)))]
-        f.update(reps)
-        for arr in (f.rho, f.v, f.rho_var, f.v_var, f.P):
-            assert np.isfinite(arr).all()
-        assert f.rho.min() >= 0.0 and f.rho.max() <= P.rho_jam_veh_per_m
-        assert f.v.min() >= 0.0 and f.v.max() <= P.v0_mps
+        f.update(_extreme_reports(rng))
+        _assert_finite_and_in_bounds(f)
         for d in range(1, f.band + 1):       # no covariance with cells beyond a lane's end
             assert np.all(f._B[:, 20 - d:, d] == 0.0)
     assert f.rho_var.min() > 0.0 and f.v_var.min() > 0.0

@@ -40,6 +40,20 @@ def _reports(rng, rho, v, n_cv, noise_mps=0.5):
     return out
 
 
+def _extreme_reports(rng):
+    """0-11 reports on a 20-cell corridor with extreme speeds (0, 15, 40 m/s) and gaps."""
+    return [VehicleReport(f"j{k}", k % 2, float(rng.uniform(0, 280)), float(rng.choice([0.0, 15.0, 40.0])),
+                          True, float(rng.choice([0.0, 0.5, 55.0])), float(rng.choice([0.0, 15.0])))
+            for k in range(int(rng.integers(0, 12)))]
+
+
+def _assert_finite_and_in_bounds(ukf):
+    for arr in (ukf.rho, ukf.v, ukf.rho_var, ukf.v_var, ukf.P):
+        assert np.isfinite(arr).all()
+    assert ukf.rho.min() >= 0.0 and ukf.rho.max() <= P.rho_jam_veh_per_m
+    assert ukf.v.min() >= 0.0 and ukf.v.max() <= P.v0_mps
+
+
 def _rmse(a, b):
     return float(np.sqrt(np.mean((a - b) ** 2)))
 
@@ -70,15 +84,8 @@ def test_bounds_kept_and_outputs_nan_free_under_extreme_measurements():
     ukf = TrafficUKF(2, 20, P)
     for i in range(60):
         ukf.predict(0.5, signal=cm.SignalTiming.always_red(15), t_s=i * 0.5)
-        reps = [VehicleReport(f"j{k}", k % 2, float(rng.uniform(0, 280)),
-                              float(rng.choice([0.0, 15.0, 40.0])), True,
-                              float(rng.choice([0.0, 0.5, 55.0])), float(rng.choice([0.0, 15.0])))
-                for k in range(int(rng.integers(0, 12)))]
-        ukf.update(reps)
-        for arr in (ukf.rho, ukf.v, ukf.rho_var, ukf.v_var, ukf.P):
-            assert np.isfinite(arr).all()
-        assert ukf.rho.min() >= 0.0 and ukf.rho.max() <= P.rho_jam_veh_per_m
-        assert ukf.v.min() >= 0.0 and ukf.v.max() <= P.v0_mps
+        ukf.update(_extreme_reports(rng))
+        _assert_finite_and_in_bounds(ukf)
         for f in ukf.filters:
             np.testing.assert_array_equal(f.P, f.P.T)
     for f in ukf.filters:

@@ -142,7 +142,7 @@ class UKFParams:
       analysis_cells: cells updated together in one local analysis; 8.
       analysis_halo_cells: a local analysis uses the measurements within this many
         cells of its group (>= band_cells); 4. band/group/halo were chosen on
-        calibration seeds 301-320 (docs/method.md, "Localized filter").
+        calibration seeds 301-320 (docs/method.md, "Localized (banded) filter").
     """
 
     q_density_per_s: float = 0.01 ** 2
@@ -198,7 +198,8 @@ class UKFParams:
         the reference of the SUMO calibration."""
         base = dict(q_density_per_s=0.004 ** 2, sigma_speed_mps=1.0, long_spacing="drop",
                     spacing_form="spacing", coverage_std_veh=0.0, uncovered_std_veh=0.0,
-                    rho_prior_veh_per_m=0.02, inflow_rho_veh_per_m=None, clip_sigma_points=True)
+                    rho_prior_veh_per_m=0.02, inflow_rho_veh_per_m=None, clip_sigma_points=True,
+                    filter_form="dense")      # the 1/rho spacing rows need the dense filter
         base.update(changes)
         return UKFParams(**base)
 
