@@ -16,6 +16,7 @@ import numpy as np
 
 from ecolc_model.report_filter import ReportFilter, ReportLimits
 from ecolc_model.reports import V2VReport
+from ecolc_estimator.banded_ukf import BandedTrafficUKF
 from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
@@ -68,9 +69,11 @@ class EstimatorCore:
         self.last_t_s: Optional[float] = None
         self.n_resets = 0
 
-    def _new_ukf(self) -> TrafficUKF:
-        return TrafficUKF(self.grid.n_lanes, self.n_cells, self.cell_params, self.ukf_params,
-                          origin_m=self.grid.origin_m)
+    def _new_ukf(self):
+        """The filter ``ukf_params.filter_form`` names: the dense reference or the banded one."""
+        cls = BandedTrafficUKF if self.ukf_params.filter_form == "banded" else TrafficUKF
+        return cls(self.grid.n_lanes, self.n_cells, self.cell_params, self.ukf_params,
+                   origin_m=self.grid.origin_m)
 
     def cycle(self, t_s: float, reports: Sequence[V2VReport],
               signal: Optional[cm.SignalTiming] = None) -> Estimate:
