@@ -6,6 +6,7 @@
 #   3. repairs the CMake files of the ROS 2 wheels, which name the wheel builder's
 #      Python and numpy include folders (/opt/python/cp3XX-...) (docs/architecture.md)
 #   4. colcon-builds ros2_ws over msg/ (ecolc_msgs) and src/ (the Python packages)
+#   5. compiles the numba kernels into numba's on-disk cache (tools/warm_kernels.py)
 #
 # Each step leaves a stamp in .venv/.ecolc-stamps and is skipped when its inputs
 # did not change, so a rerun with nothing changed takes a second or two.
@@ -75,4 +76,9 @@ if [ "$(cat "$STAMPS/colcon" 2>/dev/null)" != "$src_hash" ] || [ ! -f ros2_ws/in
   )
   echo "$src_hash" > "$STAMPS/colcon"
 fi
+# --- 5. numba kernels -------------------------------------------------------
+# compiled once here into numba's on-disk cache (src/*/__pycache__), so the vehicle-side
+# processes load machine code instead of compiling while they run
+say "compiling the numba kernels"
+( . tools/env.sh && python tools/warm_kernels.py ) || die "kernel compilation failed"
 say "ready (activate with: source tools/env.sh)"

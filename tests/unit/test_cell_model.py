@@ -46,28 +46,6 @@ def test_equilibrium_speed_branches():
     np.testing.assert_allclose(ve, [15.0, 15.0, 6.3375, 0.0], atol=1e-9)
 
 
-def test_step_runs_the_tested_equilibrium_speed(monkeypatch):
-    """One implementation of eq. (eqVe): the model's sub-steps call
-    ``equilibrium_speed_mps`` (the function checked above), not a copy of it."""
-    calls = []
-    real = cm.equilibrium_speed_mps
-
-    def spy(rho, params, speed_cap_mps=None):
-        calls.append(np.array(rho))
-        return real(rho, params, speed_cap_mps)
-
-    rho = np.array([[0.02, 0.06, 0.09]])
-    v = np.array([[14.0, 8.0, 4.0]])
-    expected = cm.step(rho, v, 0.5, P)
-    monkeypatch.setattr(cm, "equilibrium_speed_mps", spy)
-    got = cm.step(rho, v, 0.5, P)
-    assert len(calls) == cm.substeps_for(0.5, P)
-    np.testing.assert_array_equal(got[0], expected[0])
-    np.testing.assert_array_equal(got[1], expected[1])
-    monkeypatch.setattr(cm, "equilibrium_speed_mps", lambda rho, params, cap=None: np.zeros_like(rho))
-    assert not np.array_equal(cm.step(rho, v, 0.5, P)[1], expected[1])
-
-
 def test_hand_computed_single_cell_density_and_speed():
     rho = np.array([[0.02, 0.03, 0.04]])
     v = np.array([[12.0, 10.0, 8.0]])

@@ -19,7 +19,8 @@ With rho_LC = 0 the LC terms vanish identically and the update is the standard P
 model (the paper's baseline): :func:`step` with ``rho_lc=None`` *is* that baseline.
 
 Arrays have shape ``(..., n_lanes, n_cells)``; any leading batch dimensions (e.g.
-the UKF's sigma points) are propagated in one call. Cell ``j`` covers
+the UKF's sigma points) are propagated in one call. The sub-steps run in the compiled
+kernel :mod:`ecolc_model.cell_kernel` (the one implementation of the three equations). Cell ``j`` covers
 ``[origin + j dx, origin + (j+1) dx)``; traffic flows towards increasing ``j``.
 
 Red light (paper, after eq. (eqVe), and docs/method.md): while the signal is red
@@ -68,6 +69,7 @@ from typing import NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .cell_kernel import advance_rows, equilibrium_speeds
 from .params import CellModelParams
 
 @dataclass(frozen=True)
@@ -151,15 +153,15 @@ def equilibrium_speed_mps(rho: np.ndarray, params: CellModelParams,
     """Equilibrium speed V_e(rho) [m/s], eq. (eqVe), optionally capped per cell (red light).
 
     ``v0`` for ``rho <= rho_c``; ``c (rho_jam / rho - 1)`` for ``rho_c <= rho <= rho_jam``;
-    0 at and beyond jam density. Written as ``min(v0, c (rho_jam / max(rho, rho_c) - 1))``
-    (the two branches meet at ``rho_c``) with in-place operations on one new array: this
-    is the function every sub-step of :func:`step` calls, on all UKF sigma points at once.
+    0 at and beyond jam density. The one implementation is the compiled
+    :func:`ecolc_model.cell_kernel.equilibrium_speed`, which the sub-steps of :func:`step`
+    call too; this applies it to every element of ``rho``.
     """
-    ve = np.maximum(np.asarray(rho, dtype=float), params.rho_c_veh_per_m)
-    np.divide(params.c_mps * params.rho_jam_veh_per_m, ve, out=ve)
-    ve -= params.c_mps
-    np.minimum(ve, params.v0_mps, out=ve)
-    np.maximum(ve, 0.0, out=ve)
+    p = params
+    rho = np.ascontiguousarray(rho, dtype=float)
+    ve = np.empty_like(rho)
+    equilibrium_speeds(rho.reshape(-1), ve.reshape(-1), float(p.v0_mps), float(p.rho_c_veh_per_m),
+                       float(p.c_mps * p.rho_jam_veh_per_m), float(p.c_mps))
     if speed_cap_mps is not None:
         np.minimum(ve, speed_cap_mps, out=ve)
     return ve
@@ -170,76 +172,53 @@ def _broadcast_boundary(value, like: np.ndarray) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=float), like.shape[:-1])
 
 
-def _substep(rho: np.ndarray, v: np.ndarray, h_s: float, p: CellModelParams,
-             q_lc: Optional[np.ndarray], v_lc: Optional[np.ndarray],
-             red_cell: Optional[int], speed_cap: Optional[np.ndarray],
-             inflow_rho, inflow_v, outflow_rho, clip: bool = True) -> Tuple[np.ndarray, np.ndarray]:
-    """One explicit sub-step of eqs. (eqmodifyrho), (eqmodifyv); inputs are in bounds
-    (``clip=True``) or anywhere (``clip=False``, see :func:`step`).
+# placeholders for absent inputs, read-only like the red-light cap (one compiled signature)
+_NO_CAP = np.zeros(1)
+_NO_ROW = np.zeros(1)
+_NO_FIELD = np.zeros((1, 1))
+for _a in (_NO_CAP, _NO_ROW, _NO_FIELD):
+    _a.setflags(write=False)
 
-    Written with in-place operations (it runs on all UKF sigma points at once).
-    """
-    k = h_s / p.cell_length_m
-    if red_cell is not None:
-        v = v.copy()
-        v[..., red_cell] = 0.0
-    rho_in = rho[..., 0] if inflow_rho is None else _broadcast_boundary(inflow_rho, rho)
-    v_in = v[..., 0] if inflow_v is None else _broadcast_boundary(inflow_v, v)
 
-    # ---- eq. (eqmodifyrho): flux_in_j = rho_{j-1} V_{j-1}, flux_out_j = rho_j V_j
-    flux = rho * v
-    net = np.empty_like(flux)                 # becomes rho_new
-    net[..., 1:] = flux[..., :-1]
-    net[..., 0] = rho_in * v_in
-    if p.flux_limiter:
-        # receiving limit: never push a cell beyond rho_jam; the same limited value
-        # is the sending cell's outflow, so vehicles are conserved
-        room = np.subtract(p.rho_jam_veh_per_m, rho)
-        if not clip:
-            np.maximum(room, 0.0, out=room)
-        room *= 1.0 / k
-        np.minimum(net, room, out=net)
-        flux[..., :-1] = net[..., 1:]
-    net -= flux
-    net *= k
-    net += rho
+def _rows(value, like: np.ndarray) -> np.ndarray:
+    """A boundary value as one float per row of ``like`` (rows = all but the cell axis)."""
+    return _read_only(_broadcast_boundary(value, like).reshape(-1))
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous float64 read-only array with the values of ``a``."""
+    a = np.ascontiguousarray(a, dtype=float)
+    if a.flags.writeable:
+        a = a.view()
+        a.setflags(write=False)
+    return a
+
+
+def _advance(rho: np.ndarray, v: np.ndarray, h_s: float, n: int, red: np.ndarray, red_cell: int,
+             cap: np.ndarray, q_lc: Optional[np.ndarray], v_lc: Optional[np.ndarray],
+             inflow_rho, inflow_v, outflow_rho, clip: bool,
+             p: CellModelParams) -> Tuple[np.ndarray, np.ndarray]:
+    """``n`` sub-steps of ``h_s`` by the compiled kernel (:mod:`ecolc_model.cell_kernel`,
+    eqs. eqmodifyrho, eqmodifyv, eqVe) on fresh arrays ``rho``, ``v`` (they are overwritten)."""
+    shape = rho.shape
+    n_cells = shape[-1]
+    rho2 = np.ascontiguousarray(rho, dtype=float).reshape(-1, n_cells)
+    v2 = np.ascontiguousarray(v, dtype=float).reshape(-1, n_cells)
     if q_lc is not None:
-        net += k * q_lc
-    rho_new = net
-
-    # ---- eq. (eqmodifyv)
-    inv_rho = rho + p.epsilon_veh_per_m if clip else np.maximum(rho, 0.0) + p.epsilon_veh_per_m
-    np.reciprocal(inv_rho, out=inv_rho)       # 1 / (rho_j + eps)
-    ve = equilibrium_speed_mps(rho, p, speed_cap)   # eq. (eqVe), capped if red (a new array)
-    relax = h_s / p.tau_s
-    v_new = ve
-    v_new *= relax                            # dt V_e / tau
-    tmp = v * (1.0 - relax)                   # V_j - dt V_j / tau
-    v_new += tmp
-    dv = tmp                                  # V_j - V_{j-1}
-    np.subtract(v[..., 1:], v[..., :-1], out=dv[..., 1:])
-    dv[..., 0] = v[..., 0] - v_in
-    if red_cell is not None and red_cell + 1 < v.shape[-1]:
-        # a red signal separates the road: the stopped stop-line cell does not drag
-        # the speed of the cell beyond the stop line through the convective term
-        dv[..., red_cell + 1] = 0.0
-    dv *= v
-    dv *= -k                                  # -dt/dx V_j (V_j - V_{j-1})
-    v_new += dv
-    drho = dv                                 # rho_{j+1} - rho_j
-    np.subtract(rho[..., 1:], rho[..., :-1], out=drho[..., :-1])
-    drho[..., -1] = (rho[..., -1] if outflow_rho is None
-                     else _broadcast_boundary(outflow_rho, rho)) - rho[..., -1]
-    drho *= inv_rho
-    drho *= -k * p.c0_sq_m2_per_s2            # -dt/dx c0^2 (rho_{j+1}-rho_j)/(rho_j+eps)
-    v_new += drho
-    if q_lc is not None:
-        v_new += k * q_lc * (v_lc - v) * inv_rho  # LC term: dt/dx rho_LC V_LC (V_LC - V_j)/(rho_j+eps)
-
-    if clip:
-        _clamp(rho_new, 0.0, p.rho_jam_veh_per_m)
-    _clamp(v_new, 0.0, p.v0_mps)
-    return rho_new, v_new
+        q2 = _read_only(np.broadcast_to(q_lc, shape).reshape(-1, n_cells))
+        vl2 = _read_only(np.broadcast_to(v_lc, shape).reshape(-1, n_cells))
+    else:
+        q2 = vl2 = _NO_FIELD
+    rin = _NO_ROW if inflow_rho is None else _rows(inflow_rho, rho)
+    vin = _NO_ROW if inflow_v is None else _rows(inflow_v, rho)
+    rout = _NO_ROW if outflow_rho is None else _rows(outflow_rho, rho)
+    advance_rows(rho2, v2, float(h_s), int(n), red, int(red_cell), cap, q2, vl2, q_lc is not None,
+                 rin, vin, inflow_rho is not None, inflow_v is not None, rout, outflow_rho is not None,
+                 bool(clip), bool(p.flux_limiter), float(p.cell_length_m), float(p.v0_mps),
+                 float(p.rho_jam_veh_per_m), float(p.rho_c_veh_per_m),
+                 float(p.c_mps * p.rho_jam_veh_per_m), float(p.c_mps), float(p.tau_s),
+                 float(p.c0_sq_m2_per_s2), float(p.epsilon_veh_per_m))
+    return rho2.reshape(shape), v2.reshape(shape)
 
 
 def _clamp(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -318,13 +297,14 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
         if not np.any(q_lc):
             q_lc = None          # identical to the standard PW model
     n_cells = rho.shape[-1]
-    for i in range(n):
-        red_cell = None
-        cap = None
-        if signal is not None and signal.is_red(t_s + i * h) and 0 <= signal.stop_line_cell < n_cells:
-            red_cell = signal.stop_line_cell
-            cap = red_speed_cap_mps(n_cells, red_cell, p)
-        rho, v = _substep(rho, v, h, p, q_lc, v_lc, red_cell, cap, inflow_rho, inflow_v, outflow_rho, clip)
+    red_cell = -1
+    red = np.zeros(n, dtype=bool)
+    if signal is not None and 0 <= signal.stop_line_cell < n_cells:
+        red_cell = int(signal.stop_line_cell)
+        red[:] = [signal.is_red(t_s + i * h) for i in range(n)]
+    cap = red_speed_cap_mps(n_cells, red_cell, p) if red.any() else _NO_CAP
+    rho, v = _advance(rho, v, h, n, red, red_cell, cap, q_lc, v_lc, inflow_rho, inflow_v,
+                      outflow_rho, clip, p)
     if signal is not None and signal.is_red(t_s + dt_s) and 0 <= signal.stop_line_cell < n_cells:
         v[..., signal.stop_line_cell] = 0.0
     return rho, v

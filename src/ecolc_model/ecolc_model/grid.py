@@ -15,11 +15,43 @@ from __future__ import annotations
 from typing import Tuple
 
 import numpy as np
+from numba import njit
 
 
 def cell_index(position_m, origin_m: float, cell_length_m: float) -> np.ndarray:
     """Index of the cell containing each position (may be < 0 or >= n_cells)."""
     return np.floor((np.asarray(position_m, dtype=float) - origin_m) / cell_length_m).astype(np.int64)
+
+
+@njit(cache=True, inline="always")
+def cell_weight(position_m: float, origin_m: float, cell_length_m: float, n_cells: int,
+                offset: float):
+    """``(j, lam)`` of one position (see :func:`interp_weights`): the one implementation."""
+    u = (position_m - origin_m) / cell_length_m - offset
+    j = min(max(np.int64(np.floor(u)), 0), n_cells - 2)
+    lam = u - j
+    lam = 1.0 if lam > 1.0 else (0.0 if lam < 0.0 else lam)
+    return j, lam
+
+
+@njit(cache=True, inline="always")
+def value_at(field, lane: int, position_m: float, origin_m: float, cell_length_m: float,
+             offset: float) -> float:
+    """The cell field ``(n_lanes, n_cells)`` interpolated at one (lane, position)."""
+    j, lam = cell_weight(position_m, origin_m, cell_length_m, field.shape[1], offset)
+    return (1.0 - lam) * field[lane, j] + lam * field[lane, j + 1]
+
+
+@njit(cache=True)
+def _weights(pos, origin_m, cell_length_m, n_cells, offset, j_out, lam_out):
+    for i in range(pos.shape[0]):
+        j_out[i], lam_out[i] = cell_weight(pos[i], origin_m, cell_length_m, n_cells, offset)
+
+
+@njit(cache=True)
+def _values(field, lane, pos, origin_m, cell_length_m, offset, out):
+    for i in range(pos.shape[0]):
+        out[i] = value_at(field, lane[i], pos[i], origin_m, cell_length_m, offset)
 
 
 def interp_weights(position_m, origin_m: float, cell_length_m: float, n_cells: int,
@@ -31,15 +63,28 @@ def interp_weights(position_m, origin_m: float, cell_length_m: float, n_cells: i
     """
     if n_cells < 2:
         raise ValueError("interpolation needs at least two cells")
-    u = (np.asarray(position_m, dtype=float) - origin_m) / cell_length_m - offset
-    j = np.minimum(np.maximum(np.floor(u).astype(np.int64), 0), n_cells - 2)
-    lam = np.minimum(np.maximum(u - j, 0.0), 1.0)      # (np.clip is slower on small arrays)
-    return j, lam
+    pos = np.asarray(position_m, dtype=float)
+    flat = np.ascontiguousarray(pos).reshape(-1)
+    j = np.empty(flat.shape[0], np.int64)
+    lam = np.empty(flat.shape[0])
+    _weights(flat, float(origin_m), float(cell_length_m), int(n_cells), float(offset), j, lam)
+    return j.reshape(pos.shape), lam.reshape(pos.shape)
 
 
 def interp_field(field: np.ndarray, lane, position_m, origin_m: float, cell_length_m: float,
                  offset: float = 0.5) -> np.ndarray:
     """Cell field ``(n_lanes, n_cells)`` interpolated at (lane, position) pairs."""
-    lane = np.asarray(lane, dtype=np.int64)
-    j, lam = interp_weights(position_m, origin_m, cell_length_m, field.shape[-1], offset)
-    return (1.0 - lam) * field[lane, j] + lam * field[lane, j + 1]
+    pos = np.asarray(position_m, dtype=float)
+    if field.shape[-1] < 2:
+        raise ValueError("interpolation needs at least two cells")
+    lane = np.broadcast_to(np.asarray(lane, dtype=np.int64), pos.shape)
+    if lane.size and (lane.min() < 0 or lane.max() >= field.shape[0]):
+        n_lanes = field.shape[0]
+        if lane.min() < -n_lanes or lane.max() >= n_lanes:
+            raise IndexError("lane index out of range")
+        lane = np.where(lane < 0, lane + n_lanes, lane)      # numpy's indexing from the end
+    out = np.empty(pos.shape)
+    _values(np.ascontiguousarray(field, dtype=float), np.ascontiguousarray(lane).reshape(-1),
+            np.ascontiguousarray(pos).reshape(-1), float(origin_m), float(cell_length_m),
+            float(offset), out.reshape(-1))
+    return out

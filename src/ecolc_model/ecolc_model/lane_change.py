@@ -48,6 +48,7 @@ from dataclasses import dataclass, replace
 from typing import Collection, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
+from numba import njit
 
 from . import cell_model as cm
 from .grid import cell_index, interp_field
@@ -181,23 +182,45 @@ def lc2013_memory_update(memory, v_safe_own_mps, v_safe_right_mps, v_safe_left_m
     with ``rel = (v_safe,neigh - v_safe,own) / max(v_safe,neigh, relgain_min_speed_mps)``.
     Returns (new memory, rel_right, rel_left); rel is 0 where there is no such lane.
     """
-    p = np.array(memory, dtype=float, copy=True)
-    v0 = np.asarray(v_safe_own_mps, float)
-    vr = np.asarray(v_safe_right_mps, float)
-    vl = np.asarray(v_safe_left_mps, float)
-    has_right = np.asarray(has_right, bool)
-    has_left = np.asarray(has_left, bool)
-    vmin = params.relgain_min_speed_mps
-    rel_r = np.where(has_right, (vr - v0) / np.maximum(vr, vmin), 0.0)
-    rel_l = np.where(has_left, (vl - v0) / np.maximum(vl, vmin), 0.0)
-    own_faster = v0 - 5.0 / 3.6 > vr
-    p = np.where(has_right & own_faster & (p < 0.0), p * 0.5 ** dt_s, p)
-    p = np.where(has_right & ~own_faster & ((p < 0.0) | (rel_r > 0.0)), p - dt_s * rel_r, p)
-    equal = np.abs(v0 - vl) <= 1e-9
-    p = np.where(has_left & ~equal & (v0 > vl) & (p > 0.0), p * 0.5 ** dt_s, p)
-    p = np.where(has_left & equal & (p > 0.0), p * 0.8 ** dt_s, p)
-    p = np.where(has_left & ~equal & (v0 < vl), p + dt_s * rel_l, p)
+    v0, vr, vl, has_right, has_left, p = np.broadcast_arrays(
+        np.asarray(v_safe_own_mps, float), np.asarray(v_safe_right_mps, float),
+        np.asarray(v_safe_left_mps, float), np.asarray(has_right, bool), np.asarray(has_left, bool),
+        np.asarray(memory, dtype=float))
+    shape = p.shape
+    flat = [np.ascontiguousarray(a).reshape(-1) for a in (v0, vr, vl, has_right, has_left, p)]
+    out = np.empty((3, flat[0].shape[0]))
+    _lc2013_memory_kernel(*flat, float(dt_s), float(params.relgain_min_speed_mps), 0.5 ** dt_s, 0.8 ** dt_s,
+                          out[0], out[1], out[2])
+    p, rel_r, rel_l = (a.reshape(shape) for a in out)
     return p, rel_r, rel_l
+
+
+@njit(cache=True)
+def _lc2013_memory_kernel(v0, vr, vl, has_right, has_left, memory, dt_s, vmin, decay_half, decay_equal,
+                          p_out, rel_r_out, rel_l_out):
+    """Element loop of :func:`lc2013_memory_update` (``decay_half = 0.5^dt``,
+    ``decay_equal = 0.8^dt``); the same comparisons and operations per element."""
+    for i in range(v0.shape[0]):
+        p = memory[i]
+        rel_r = (vr[i] - v0[i]) / (vr[i] if (vr[i] >= vmin or vr[i] != vr[i]) else vmin) if has_right[i] else 0.0
+        rel_l = (vl[i] - v0[i]) / (vl[i] if (vl[i] >= vmin or vl[i] != vl[i]) else vmin) if has_left[i] else 0.0
+        if has_right[i]:
+            if v0[i] - 5.0 / 3.6 > vr[i]:
+                if p < 0.0:
+                    p = p * decay_half
+            elif p < 0.0 or rel_r > 0.0:
+                p = p - dt_s * rel_r
+        if has_left[i]:
+            equal = abs(v0[i] - vl[i]) <= 1e-9
+            if not equal and v0[i] > vl[i] and p > 0.0:
+                p = p * decay_half
+            if equal and p > 0.0:
+                p = p * decay_equal
+            if not equal and v0[i] < vl[i]:
+                p = p + dt_s * rel_l
+        p_out[i] = p
+        rel_r_out[i] = rel_r
+        rel_l_out[i] = rel_l
 
 
 def secure_gap_m(v_follower_mps, v_leader_mps, reaction_time_s, decel_mps2: float,

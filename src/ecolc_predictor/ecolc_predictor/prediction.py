@@ -32,10 +32,11 @@ from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
+from numba import njit
 
 from ecolc_model import cell_model as cm
 from ecolc_model.ego import EgoState
-from ecolc_model.grid import interp_field
+from ecolc_model.grid import value_at
 from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor, events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
@@ -67,6 +68,26 @@ class Prediction:
     preceding: Optional[PrecedingTrajectory] = None     # the measured leader
     cut_in: Optional[PrecedingTrajectory] = None        # the first predicted entrant
     cut_in_probability: float = 0.0                     # its event's probability
+
+
+@njit(cache=True)
+def move_along_speed_field(fields, var_field, lane, x_m, t_from, t_to, t0_s, dt_s, substep_s,
+                           origin_m, cell_length_m):
+    """Integrate ``dx/dt = V(x)`` from ``t_from`` to ``t_to`` in sub-steps of at most
+    ``substep_s`` (explicit Euler), ``V`` the cell speed interpolated at ``x`` in
+    ``fields[k]`` (``(K, lanes, cells)``, in force during step k of ``dt_s`` from ``t0_s``).
+
+    Returns (position [m], speed at ``t_to`` [m/s], sum of h sqrt(var_v(x)) [m])."""
+    t, x, spread_m = t_from, x_m, 0.0
+    n = fields.shape[0]
+    while t < t_to - 1e-9:
+        h = min(substep_s, t_to - t)
+        k = min(int((t - t0_s) / dt_s + 1e-9), n - 1)
+        x += value_at(fields[k], lane, x, origin_m, cell_length_m, 0.5) * h
+        spread_m += h * math.sqrt(max(value_at(var_field, lane, x, origin_m, cell_length_m, 0.5), 0.0))
+        t += h
+    k = min(int((t_to - t0_s) / dt_s + 1e-9), n - 1)
+    return x, value_at(fields[k], lane, x, origin_m, cell_length_m, 0.5), spread_m
 
 
 class TrafficPredictorCore:
@@ -127,25 +148,16 @@ class TrafficPredictorCore:
         return out.times_s, out.rho, out.v, list(events)
 
     # -- preceding vehicle ------------------------------------------------------------
-    def _speed_at(self, v_field: np.ndarray, lane: int, x_m: float) -> float:
-        return float(interp_field(v_field, np.array([lane]), np.array([x_m]), self.origin_m,
-                                  self.cell_params.cell_length_m)[0])
-
-    def _move(self, lane: int, x_m: float, fields: list, t_from: float, t_to: float, t0_s: float,
+    def _move(self, lane: int, x_m: float, fields: np.ndarray, t_from: float, t_to: float, t0_s: float,
               var_field: np.ndarray) -> tuple[float, float, float]:
-        """Move a vehicle from ``t_from`` to ``t_to`` with the speed field of each step.
+        """Move a vehicle from ``t_from`` to ``t_to`` with the speed field of each step
+        (``fields[k]`` in force during step k): :func:`move_along_speed_field`.
 
         Returns (position [m], speed at ``t_to`` [m/s], sum of h * sigma_v [m])."""
         s = self.settings
-        t, x, spread_m = t_from, x_m, 0.0
-        while t < t_to - 1e-9:
-            h = min(s.integration_substep_s, t_to - t)
-            k = min(int((t - t0_s) / s.dt_s + 1e-9), len(fields) - 1)
-            x += self._speed_at(fields[k], lane, x) * h
-            spread_m += h * math.sqrt(max(self._speed_at(var_field, lane, x), 0.0))
-            t += h
-        k = min(int((t_to - t0_s) / s.dt_s + 1e-9), len(fields) - 1)
-        return x, self._speed_at(fields[k], lane, x), spread_m
+        return move_along_speed_field(fields, var_field, int(lane), float(x_m), float(t_from), float(t_to),
+                                      float(t0_s), float(s.dt_s), float(s.integration_substep_s),
+                                      float(self.origin_m), float(self.cell_params.cell_length_m))
 
     def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoState, events):
         """(measured leader, first cut-in, its probability, in-front flag per event)."""
@@ -153,7 +165,8 @@ class TrafficPredictorCore:
         n = len(v_k)
         times = t0_s + s.dt_s * np.arange(n + 1)
         # speed field in force during step k (k = 0: the estimate itself)
-        fields = [v_now] + [v_k[k] for k in range(n - 1)]
+        fields = np.ascontiguousarray(np.concatenate((v_now[None], v_k[:n - 1])), dtype=float)
+        v_var = np.ascontiguousarray(v_var, dtype=float)
         pos = np.full(n + 1, np.nan)
         spd = np.full(n + 1, np.nan)
         sig = np.full(n + 1, np.nan)
