@@ -15,6 +15,7 @@ ecolc_controller:
     mpc.pace_headway_s: 2.0
     mpc.pace_weight: 10.0
     mpc.recuperation_efficiency: 0.0
+    mpc.solver: slsqp
     mpc.spat_range_m: 350.0
     mpc.speed_max_mps: 15.0
     mpc.time_headway_min_s: 1.5

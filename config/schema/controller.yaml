@@ -120,6 +120,12 @@ ecolc_controller:
     - replace
     - probabilistic
     description: "predicted cut-in: replaces the leader from its time (the paper) or adds its own soft min gap weighted by its probability"
+  mpc.solver:
+    type: string
+    choices:
+    - slsqp
+    - sqp
+    description: "MPC solver: scipy's SLSQP (the reference) or the exact-Hessian SQP with the dense active-set QP DAQP (ecolc_controller.sqp)"
   auth_key_file:
     type: string
     description: 'per-launch HMAC key file (mode 0600; tools/run ecolc_common keygen FILE); empty: no authentication'

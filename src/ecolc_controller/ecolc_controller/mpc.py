@@ -6,6 +6,10 @@ previous plan shifted by the elapsed steps.  The program itself (dynamics, objec
 constraints and their analytic derivatives) is :mod:`mpc_problem`; the signal logic
 (v_optimal, t_green, t_red) is :mod:`signal_plan`.
 
+``MpcParams.solver == "sqp"`` solves the same program with :mod:`ecolc_controller.sqp`
+(exact Hessian from :meth:`MpcProblem.hessian`, dense active-set QP) instead; SLSQP
+stays the default and the reference.
+
 ``gradients="analytic"`` passes the analytic objective gradient and the constant
 constraint Jacobian; ``gradients="fd"`` passes ``jac=None`` everywhere so SLSQP uses
 its own finite differences (the benchmark's reference).
@@ -22,6 +26,7 @@ from scipy.optimize import minimize
 
 from .mpc_params import MpcParams
 from .mpc_problem import LinearDynamics, MpcProblem, build_problem
+from .sqp import SqpOptions, solve_sqp
 from .mpc_types import (GREEN, RED, YELLOW, MpcInput, MpcResult, PhaseInterval,
                         PrecedingTrajectory, SpatInfo)
 
@@ -95,7 +100,10 @@ class EcoMpc:
             return self._failed(inp, STATUS_NOT_SOLVED, sig.reason, t_start, mode, prob)
         guess = self.warm_start(inp.time_s) if use_warm_start else None
         z0 = prob.initial_point(guess)
-        res = self._run_slsqp(prob, z0, mode, t_start)
+        if self.params.solver == "sqp":
+            res = self._run_sqp(prob, z0, t_start)
+        else:
+            res = self._run_slsqp(prob, z0, mode, t_start)
         self.remember(inp.time_s, res.accels_mps2)
         return res
 
@@ -135,6 +143,32 @@ class EcoMpc:
             status, message, success = STATUS_TIMEOUT, \
                 f"timeout after {p.timeout_s:.3f} s ({message})", False
         return self._result(prob, z, success, status, message, t_start, nit, nfev, mode)
+
+    def _run_sqp(self, prob: MpcProblem, z0: np.ndarray, t_start: float) -> MpcResult:
+        """The exact-Hessian SQP (:mod:`ecolc_controller.sqp`) on the same functions that
+        SLSQP gets; timeout and exception handling as in :meth:`_run_slsqp`."""
+        p = self.params
+        deadline = t_start + p.timeout_s
+        best = {"z": z0.copy()}
+
+        def callback(z):
+            best["z"] = z.copy()
+
+        lo, hi = prob.bound_arrays()
+        rows = prob.n_constraints > 0
+        try:
+            sol = solve_sqp(prob.objective, prob.gradient, prob.hessian, z0, lo, hi,
+                            prob.constraints if rows else None, prob.jacobian if rows else None,
+                            n_coupled=prob.n, options=SqpOptions(max_iterations=p.max_iterations),
+                            deadline=deadline, callback=callback)
+            z, status, message, nit, nfev, success = sol.x, sol.status, sol.message, sol.nit, \
+                sol.nfev, sol.success
+            if status == STATUS_TIMEOUT:
+                message = f"timeout after {p.timeout_s:.3f} s ({message})"
+        except Exception as exc:  # numerical trouble inside the SQP or its QP
+            z, status, message, nit, nfev = best["z"], STATUS_EXCEPTION, f"SQP raised: {exc}", 0, 0
+            success = False
+        return self._result(prob, z, success, status, message, t_start, nit, nfev, "sqp")
 
     # ---------------------------------------------------------------- results
     def _result(self, prob: MpcProblem, z: np.ndarray, success: bool, status: int,

@@ -121,7 +121,11 @@ class MpcParams:
     arrival_target: bool = True
     arrival_buffer_s: float = 1.0
 
-    # --- solver (SLSQP)
+    # --- solver
+    # "slsqp": scipy's SLSQP (BFGS Hessian), the reference; "sqp": ecolc_controller.sqp,
+    # the exact Hessian of mpc_problem with the dense active-set QP DAQP (same program,
+    # same limits below, same status codes towards the plan check).
+    solver: str = "slsqp"
     max_iterations: int = 100
     ftol: float = 1e-6  # on the scaled objective
     cost_scale: float = 1e4  # the objective is divided by this for conditioning
@@ -146,6 +150,8 @@ class MpcParams:
             raise ValueError("traction_smoothing_w must be > 0")
         if self.cut_in_mode not in ("replace", "probabilistic"):
             raise ValueError("cut_in_mode must be 'replace' or 'probabilistic'")
+        if self.solver not in ("slsqp", "sqp"):
+            raise ValueError("solver must be 'slsqp' or 'sqp'")
         if self.pace_weight < 0.0 or self.pace_headway_s < 0.0:
             raise ValueError("pace_weight and pace_headway_s must be >= 0")
 

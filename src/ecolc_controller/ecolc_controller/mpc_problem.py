@@ -288,6 +288,64 @@ class MpcProblem:
             g[self.off_s3:self.off_s3 + n] = 2.0 * self.w_cut_in * self.slack_cut_in(z) * u
         return g * self.scale
 
+    def hessian(self, z: np.ndarray) -> np.ndarray:
+        """Exact d^2J/dz^2 (scaled) of :meth:`objective`: the road-load power through
+        ``v = v0 + Sv a`` (d^2P_k = 6 c3 v_k Sv_k Sv_k' + cm (e_k Sv_k' + Sv_k e_k')),
+        the energy function's E'' (softplus) on dP_k dP_k', the active hinge terms
+        (arrival, pace) as their one-sided second derivative, and the constant part
+        (comfort, terminal kinetic energy, slacks; slacks are decoupled from a)."""
+        p = self.p
+        n = self.n
+        a = z[:n]
+        x, v = self.dyn.states(a, self.x0, self.v0)
+        vk = v[:-1]
+        power = self.power_w(a, vk)
+        _, de_dp = self.energy_terms(power)
+        sv = self.dyn.Sv[:n]                           # dv_k/da, k = 0..N-1
+        h = (sv.T * (6.0 * self.c3 * de_dp * vk)) @ sv
+        cross = (de_dp * self.cm)[:, None] * sv                # rows u_k Sv_k
+        h += cross
+        h += cross.T
+        if p.energy_objective != "paper":
+            eta, s = p.recuperation_efficiency, p.traction_smoothing_w
+            grad_p = (3.0 * self.c3 * vk ** 2 + self.cr + self.cm * a)[:, None] * sv
+            grad_p.flat[::n + 1] += self.cm * vk               # dP_k/da
+            sigm = 0.5 * (1.0 + np.tanh(0.5 * power / s))
+            h += (grad_p.T * ((1.0 - eta) * sigm * (1.0 - sigm) / s)) @ grad_p
+        if self.arrival_deficit(x, v) > 0.0:
+            row = self._arrival[3]
+            h += 2.0 * p.w_slack_max_gap * np.outer(row, row)
+        excess = self.pace_excess(x, v)
+        if excess.size and np.any(excess > 0.0):
+            kp = self._pace[0][excess > 0.0]
+            rows = self.dyn.Sx[kp] + p.pace_headway_s * self.dyn.Sv[kp]
+            h += 2.0 * p.pace_weight * rows.T @ rows
+        out = self._constant_hessian().copy()
+        out[:n, :n] += h * self.scale
+        return out
+
+    def _constant_hessian(self) -> np.ndarray:
+        """The z-independent part of :meth:`hessian` (scaled), built once per problem:
+        w1 a'a, w2 sum (a_k - a_{k-1})^2, the terminal kinetic energy, the slack weights."""
+        if getattr(self, "_h_const", None) is None:
+            p, n = self.p, self.n
+            h = np.zeros((self.n_z, self.n_z))
+            idx = np.arange(n)
+            h[idx, idx] = 2.0 * p.w_accel + 4.0 * p.w_jerk
+            h[n - 1, n - 1] -= 2.0 * p.w_jerk                   # a_{N-1} has no successor
+            h[idx[:-1], idx[1:]] = h[idx[1:], idx[:-1]] = -2.0 * p.w_jerk
+            if p.terminal_kinetic_energy:
+                h[:n, :n] -= self.cm * p.dt_s                   # -cm v_N^2/(2dt), dv_N/da = dt
+            u2 = p.slack_unit ** 2
+            for used, off, w in ((self.use_s1, self.off_s1, p.w_slack_max_gap),
+                                 (self.use_s2, self.off_s2, p.w_slack_min_gap),
+                                 (self.use_s3, self.off_s3, self.w_cut_in)):
+                if used:
+                    j = np.arange(off, off + n)
+                    h[j, j] = 2.0 * w * u2
+            self._h_const = h * self.scale
+        return self._h_const
+
     # ------------------------------------------------------------------ constraints
     @property
     def n_constraints(self) -> int:
