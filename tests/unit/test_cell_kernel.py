@@ -26,8 +26,9 @@ def _state(rng, shape, spread=1.0):
 def _assert_same(got, want):
     for g, w in zip(got, want):
         assert g.shape == w.shape
-        # equal values, -0.0 == 0.0 (the bit patterns of zeros may differ in sign only)
-        assert np.array_equal(g, w), float(np.max(np.abs(g - w)))
+        # equal values, -0.0 == 0.0 (zeros may differ in sign only), NaN where both have NaN
+        # (unclipped infinite densities overflow in both)
+        assert np.array_equal(g, w, equal_nan=True), float(np.nanmax(np.abs(g - w)))
 
 
 CASES = {
@@ -92,3 +93,13 @@ def test_equilibrium_speed_is_the_kernels_on_a_homogeneous_road():
         _, v1 = cm.step(rho, v, h, P, n_substeps=1)
         ve = cm.equilibrium_speed_mps(rho, P)
         np.testing.assert_array_equal(v1, ve * (h / P.tau_s) + v * (1.0 - h / P.tau_s))
+
+
+@pytest.mark.parametrize("clip", [True, False])
+@pytest.mark.filterwarnings("ignore:overflow encountered")
+def test_kernel_makes_non_finite_inputs_valid_as_the_numpy_formulation(clip):
+    rng = np.random.default_rng(9)
+    rho, v = _state(rng, (2, 30))
+    rho[0, 3], rho[1, 7], rho[1, 8] = np.nan, np.inf, -np.inf
+    v[0, 5], v[1, 2], v[0, 9] = np.nan, np.inf, -np.inf
+    _assert_same(cm.step(rho, v, 1.0, P, clip=clip), reference_step(rho, v, 1.0, P, clip=clip))

@@ -11,6 +11,7 @@ from ecolc_controller.mpc import (STATUS_EXCEPTION, STATUS_TIMEOUT, EcoMpc, MpcI
                                   PrecedingTrajectory)
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
+from test_mpc import fixed_time_spat  # the MPC tests' fixed-time signal
 
 P = MpcParams(timeout_s=5.0)          # the controller's defaults; generous limit on a busy box
 N, DT = P.horizon_steps, P.dt_s
@@ -21,25 +22,14 @@ def _lead(t0, x0, v, sigma=0.3):
     return PrecedingTrajectory(ts, x0 + v * (ts - t0), np.full(N + 1, v), np.full(N + 1, sigma), length_m=5.0)
 
 
-def _spat(line_m, red_until_s):
-    from ecolc_controller.mpc import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
-    phases = [PhaseInterval(RED, red_until_s - 20.0, red_until_s)]
-    t = red_until_s
-    for _ in range(4):
-        phases += [PhaseInterval(GREEN, t, t + 20.0), PhaseInterval(YELLOW, t + 20.0, t + 22.0),
-                   PhaseInterval(RED, t + 22.0, t + 42.0)]
-        t += 42.0
-    return SpatInfo(line_m, tuple(phases))
-
-
 CASES = {
     "free_road": MpcInput(3.0, 0.0, 11.0, 0.3),
     "leader": MpcInput(3.0, 0.0, 13.0, 0.4, leader=_lead(3.0, 30.0, 11.0)),
     "close_braking_leader": MpcInput(3.0, 0.0, 14.0, 0.0, leader=PrecedingTrajectory(
         3.0 + DT * np.arange(N + 1), 28.0 + np.cumsum(np.r_[0.0, np.maximum(12.0 - 2.5 * DT * np.arange(N), 0.0)]) * DT,
         np.maximum(12.0 - 2.5 * DT * np.arange(N + 1), 0.0), np.full(N + 1, 0.5), length_m=5.0)),
-    "red_approach": MpcInput(3.0, 0.0, 15.0, 0.0, spat=_spat(180.0, 21.0)),
-    "red_with_leader": MpcInput(3.0, 0.0, 13.0, -0.2, leader=_lead(3.0, 30.0, 11.0), spat=_spat(150.0, 10.0)),
+    "red_approach": MpcInput(3.0, 0.0, 15.0, 0.0, spat=fixed_time_spat(180.0, 21.0)),
+    "red_with_leader": MpcInput(3.0, 0.0, 13.0, -0.2, leader=_lead(3.0, 30.0, 11.0), spat=fixed_time_spat(150.0, 10.0)),
     "cut_in": MpcInput(3.0, 0.0, 13.0, 0.0, leader=_lead(3.0, 60.0, 13.0),
                        cut_in=PrecedingTrajectory(3.0 + DT * np.arange(N + 1), 25.0 + 10.0 * DT * np.arange(N + 1),
                                                   np.full(N + 1, 10.0), np.full(N + 1, 1.0),

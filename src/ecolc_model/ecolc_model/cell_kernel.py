@@ -66,16 +66,35 @@ def equilibrium_speeds(rho, out, v0_mps, rho_c, c_rho_jam, c_mps):
 @njit(cache=True)
 def advance_rows(rho, v, h_s, n_substeps, red_at_substep, red_cell, speed_cap,
                  q_lc, v_lc, has_lc, inflow_rho, inflow_v, has_inflow_rho, has_inflow_v,
-                 outflow_rho, has_outflow, clip, flux_limiter,
-                 dx_m, v0_mps, rho_jam, rho_c, c_rho_jam, c_mps, tau_s, c0_sq, eps):
+                 outflow_rho, has_outflow, clip, flux_limiter, constants):
     """``n_substeps`` sub-steps of ``h_s`` on ``rho``, ``v`` (rows x cells, in place).
 
-    ``red_at_substep[i]``: the signal is red during sub-step i (then ``red_cell`` is
-    the stop-line cell and ``speed_cap`` the V_e cap per cell). ``q_lc`` = rho_LC V_LC
-    and ``v_lc`` per row and cell (used when ``has_lc``); the boundary values are per
-    row (used when their ``has_`` flag is set).
+    The inputs are first made valid: NaN -> 0, speeds into [0, v0], densities into
+    [0, rho_jam] (``clip``; without it an infinite density becomes the largest float,
+    as ``np.nan_to_num`` does). ``red_at_substep[i]``: the signal is red during sub-step
+    i (then ``red_cell`` is the stop-line cell and ``speed_cap`` the V_e cap per cell).
+    ``q_lc`` = rho_LC V_LC and ``v_lc`` per row and cell (used when ``has_lc``); the
+    boundary values are per row (used when their ``has_`` flag is set). ``constants``:
+    (dx, v0, rho_jam, rho_c, c rho_jam, c, tau, c0^2, eps) of the model's parameters.
     """
+    dx_m, v0_mps, rho_jam, rho_c, c_rho_jam = constants[0], constants[1], constants[2], constants[3], constants[4]
+    c_mps, tau_s, c0_sq, eps = constants[5], constants[6], constants[7], constants[8]
     n_rows, n_cells = rho.shape
+    big = np.finfo(np.float64).max
+    for r in range(n_rows):
+        for j in range(n_cells):
+            x = rho[r, j]
+            if x != x:
+                x = 0.0
+            if clip:
+                x = _minimum(_maximum(x, 0.0), rho_jam)
+            elif x > big:
+                x = big
+            elif x < -big:
+                x = -big
+            rho[r, j] = x
+            u = v[r, j]
+            v[r, j] = 0.0 if u != u else _minimum(_maximum(u, 0.0), v0_mps)
     k = h_s / dx_m
     inv_k = 1.0 / k
     relax = h_s / tau_s

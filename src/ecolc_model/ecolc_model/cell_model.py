@@ -194,6 +194,16 @@ def _read_only(a: np.ndarray) -> np.ndarray:
     return a
 
 
+@lru_cache(maxsize=16)
+def _kernel_constants(p: CellModelParams) -> np.ndarray:
+    """(dx, v0, rho_jam, rho_c, c rho_jam, c, tau, c0^2, eps), the kernel's ``constants``."""
+    out = np.array([p.cell_length_m, p.v0_mps, p.rho_jam_veh_per_m, p.rho_c_veh_per_m,
+                    p.c_mps * p.rho_jam_veh_per_m, p.c_mps, p.tau_s, p.c0_sq_m2_per_s2,
+                    p.epsilon_veh_per_m], dtype=float)
+    out.setflags(write=False)
+    return out
+
+
 def _advance(rho: np.ndarray, v: np.ndarray, h_s: float, n: int, red: np.ndarray, red_cell: int,
              cap: np.ndarray, q_lc: Optional[np.ndarray], v_lc: Optional[np.ndarray],
              inflow_rho, inflow_v, outflow_rho, clip: bool,
@@ -202,8 +212,8 @@ def _advance(rho: np.ndarray, v: np.ndarray, h_s: float, n: int, red: np.ndarray
     eqs. eqmodifyrho, eqmodifyv, eqVe) on fresh arrays ``rho``, ``v`` (they are overwritten)."""
     shape = rho.shape
     n_cells = shape[-1]
-    rho2 = np.ascontiguousarray(rho, dtype=float).reshape(-1, n_cells)
-    v2 = np.ascontiguousarray(v, dtype=float).reshape(-1, n_cells)
+    rho2 = rho.reshape(-1, n_cells)
+    v2 = v.reshape(-1, n_cells)
     if q_lc is not None:
         q2 = _read_only(np.broadcast_to(q_lc, shape).reshape(-1, n_cells))
         vl2 = _read_only(np.broadcast_to(v_lc, shape).reshape(-1, n_cells))
@@ -214,10 +224,7 @@ def _advance(rho: np.ndarray, v: np.ndarray, h_s: float, n: int, red: np.ndarray
     rout = _NO_ROW if outflow_rho is None else _rows(outflow_rho, rho)
     advance_rows(rho2, v2, float(h_s), int(n), red, int(red_cell), cap, q2, vl2, q_lc is not None,
                  rin, vin, inflow_rho is not None, inflow_v is not None, rout, outflow_rho is not None,
-                 bool(clip), bool(p.flux_limiter), float(p.cell_length_m), float(p.v0_mps),
-                 float(p.rho_jam_veh_per_m), float(p.rho_c_veh_per_m),
-                 float(p.c_mps * p.rho_jam_veh_per_m), float(p.c_mps), float(p.tau_s),
-                 float(p.c0_sq_m2_per_s2), float(p.epsilon_veh_per_m))
+                 bool(clip), bool(p.flux_limiter), _kernel_constants(p))
     return rho2.reshape(shape), v2.reshape(shape)
 
 
@@ -274,15 +281,10 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
     (rho, v) after dt_s, same shape, inside physical bounds (unless ``clip=False``).
     """
     p = params
-    if clip:
-        rho, v = clip_state(rho, v, p)
-    else:
-        rho = np.array(rho, dtype=float)
-        v = np.array(v, dtype=float)
-        if not (np.isfinite(rho.sum()) and np.isfinite(v.sum())):
-            np.nan_to_num(rho, copy=False, nan=0.0)
-            np.nan_to_num(v, copy=False, nan=0.0)
-        _clamp(v, 0.0, p.v0_mps)
+    rho = np.array(rho, dtype=float)     # own copies: the kernel works in place and makes
+    v = np.array(v, dtype=float)         # them valid first (clip_state, or NaN -> 0 and V in [0, v0])
+    if rho.shape != v.shape:
+        rho, v = (np.array(a) for a in np.broadcast_arrays(rho, v))
     n = substeps_for(dt_s, p) if n_substeps is None else int(n_substeps)
     if n < 1:
         raise ValueError("n_substeps must be >= 1")

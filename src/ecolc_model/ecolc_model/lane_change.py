@@ -643,8 +643,12 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
     for k in range(n_steps):
         t_k = t0_s + k * dt_s
         if k < n_lc_steps and len(veh):
-            frozen = (np.fromiter((i in frozen_set for i in veh.vehicle_id), bool, len(veh))
-                      if frozen_set else None)
+            if not frozen_set:
+                frozen = None
+            elif len(frozen_set) == 1:      # the CAV: one elementwise comparison
+                frozen = np.asarray(veh.vehicle_id == next(iter(frozen_set)), bool)
+            else:
+                frozen = np.fromiter((i in frozen_set for i in veh.vehicle_id), bool, len(veh))
             dec = lane_change_step(veh, n_lanes, cell_params, lc_params, frozen, origin_m=origin_m,
                                    dt_s=dt_s, t_s=t_k, first_step=k == 0)
             if k == 0:
