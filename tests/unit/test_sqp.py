@@ -24,6 +24,8 @@ def _lead(t0, x0, v, sigma=0.3):
 
 CASES = {
     "free_road": MpcInput(3.0, 0.0, 11.0, 0.3),
+    "measured_leader_safe_set": MpcInput(3.0, 0.0, 13.0, 0.0, leader=_lead(3.0, 25.0, 10.0),
+                                         measured_gap_m=20.0, measured_leader_speed_mps=10.0),
     "leader": MpcInput(3.0, 0.0, 13.0, 0.4, leader=_lead(3.0, 30.0, 11.0)),
     "close_braking_leader": MpcInput(3.0, 0.0, 14.0, 0.0, leader=PrecedingTrajectory(
         3.0 + DT * np.arange(N + 1), 28.0 + np.cumsum(np.r_[0.0, np.maximum(12.0 - 2.5 * DT * np.arange(N), 0.0)]) * DT,
@@ -69,6 +71,25 @@ def test_sqp_objective_is_never_worse_than_slsqp(case):
     assert new.max_violation <= P.constraint_tol
     assert new.objective <= ref.objective + 1e-6 * abs(ref.objective), (new.objective, ref.objective)
     np.testing.assert_allclose(new.accels_mps2, ref.accels_mps2, atol=0.05)
+
+
+def test_row_curvature_matches_finite_differences_of_the_jacobian():
+    """The safe-set rows curve (a stopping distance in v^2): the SQP's Lagrangian Hessian
+    takes their curvature from ``constraint_curvature``, checked against the Jacobian."""
+    prob = build_problem(CASES["measured_leader_safe_set"], P)
+    assert not prob.is_linear
+    rng = np.random.default_rng(5)
+    z = prob.initial_point(rng.uniform(-1.0, 1.0, N))
+    w = rng.uniform(0.0, 2.0, prob.n_constraints)
+    got = prob.constraint_curvature(z, w)
+    eps = 1e-6
+    num = np.empty_like(got)
+    for i in range(prob.n_z):
+        e = np.zeros(prob.n_z)
+        e[i] = eps
+        num[:, i] = (prob.jacobian(z + e).T @ w - prob.jacobian(z - e).T @ w) / (2.0 * eps)
+    np.testing.assert_allclose(got, num, atol=1e-7 * max(1.0, np.abs(got).max()))
+    assert np.abs(got).max() > 0.0
 
 
 def test_hand_computed_qp_with_active_row_and_bound():

@@ -159,6 +159,7 @@ class EcoMpc:
         try:
             sol = solve_sqp(prob.objective, prob.gradient, prob.hessian, z0, lo, hi,
                             prob.constraints if rows else None, prob.jacobian if rows else None,
+                            cons_curvature=None if prob.is_linear else prob.constraint_curvature,
                             n_coupled=prob.n, options=SqpOptions(max_iterations=p.max_iterations),
                             deadline=deadline, callback=callback)
             z, status, message, nit, nfev, success = sol.x, sol.status, sol.message, sol.nit, \

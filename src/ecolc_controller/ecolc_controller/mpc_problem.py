@@ -344,8 +344,24 @@ class MpcProblem:
             kp = self._pace[0][excess > 0.0]
             rows = self.dyn.Sx[kp] + p.pace_headway_s * self.dyn.Sv[kp]
             h += 2.0 * p.pace_weight * rows.T @ rows
+        if p.terminal_kinetic_energy and self._v_cap is not None:
+            # cm S softplus((v_N^2 - v_g^2)/S)/(2dt): d2/dv_N^2 = (cm/dt)(sig + 2 v_N^2 sig(1-sig)/S),
+            # dv_N/da_j = dt
+            u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
+            sig = 0.5 * (1.0 + np.tanh(0.5 * u))
+            h += self.cm * p.dt_s * (sig + 2.0 * v[-1] ** 2 * sig * (1.0 - sig) / _GLIDE_SMOOTHING_M2PS2)
         out = self._constant_hessian().copy()
         out[:n, :n] += h * self.scale
+        return out
+
+    def constraint_curvature(self, z: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """``sum_i weights_i d^2 c_i / dz^2`` of the rows (for an SQP's Lagrangian Hessian):
+        only the ``cq v_kq^2`` terms curve, ``2 cq Sv_kq' Sv_kq``, independent of z."""
+        out = np.zeros((self.n_z, self.n_z))
+        rows = self._quad
+        if rows.size:
+            sv = self.dyn.Sv[self._r["kq"][rows]]
+            out[:self.n, :self.n] = (sv.T * (2.0 * self._r["cq"][rows] * weights[rows])) @ sv
         return out
 
     def _constant_hessian(self) -> np.ndarray:

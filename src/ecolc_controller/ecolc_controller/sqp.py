@@ -8,8 +8,9 @@ Each iteration solves
 
     min_d  1/2 d' B d + g' d   s.t.  lo - z <= d <= hi - z,  |d_a| <= Delta,  c(z) + J(z) d >= 0
 
-with the dense dual active-set solver DAQP (``daqp.solve``), ``B`` the exact Hessian made
-positive definite where it is not (eigenvalues of the coupled block raised to
+with the dense dual active-set solver DAQP (``daqp.solve``), ``B`` the exact Hessian of
+the Lagrangian (the objective's, minus the curvature of curved rows weighted by their
+last multipliers) made positive definite where it is not (eigenvalues of the coupled block raised to
 ``min_curvature`` times the largest one; a Cholesky test first, so convex iterates keep
 the exact matrix), ``Delta`` a box trust region on the coupled variables (the
 accelerations).  A step is taken when the l1 merit ``f + mu sum max(0, -c)`` (``mu``
@@ -22,7 +23,8 @@ these problems than a fresh solve: ``bench/bench_sqp.py``.)
 
 Stops when the QP's predicted decrease ``-(g'd + d'Bd/2)`` is below ``tol`` times
 ``max(1, |f|)`` on a feasible point, or right after a full step (inside the trust
-region) whose predicted decrease was below ``step_tol`` times that (converged, status 0);
+region; with curved rows, with the active set of the step before) whose predicted decrease was below
+``step_tol`` times that (converged, status 0);
 status codes otherwise mirror SLSQP's so that the plan check treats both alike: 4 the
 rows are incompatible (the QP is infeasible), 8 no decrease is found from an infeasible
 point, 9 the iteration limit, -10 (the MPC's timeout) the deadline passed.
@@ -90,12 +92,15 @@ def _feasible(viol: float, o: SqpOptions) -> bool:
 
 def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo: np.ndarray,
               hi: np.ndarray, cons: Optional[Callable] = None, jac: Optional[Callable] = None, *,
+              cons_curvature: Optional[Callable] = None,
               n_coupled: Optional[int] = None, options: SqpOptions = SqpOptions(),
               deadline: Optional[float] = None, callback: Optional[Callable] = None) -> SqpResult:
     """Minimise ``fun`` subject to ``cons(z) >= 0`` and ``lo <= z <= hi`` (module docstring).
 
-    ``n_coupled``: the leading variables whose Hessian block is dense (the rest must be
-    diagonal); default all. ``deadline`` (``time.perf_counter()`` value): stop and return
+    ``cons_curvature(z, mu)``: ``sum_i mu_i d^2 c_i/dz^2`` of curved rows (None: all rows
+    linear); with it ``B`` is the Hessian of the Lagrangian ``f - mu' c``, ``mu`` the rows'
+    multipliers of the last QP. ``n_coupled``: the leading variables whose Hessian block
+    is dense (the rest must be diagonal); default all. ``deadline`` (``time.perf_counter()`` value): stop and return
     the current iterate with status -10 once passed. ``callback(z)`` after each iteration.
     """
     o = options
@@ -110,6 +115,8 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
     m = c.shape[0]
     upper_rows = np.full(m, _INF)
     nfev, mu, radius = 1, 0.0, o.initial_radius
+    mu_rows = np.zeros(m)        # the rows' multipliers (>= 0) of the last QP
+    prev_active = None           # the active set of the last accepted step's QP
     fresh = True
     it = 0
     while it < o.max_iterations:
@@ -119,7 +126,10 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             it += 1
             g = np.asarray(grad(z), dtype=float)
             a_mat = np.ascontiguousarray(jac(z), dtype=float) if has_rows else np.zeros((0, n))
-            b = _convexified(np.asarray(hess(z), dtype=float), n_coupled, o.min_curvature)
+            h = np.asarray(hess(z), dtype=float)
+            if cons_curvature is not None and m:
+                h = h - cons_curvature(z, mu_rows)
+            b = _convexified(h, n_coupled, o.min_curvature)
             viol = float(np.sum(np.maximum(-c, 0.0)))
             fresh = False
         bu = np.concatenate((hi_b - z, upper_rows))
@@ -136,6 +146,10 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             msg = "Inequality constraints incompatible" if exitflag == -1 else f"QP failed (DAQP exit {exitflag})"
             return SqpResult(z, False, 4, msg, it, nfev)
         lam = np.asarray(info["lam"], dtype=float)
+        mu_rows = np.maximum(-lam[n:], 0.0)      # DAQP: lower-bound multipliers are <= 0
+        active = lam != 0.0
+        # with curved rows the model needs the multipliers: trust it once they settled
+        settled = cons_curvature is None or (prev_active is not None and np.array_equal(active, prev_active))
         step = float(np.max(np.abs(d[:n_coupled]), initial=0.0))
         at_edge = step >= 0.999 * radius
         gd = float(g @ d)
@@ -157,10 +171,12 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             fresh = True
             if callback is not None:
                 callback(z)
-            if (not at_edge and decrease <= o.step_tol * max(1.0, abs(f))
+            if (settled and not at_edge and decrease <= o.step_tol * max(1.0, abs(f))
                     and _feasible(float(np.sum(np.maximum(-c, 0.0))), o)):
-                # a full Newton step this small leaves a far smaller remainder
+                # a full Newton step this small (with curved rows: the active set of the
+                # step before, the multipliers settled) leaves a far smaller remainder
                 return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
+            prev_active = active
             if ratio > 0.75 and at_edge:
                 radius = min(2.0 * radius, o.max_radius)
             elif ratio < 0.25:
