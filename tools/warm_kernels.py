@@ -1,6 +1,9 @@
 """Compile the numba kernels once and write them to numba's on-disk cache, so that the
 vehicle-side processes load machine code and never compile while they run
-(``tools/setup.sh`` runs this after the build). It exercises the argument types the
+(``tools/setup.sh`` runs this after the build, so also after an edit of a kernel's file,
+which invalidates its cache). A compile inside a run would delay that node's answer by
+about a second: ``tests/unit/test_warm_kernels.py`` checks that a run needs no signature
+this script does not compile. It exercises the argument types the
 cores pass: the predictor's lane-change prediction, the estimator's unclipped sigma
 points, boundary values, and the interpolation of the measurement model."""
 from __future__ import annotations
@@ -9,6 +12,7 @@ import numpy as np
 
 from ecolc_model import cell_model as cm
 from ecolc_model import grid
+from ecolc_model.ego import EgoState
 from ecolc_model.lane_change import predict_with_lane_changes
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_predictor.prediction import TrafficPredictorCore
@@ -30,7 +34,9 @@ def main() -> None:
     grid.interp_weights(np.array([3.0, 40.0]), 0.0, 15.0, 20)
     grid.interp_field(v, np.array([0, 1]), np.array([3.0, 40.0]), 0.0, 15.0)
     predict_with_lane_changes(rho, v, p, LaneChangeParams(), signal=sig)
-    TrafficPredictorCore(p).predict(0.0, rho, v, np.zeros_like(v), signal=sig)
+    ego = EgoState(position_m=40.0, speed_mps=10.0, lane=0, has_leader=True, gap_m=20.0,
+                   leader_speed_mps=9.0, vehicle_id="cav", time_s=0.0)
+    TrafficPredictorCore(p).predict(0.0, rho, v, np.zeros_like(v), ego=ego, signal=sig)
 
 
 if __name__ == "__main__":
