@@ -149,10 +149,12 @@ def compare_qp_solvers(problems, params) -> dict:
     except ImportError:
         quadprog = None
     t = {"daqp": [], "daqp_warm_active_set": [], "quadprog": []}
-    diff = []
+    diff, quadprog_failed = [], 0
     for h, f, a, bu, bl in qps:
         t0 = time.perf_counter()
-        x, _, _, info = real(h, f, a, bu, bl)
+        x, _, exitflag, info = real(h, f, a, bu, bl)
+        if exitflag < 0:
+            continue        # a trust region that cut the rows off (the SQP then drops it)
         t["daqp"].append(time.perf_counter() - t0)
         sense = np.where(info["lam"] != 0.0, 1, 0).astype(np.int32)
         t0 = time.perf_counter()
@@ -164,11 +166,16 @@ def compare_qp_solvers(problems, params) -> dict:
             lo, up = bl < -1e29, bu > 1e29
             c = np.vstack((full[~lo], -full[~up])).T
             b = np.concatenate((bl[~lo], -bu[~up]))
-            xq = quadprog.solve_qp(h, -f, c, b, 0)[0]
+            try:
+                xq = quadprog.solve_qp(h, -f, c, b, 0)[0]
+            except ValueError:      # "constraints are inconsistent" on a feasible QP
+                quadprog_failed += 1
+                continue
             t["quadprog"].append(time.perf_counter() - t0)
             diff.append(float(np.max(np.abs(xq - x))))
-    return {"n_qps": len(qps), **{k: stats(v) for k, v in t.items() if v},
-            "max_solution_diff": max(diff) if diff else None}
+    return {"n_qps": len(t["daqp"]), **{k: stats(v) for k, v in t.items() if v},
+            "max_solution_diff": max(diff) if diff else None,
+            "quadprog_failed": quadprog_failed if quadprog is not None else None}
 
 
 def main(argv=None) -> int:
@@ -200,8 +207,8 @@ def main(argv=None) -> int:
     line = ", ".join(f"{k} {qp[k]['median_ms']:.3f} / {qp[k]['p99_ms']:.3f}" for k in
                      ("daqp", "daqp_warm_active_set", "quadprog") if k in qp)
     print(f"QP sub-problems of the episodes ({qp['n_qps']}), p50 / p99 ms: {line}"
-          + (f"; max |x_quadprog - x_daqp| {qp['max_solution_diff']:.1e}" if qp["max_solution_diff"] is not None
-             else " (quadprog not installed)"))
+          + (f"; max |x_quadprog - x_daqp| {qp['max_solution_diff']:.1e}, quadprog failed on {qp['quadprog_failed']}"
+             if qp["max_solution_diff"] is not None else " (quadprog not installed)"))
     results["qp_solvers"] = qp
     ok = all(r["ratio_p50"] <= TARGET_RATIO and r["ratio_p99"] <= TARGET_RATIO and r["objective_gap_max"] <= TARGET_GAP
              for name, r in results.items() if name in sets)
