@@ -56,21 +56,14 @@ def episode_problems(n_episodes: int, seed: int):
 
 def recorded_problems(seed: int):
     """Every MPC problem of an eco-lc run of the default corridor: [(input, warm start)], parameters."""
-    from bench_stages import record_run
+    from bench_stages import capture_mpc_problems, record_run
     from ecolc_controller.controller_core import ControllerCore
 
     with tempfile.TemporaryDirectory() as tmp:
         _, _, calls, _ = record_run("default", seed, Path(tmp) / "run")
     live = calls[0][0]
     core = ControllerCore(live.mpc.params, live.supervisor.params)
-    out = []
-    solve = core.mpc.solve
-
-    def capturing_solve(inp, *a, **kw):
-        out.append((inp, core.mpc.warm_start(inp.time_s)))
-        return solve(inp, *a, **kw)
-
-    core.mpc.solve = capturing_solve
+    out = capture_mpc_problems(core)
     for _, args, kwargs in calls:
         core.step(*args, **kwargs)
     return out, live.mpc.params

@@ -166,6 +166,19 @@ def time_predictor(calls) -> dict:
             "lc_events_per_cycle_mean": sum(events) / len(events) if events else 0.0}
 
 
+def capture_mpc_problems(core) -> list:
+    """Make ``core``'s MPC append (input, warm start) of every solve to the returned list."""
+    instances = []
+    solve = core.mpc.solve
+
+    def capturing_solve(inp, *a, **kw):
+        instances.append((inp, core.mpc.warm_start(inp.time_s)))
+        return solve(inp, *a, **kw)
+
+    core.mpc.solve = capturing_solve
+    return instances
+
+
 def time_controller(calls, n_ref: int) -> dict:
     """Replay the controller steps; FD-gradient reference on ``n_ref`` recorded MPC problems."""
     import numpy as np
@@ -175,14 +188,7 @@ def time_controller(calls, n_ref: int) -> dict:
 
     live = calls[0][0]
     core = ControllerCore(live.mpc.params, live.supervisor.params)
-    instances = []
-    solve = core.mpc.solve
-
-    def capturing_solve(inp, *a, **kw):
-        instances.append((inp, core.mpc.warm_start(inp.time_s)))
-        return solve(inp, *a, **kw)
-
-    core.mpc.solve = capturing_solve
+    instances = capture_mpc_problems(core)
     step_w, step_c, solve_s, hold_w, modes = [], [], [], [], {}
     for i, (_, args, kwargs) in enumerate(calls):
         out, w, c = timed(lambda: core.step(*args, **kwargs))
