@@ -15,7 +15,7 @@ from ecolc_predictor import prediction
 
 ROOT = Path(__file__).resolve().parents[2]
 KERNELS = (cell_kernel.advance_rows, grid._weights, grid._values, lane_change._lc2013_memory_kernel,
-           prediction.move_along_speed_field)
+           lane_change._neighbours, lane_change._safe_speeds, prediction.move_along_speed_field)
 
 
 def _signatures():

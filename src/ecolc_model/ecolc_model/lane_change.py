@@ -142,14 +142,29 @@ class LaneChangeRollout(NamedTuple):
 
 # ----------------------------------------------------------------------------- equations
 
+@njit(cache=True, inline="always")
+def _safe_speed(v_leader: float, gap_m: float, tb: float, two_b: float, v_max: float) -> float:
+    """eq. (eqsafespeed) for one vehicle: the one implementation (``tb`` = tau b, ``two_b`` = 2 b)."""
+    g = gap_m if (gap_m >= 0.0 or gap_m != gap_m) else 0.0
+    v = -tb + math.sqrt(tb * tb + v_leader * v_leader + two_b * g)
+    return v_max if (v_max <= v or v_max != v_max) else v
+
+
+@njit(cache=True)
+def _safe_speeds(v_leader, gap_m, tb, two_b, v_max, out):
+    for i in range(out.shape[0]):
+        out[i] = _safe_speed(v_leader[i], gap_m[i], tb, two_b, v_max)
+
+
 def safe_speed_mps(leader_speed_mps, gap_m, params: LaneChangeParams = LaneChangeParams(),
                    v_max_mps: float = 15.0) -> np.ndarray:
     """Safe speed [m/s], eq. (eqsafespeed); negative gaps count as zero."""
-    tb = params.reaction_time_s * params.decel_mps2
-    g = np.maximum(np.asarray(gap_m, dtype=float), 0.0)
-    vl = np.asarray(leader_speed_mps, dtype=float)
-    v = -tb + np.sqrt(tb * tb + vl * vl + 2.0 * params.decel_mps2 * g)
-    return np.minimum(v_max_mps, v)
+    vl, g = np.broadcast_arrays(np.asarray(leader_speed_mps, dtype=float), np.asarray(gap_m, dtype=float))
+    out = np.empty(vl.shape)
+    _safe_speeds(np.ascontiguousarray(vl).reshape(-1), np.ascontiguousarray(g).reshape(-1),
+                 params.reaction_time_s * params.decel_mps2, 2.0 * params.decel_mps2, float(v_max_mps),
+                 out.reshape(-1))
+    return out
 
 
 def lane_change_benefit(v_safe_target_mps, v_safe_current_mps, v_max_mps: float) -> np.ndarray:
@@ -342,6 +357,51 @@ class _StepDecision:
     to_lane: np.ndarray
 
 
+@njit(cache=True)
+def _neighbours(lane, pos, keys, speed, n_lanes, length_m, leader_range_m, tb, two_b, v_max):
+    """Per vehicle (sorted by lane, position) and row (0 own lane, 1 lane-1, 2 lane+1):
+    the lane exists, the leader (first vehicle ahead, -1 none) and follower (-1 none)
+    there, the gap to that leader, and the safe speed behind it (eq. eqsafespeed;
+    v_max without a leader within ``leader_range_m``)."""
+    n = lane.shape[0]
+    valid = np.zeros((3, n), np.bool_)
+    leader = np.full((3, n), -1, np.int64)
+    follower = np.full((3, n), -1, np.int64)
+    gap = np.empty((3, n))
+    v_safe = np.empty((3, n))
+    for r in range(3):
+        d = 0 if r == 0 else (-1 if r == 1 else 1)
+        for i in range(n):
+            target = lane[i] + d
+            ok = 0 <= target < n_lanes
+            valid[r, i] = ok
+            if r == 0:
+                idx = i + 1                            # own lane: the next vehicle
+            else:                                      # first key >= the query (searchsorted left)
+                q = target * _KEY_STRIDE_M + pos[i]
+                lo, hi = 0, n
+                while lo < hi:
+                    mid = (lo + hi) // 2
+                    if keys[mid] < q:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                idx = lo
+            li = min(idx, n - 1)
+            if ok and idx < n and lane[li] == target:
+                leader[r, i] = li
+            fi = max(idx - 1, 0)
+            if ok and idx >= 1 and lane[fi] == target:
+                follower[r, i] = fi
+            ls = leader[r, i] if leader[r, i] >= 0 else 0
+            gap[r, i] = pos[ls] - length_m - pos[i]
+            if leader[r, i] >= 0 and gap[r, i] <= leader_range_m:
+                v_safe[r, i] = _safe_speed(speed[ls], gap[r, i], tb, two_b, v_max)
+            else:
+                v_safe[r, i] = v_max
+    return valid, leader, follower, gap, v_safe
+
+
 def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
                      lc: LaneChangeParams, frozen: Optional[np.ndarray] = None,
                      allow_change: bool = True, origin_m: float = 0.0, *, dt_s: float = 1.0,
@@ -369,21 +429,12 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     v_max = _v_max(cell_params, lc)
     L, g = lc.vehicle_length_m, lc.min_gap_m
     lane, pos = veh.lane, veh.position_m
-    keys = veh.keys()
     # rows: 0 = own lane, 1 = lane-1, 2 = lane+1
-    target = lane[None, :] + np.array([0, -1, 1])[:, None]
-    valid = (target >= 0) & (target < n_lanes)
-    idx = np.searchsorted(keys, target * _KEY_STRIDE_M + pos[None, :], side="left")
-    idx[0] = np.arange(1, n + 1)                                  # own lane: next vehicle
-    li = np.minimum(idx, n - 1)
-    leader = np.where(valid & (idx < n) & (lane[li] == target), li, -1)
-    fi = np.maximum(idx - 1, 0)
-    follower = np.where(valid & (idx >= 1) & (lane[fi] == target), fi, -1)
-    has = leader >= 0
-    lsafe = np.where(has, leader, 0)
-    gap = pos[lsafe] - L - pos[None, :]
-    has &= gap <= lc.leader_range_m
-    v_safe = np.where(has, safe_speed_mps(veh.speed_mps[lsafe], gap, lc, v_max), v_max)
+    valid, leader, follower, gap, v_safe = _neighbours(
+        np.ascontiguousarray(lane, dtype=np.int64), np.ascontiguousarray(pos, dtype=float), veh.keys(),
+        np.ascontiguousarray(veh.speed_mps, dtype=float), int(n_lanes), float(L), float(lc.leader_range_m),
+        lc.reaction_time_s * lc.decel_mps2, 2.0 * lc.decel_mps2, float(v_max))
+    lsafe = np.maximum(leader, 0)
     if lc.variant == "lc2013":
         return _lc2013_decide(veh, lc, v_safe, valid, leader, follower, gap, frozen, allow_change,
                               dt_s, t_s, cell_params, origin_m, first_step)
