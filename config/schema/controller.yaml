@@ -126,6 +126,9 @@ ecolc_controller:
     - slsqp
     - sqp
     description: "MPC solver: scipy's SLSQP (the reference) or the exact-Hessian SQP with the dense active-set QP DAQP (ecolc_controller.sqp)"
+  mpc.queue_aware_arrival:
+    type: bool
+    description: "aim the arrival at the moment the queue in front has cleared the line (glide to it); false: at green onset"
   auth_key_file:
     type: string
     description: 'per-launch HMAC key file (mode 0600; tools/run ecolc_common keygen FILE); empty: no authentication'

@@ -26,9 +26,10 @@ from scipy.optimize import minimize
 
 from .mpc_params import MpcParams
 from .mpc_problem import LinearDynamics, MpcProblem, build_problem
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
+from .mpc_types import MpcInput, MpcResult
 from .sqp import SqpOptions, solve_sqp
-from .mpc_types import (GREEN, RED, YELLOW, MpcInput, MpcResult, PhaseInterval,
-                        PrecedingTrajectory, SpatInfo)
 
 __all__ = ["EcoMpc", "MpcInput", "MpcResult", "PrecedingTrajectory", "SpatInfo",
            "PhaseInterval", "GREEN", "YELLOW", "RED", "STATUS_TIMEOUT",

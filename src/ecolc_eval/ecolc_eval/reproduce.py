@@ -53,7 +53,7 @@ ACCURACY_FILE = "accuracy.json"
 
 
 def default_results_dir() -> Path:
-    from sumo_bridge.paths import project_root
+    from ecolc_common.checkout import project_root
 
     return (project_root() or Path.cwd()) / "results"
 
@@ -102,7 +102,7 @@ def estimate_wall_s(configs, per_controller: dict[str, dict], parallel: int) -> 
 
 def git_facts() -> tuple[str, bool]:
     """(commit hash, whether the working tree has changes) of the checkout, read-only."""
-    from sumo_bridge.paths import project_root
+    from ecolc_common.checkout import project_root
 
     root = project_root() or Path.cwd()
     try:
