@@ -12,7 +12,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-daqp</exec_depend>
+  <exec_depend>python3-daqp-pip</exec_depend>
   <exec_depend>ecolc_common</exec_depend>
   <exec_depend>ecolc_model</exec_depend>
   <test_depend>python3-pytest</test_depend>

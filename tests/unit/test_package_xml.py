@@ -31,6 +31,8 @@ ROSDEP_KEY = {
     "libsumo": "python3-libsumo-pip",
     "sumo": "python3-eclipse-sumo-pip",
     "traci": "python3-traci-pip",
+    "numba": "python3-numba",
+    "daqp": "python3-daqp-pip",
 }
 
 #: ROS packages imported under their own name (messages, client library, ament index).

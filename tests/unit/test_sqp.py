@@ -7,8 +7,9 @@ import pytest
 
 from ecolc_controller import mpc as mpc_module
 from ecolc_controller import sqp
-from ecolc_controller.mpc import (STATUS_EXCEPTION, STATUS_TIMEOUT, EcoMpc, MpcInput,
-                                  PrecedingTrajectory)
+from ecolc_controller.mpc import STATUS_EXCEPTION, STATUS_TIMEOUT, EcoMpc
+from ecolc_controller.mpc_types import MpcInput
+from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_problem import build_problem
 from test_mpc import fixed_time_spat  # the MPC tests' fixed-time signal
