@@ -126,6 +126,9 @@ ecolc_controller:
     - slsqp
     - sqp
     description: "MPC solver: scipy's SLSQP (the reference) or the exact-Hessian SQP with the dense active-set QP DAQP (ecolc_controller.sqp)"
+  mpc.pace_while_gliding:
+    type: bool
+    description: "keep the pace term on while gliding to a queue or a green ahead (false: a stronger glide, more cut-ins, +3 % travel time)"
   mpc.queue_aware_arrival:
     type: bool
     description: "aim the arrival at the moment the queue in front has cleared the line (glide to it); false: at green onset"
