@@ -96,7 +96,7 @@ def test_equilibrium_speed_is_the_kernels_on_a_homogeneous_road():
 
 
 @pytest.mark.parametrize("clip", [True, False])
-@pytest.mark.filterwarnings("ignore:overflow encountered")
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the reference overflows on inf, as it did
 def test_kernel_makes_non_finite_inputs_valid_as_the_numpy_formulation(clip):
     rng = np.random.default_rng(9)
     rho, v = _state(rng, (2, 30))
