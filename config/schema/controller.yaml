@@ -120,6 +120,12 @@ ecolc_controller:
     - replace
     - probabilistic
     description: "predicted cut-in: replaces the leader from its time (the paper) or adds its own soft min gap weighted by its probability"
+  mpc.solver:
+    type: string
+    choices:
+    - slsqp
+    - sqp
+    description: "MPC solver: scipy's SLSQP (the reference) or the exact-Hessian SQP with the dense active-set QP DAQP (ecolc_controller.sqp)"
   mpc.pace_while_gliding:
     type: bool
     description: "keep the pace term on while gliding to a queue or a green ahead (false: a stronger glide, more cut-ins, +3 % travel time)"

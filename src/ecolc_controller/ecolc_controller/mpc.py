@@ -6,6 +6,10 @@ previous plan shifted by the elapsed steps.  The program itself (dynamics, objec
 constraints and their analytic derivatives) is :mod:`mpc_problem`; the signal logic
 (v_optimal, t_green, t_red) is :mod:`signal_plan`.
 
+``MpcParams.solver == "sqp"`` solves the same program with :mod:`ecolc_controller.sqp`
+(exact Hessian from :meth:`MpcProblem.hessian`, dense active-set QP) instead; SLSQP
+stays the default and the reference.
+
 ``gradients="analytic"`` passes the analytic objective gradient and the constant
 constraint Jacobian; ``gradients="fd"`` passes ``jac=None`` everywhere so SLSQP uses
 its own finite differences (the benchmark's reference).
@@ -25,6 +29,7 @@ from .mpc_problem import LinearDynamics, MpcProblem, build_problem
 from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
 from .mpc_types import MpcInput, MpcResult
+from .sqp import SqpOptions, solve_sqp
 
 __all__ = ["EcoMpc", "MpcInput", "MpcResult", "PrecedingTrajectory", "SpatInfo",
            "PhaseInterval", "GREEN", "YELLOW", "RED", "STATUS_TIMEOUT",
@@ -98,7 +103,7 @@ class EcoMpc:
             return self._failed(inp, STATUS_NOT_SOLVED, sig.reason, t_start, mode, prob)
         guess = self.warm_start(inp.time_s) if use_warm_start else None
         z0 = prob.initial_point(guess)
-        res = self._run_slsqp(prob, z0, mode, t_start)
+        res = self._run(prob, z0, mode, t_start)
         if not res.feasible and _passes_a_green(prob):
             # The green it aimed for cannot be made within the constraints (a leader the
             # safe set keeps it behind): plan for the next one, within the same time limit.
@@ -108,6 +113,12 @@ class EcoMpc:
         self.remember(inp.time_s, res.accels_mps2)
         return res
 
+    def _run(self, prob: MpcProblem, z0: np.ndarray, mode: str, t_start: float) -> MpcResult:
+        """The chosen solver (``MpcParams.solver``) on one problem."""
+        if self.params.solver == "sqp":
+            return self._run_sqp(prob, z0, t_start)
+        return self._run_slsqp(prob, z0, mode, t_start)
+
     def _next_green(self, inp: MpcInput, guess, mode: str, t_start: float) -> Optional[MpcResult]:
         try:
             prob = self.build(inp, skip_greens=1)
@@ -115,7 +126,7 @@ class EcoMpc:
             return None
         if prob.signal is None or prob.signal.status == "unavoidable":
             return None
-        res = self._run_slsqp(prob, prob.initial_point(guess), mode, t_start)
+        res = self._run(prob, prob.initial_point(guess), mode, t_start)
         res.info["next_green"] = True
         return res if res.feasible else None
 
@@ -155,6 +166,33 @@ class EcoMpc:
             status, message, success = STATUS_TIMEOUT, \
                 f"timeout after {p.timeout_s:.3f} s ({message})", False
         return self._result(prob, z, success, status, message, t_start, nit, nfev, mode)
+
+    def _run_sqp(self, prob: MpcProblem, z0: np.ndarray, t_start: float) -> MpcResult:
+        """The exact-Hessian SQP (:mod:`ecolc_controller.sqp`) on the same functions that
+        SLSQP gets; timeout and exception handling as in :meth:`_run_slsqp`."""
+        p = self.params
+        deadline = t_start + p.timeout_s
+        best = {"z": z0.copy()}
+
+        def callback(z):
+            best["z"] = z.copy()
+
+        lo, hi = prob.bound_arrays()
+        rows = prob.n_constraints > 0
+        try:
+            sol = solve_sqp(prob.objective, prob.gradient, prob.hessian, z0, lo, hi,
+                            prob.constraints if rows else None, prob.jacobian if rows else None,
+                            cons_curvature=None if prob.is_linear else prob.constraint_curvature,
+                            n_coupled=prob.n, options=SqpOptions(max_iterations=p.max_iterations),
+                            deadline=deadline, callback=callback)
+            z, status, message, nit, nfev, success = sol.x, sol.status, sol.message, sol.nit, \
+                sol.nfev, sol.success
+            if status == STATUS_TIMEOUT:
+                message = f"timeout after {p.timeout_s:.3f} s ({message})"
+        except Exception as exc:  # numerical trouble inside the SQP or its QP
+            z, status, message, nit, nfev = best["z"], STATUS_EXCEPTION, f"SQP raised: {exc}", 0, 0
+            success = False
+        return self._result(prob, z, success, status, message, t_start, nit, nfev, "sqp")
 
     # ---------------------------------------------------------------- results
     def _result(self, prob: MpcProblem, z: np.ndarray, success: bool, status: int,
