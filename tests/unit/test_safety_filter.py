@@ -46,3 +46,12 @@ def test_non_finite_inputs_never_raise():
     out = filter_acceleration(nan, nan, nan, nan, p=S)
     assert math.isfinite(out.accel_mps2) and not out.restorable
     assert filter_acceleration(nan, 10.0, p=S).accel_mps2 == 0.0
+
+
+def test_round_off_at_the_boundary_is_not_an_intervention():
+    # a candidate that ends 0.5 mm inside the plan check's tolerance of the boundary
+    v, gap, vl = 11.0, 12.0, 10.0
+    a_edge = (max_safe_speed_after_step(gap + 0.0005, vl, v, S.safe_set) - v) / S.dt_s
+    assert filter_acceleration(a_edge, v, gap, vl, p=S).limited
+    out = filter_acceleration(a_edge, v, gap, vl, p=S, tolerance_m=1e-3)
+    assert not out.limited and out.accel_mps2 == a_edge

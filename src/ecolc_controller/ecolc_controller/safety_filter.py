@@ -63,9 +63,12 @@ def filter_acceleration(candidate_mps2: float, speed_mps: float,
                         leader_gap_m: Optional[float] = None,
                         leader_speed_mps: Optional[float] = None,
                         line_distance_m: Optional[float] = None,
-                        p: SafeLawParams = SafeLawParams()) -> FilterOutput:
+                        p: SafeLawParams = SafeLawParams(),
+                        tolerance_m: float = 0.0) -> FilterOutput:
     """The filtered acceleration (module docstring).  ``line_distance_m`` is given only
-    when the candidate would cross the line on a phase that is not green."""
+    when the candidate would cross the line on a phase that is not green.
+    ``tolerance_m`` is the plan check's tolerance on the safe set (the solver's): a held
+    step of a plan that sits on the set's boundary is not lowered for round-off."""
     v = max(speed_mps, 0.0) if math.isfinite(speed_mps) else 0.0
     a_c = candidate_mps2 if math.isfinite(candidate_mps2) else 0.0
     a, limiter = min(max(a_c, p.accel_min_mps2), p.accel_max_mps2), ""
@@ -73,7 +76,8 @@ def filter_acceleration(candidate_mps2: float, speed_mps: float,
         if not (math.isfinite(leader_gap_m) and leader_speed_mps is not None
                 and math.isfinite(leader_speed_mps)):
             return FilterOutput(p.accel_min_mps2, "leader", False)
-        v_max = max_safe_speed_after_step(leader_gap_m, leader_speed_mps, v, p.safe_set)
+        v_max = max_safe_speed_after_step(leader_gap_m + max(tolerance_m, 0.0), leader_speed_mps,
+                                          v, p.safe_set)
         a_leader = (v_max - v) / p.dt_s
         if a_leader < p.accel_min_mps2:
             return FilterOutput(p.accel_min_mps2, "leader", False)

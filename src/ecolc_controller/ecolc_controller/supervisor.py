@@ -192,7 +192,8 @@ class ControlSupervisor:
         gap = speed = None
         if ego.has_leader:
             gap, speed = ego.gap_m, ego.leader_speed_mps
-        out = filter_acceleration(float(plan[0]), ego.speed_mps, gap, speed, line, p.safe_law)
+        out = filter_acceleration(float(plan[0]), ego.speed_mps, gap, speed, line, p.safe_law,
+                                  tolerance_m=p.check.constraint_tol)
         if not out.restorable:
             why = reason or f"held step leaves the safe set ({out.limiter})"
             return self._fallback(now_s, ego, spat, spat_fresh,
