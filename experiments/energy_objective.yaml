@@ -14,7 +14,7 @@ controllers: [eco-lc, eco-nolc, glosa, krauss]
 seeds: 20
 mprs: [0.7]
 volumes_vphpl: [1300]
-node_params: {ControllerNode: {mpc.cut_in_mode: replace, mpc.pace_weight: 0.0},
+node_params: {ControllerNode: {mpc.cut_in_mode: replace, mpc.pace_weight: 0.0, mpc.queue_aware_arrival: false},
               PredictorNode: {lane_change.variant: paper, lane_change.threshold: 2.5}}   # the paper's LC model
 axes:
   node_params.ControllerNode.mpc.energy_objective: [paper, traction]

@@ -13,7 +13,7 @@ volumes_vphpl: [1300]
 # cut-in replaces the leader, no pace term); the shipped defaults differ (traction objective,
 # probabilistic cut-in, pace weight 10): experiments/energy_objective.yaml and
 # experiments/combined_default.yaml.
-node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: replace, mpc.pace_weight: 0.0},
+node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: replace, mpc.pace_weight: 0.0, mpc.queue_aware_arrival: false},
               PredictorNode: {lane_change.variant: paper, lane_change.threshold: 2.5}}   # the paper's LC model
 quick:
   seeds: 3

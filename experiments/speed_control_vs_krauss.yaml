@@ -13,7 +13,7 @@ volumes_vphpl: [1300]
 # cut-in replaces the leader, no pace term); the shipped defaults differ (traction objective,
 # probabilistic cut-in, pace weight 10): experiments/energy_objective.yaml and
 # experiments/combined_default.yaml.
-node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: replace, mpc.pace_weight: 0.0}}
+node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: replace, mpc.pace_weight: 0.0, mpc.queue_aware_arrival: false}}
 # The headline comparison, eco-nolc vs Krauss, on 100 seed pairs: its paired spread
 # (sd 16 pp over 20 pairs) gives a 95 % CI of about +-3.2 pp at 100 pairs, +-7.5 at 20
 # (`python -m ecolc_eval.power`). GLOSA stays at 20 seeds. Not under QUICK.

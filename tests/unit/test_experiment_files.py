@@ -8,7 +8,7 @@ from ecolc_eval.run_config import canonical_json
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 PAPER_CONTROLLER = {"mpc.energy_objective": "paper", "mpc.cut_in_mode": "replace",
-                    "mpc.pace_weight": 0.0}
+                    "mpc.pace_weight": 0.0, "mpc.queue_aware_arrival": False}
 MPC = ("eco-lc", "eco-nolc")
 
 

@@ -79,7 +79,8 @@ STARTS = ("eco-nolc", "eco-lc")
 #: its lane-change model at the paper's threshold
 SETTINGS = {
     "shipped": {},
-    "paper": {"ControllerNode": {"mpc.energy_objective": "paper", "mpc.cut_in_mode": "replace", "mpc.pace_weight": 0.0},
+    "paper": {"ControllerNode": {"mpc.energy_objective": "paper", "mpc.cut_in_mode": "replace", "mpc.pace_weight": 0.0,
+                               "mpc.queue_aware_arrival": False},
               "PredictorNode": {"lane_change.variant": "paper", "lane_change.threshold": 2.5}},
 }
 
