@@ -50,12 +50,14 @@ def main(argv=None) -> int:
     parser.add_argument("--controller", default="auto", choices=("auto",) + CONTROLLERS)
     parser.add_argument("--no-record", action="store_true", help="do not write an MCAP bag")
     parser.add_argument("--compare", default="auto",
-                        help="also run this controller on the same seed and print both side by side "
-                             "(auto: krauss when the controller is an eco one; none: no comparison)")
+                        help="also run these controllers (comma-separated) on the same seed and print "
+                             "each beside the first (auto: eco-nolc and krauss for eco-lc, krauss for "
+                             "the other eco ones; none: no comparison)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="scenario override, e.g. --set demand.mpr=0.5 (repeatable)")
     args = parser.parse_args(argv)
     controller = default_controller() if args.controller == "auto" else args.controller
+    others = compared_controllers(args.compare, controller)   # a bad name: one line, before any run
 
     overrides, problems = parse_sets(args.set)
     try:   # every invalid field as an error line, before anything runs
@@ -78,16 +80,32 @@ def main(argv=None) -> int:
     print(f"\nsummary ({run_dir / 'summary.json'}):")
     print(json.dumps(result.summary, indent=2, default=float))
     print(f"\nwall time {result.wall_time_s:.1f} s", flush=True)
-    compare = args.compare
+    exit_code = result.exit_code
+    for other_controller in others:
+        other_dir = new_run_dir(scenario_name, other_controller)
+        other = run_scenario(args.scenario, other_controller, other_dir, record=False, overrides=overrides)
+        print(f"\n{controller} beside {other_controller} on the same seed ({other_dir / 'summary.json'}):")
+        print(side_by_side({controller: result.summary, other_controller: other.summary}))
+        exit_code = exit_code or other.exit_code
+    if controller == "eco-lc" and args.compare == "auto":
+        print("\n(one seed: eco-lc vs eco-nolc is what lane-change prediction adds, eco-lc vs krauss "
+              "is mostly the speed control; results/REPORT.md gives both over 100 seed pairs)")
+    return exit_code
+
+
+def compared_controllers(compare: str, controller: str) -> list:
+    """The controllers ``--compare`` names (see its help)."""
     if compare == "auto":
-        compare = "krauss" if controller.startswith("eco") else "none"
-    if compare != "none":
-        other_dir = new_run_dir(scenario_name, compare)
-        other = run_scenario(args.scenario, compare, other_dir, record=False, overrides=overrides)
-        print(f"\n{controller} beside {compare} on the same seed ({other_dir / 'summary.json'}):")
-        print(side_by_side({controller: result.summary, compare: other.summary}))
-        return result.exit_code or other.exit_code
-    return result.exit_code
+        if controller == "eco-lc":
+            return ["eco-nolc", "krauss"]
+        return ["krauss"] if controller.startswith("eco") else []
+    if compare == "none":
+        return []
+    names = [c.strip() for c in compare.split(",") if c.strip()]
+    bad = [c for c in names if c not in CONTROLLERS]
+    if bad:
+        raise UserError(f"--compare: unknown controller(s) {', '.join(bad)}; choose from {', '.join(CONTROLLERS)}")
+    return names
 
 
 #: (summary key, label, scale, format) of the side-by-side table.
@@ -98,6 +116,8 @@ _ROWS = (("energy_road_load_J", "CAV energy, road-load model [kJ]", 1e-3, "{:.1f
          ("energy_battery_consumed_J", "CAV energy, SUMO battery [kJ]", 1e-3, "{:.1f}"),
          ("travel_time_s", "travel time over 700 m [s]", 1.0, "{:.1f}"),
          ("stops", "stops", 1, "{:d}"),
+         ("min_speed_mps", "minimum speed [m/s]", 1.0, "{:.2f}"),
+         ("safety_interventions", "safety interventions", 1, "{:d}"),
          ("min_gap_m", "minimum gap [m]", 1.0, "{:.2f}"),
          ("min_ttc_s", "minimum time to collision [s]", 1.0, "{:.2f}"),
          ("collisions", "collisions", 1, "{:d}"),
