@@ -114,3 +114,13 @@ def test_with_the_real_core_a_replan_solves_and_reports_its_time():
     cmd = cyc.answer(ego(0.0, x=0.0, v=10.0), replan=True)
     assert cmd.step.result is not None and cmd.solve_time_s == cmd.step.result.solve_time_s > 0.0
     assert math.isfinite(cmd.accel_mps2)
+
+
+def test_a_prediction_of_another_horizon_is_refused():
+    """Predictor and controller started with different horizon_s: the controller refuses
+    the prediction (the node logs it once and counts it), so it never plans on it."""
+    cyc = ControllerCycle(ControllerCore())          # 20 x 0.5 s = 10 s
+    assert not cyc.on_prediction(PredictionInput(10.0, horizon_s=8.0))
+    assert cyc.prediction is None
+    assert cyc.on_prediction(PredictionInput(10.0, horizon_s=10.0)) and cyc.prediction is not None
+    assert cyc.on_prediction(PredictionInput(11.0))  # no cells, no stated horizon: taken

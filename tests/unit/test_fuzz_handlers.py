@@ -200,7 +200,8 @@ def good_prediction(t):
     pre = PrecedingTrajectory(time_s=[t + i for i in range(k)], position_m=[330.0 + 10.0 * i for i in range(k)],
                               speed_mps=[10.0] * k, sigma_m=[1.0] * k,
                               source=[PrecedingTrajectory.SOURCE_MEASURED_LEADER] * k)
-    return stamped(TrafficPrediction(dt_s=1.0, n_steps=k, n_lanes=N_LANES, n_cells=N_CELLS, cell_length_m=15.0,
+    # the cells at t + 1 ... t + 10 (the controller's 10 s horizon), the leader at t ... t + 10
+    return stamped(TrafficPrediction(dt_s=1.0, n_steps=k - 1, n_lanes=N_LANES, n_cells=N_CELLS, cell_length_m=15.0,
                                      preceding=pre), t)
 
 

@@ -48,6 +48,7 @@ class PredictionInput:
     density_now_veh_per_m: Optional[np.ndarray] = None
     origin_m: float = math.nan
     cell_length_m: float = math.nan
+    horizon_s: float = math.nan   # the prediction's span (NaN: not stated, e.g. no cells)
 
     def lane_density(self, lane: int) -> Optional[LaneDensity]:
         """One lane of :attr:`density_now_veh_per_m`, or None."""
@@ -95,8 +96,15 @@ class ControllerCycle:
             self.spat, self.spat_stamp_s = SpatInfo(float(stop_line_m), ()), stamp_s
         return False
 
-    def on_prediction(self, prediction: PredictionInput) -> None:
+    def on_prediction(self, prediction: PredictionInput) -> bool:
+        """Take a prediction; False (refused) when its horizon is not the MPC's: the two
+        nodes were started with different ``horizon_s``, and the safe law answers until
+        predictions of the MPC's horizon come."""
+        h = prediction.horizon_s
+        if math.isfinite(h) and abs(h - self.core.mpc.params.horizon_s) > 1e-6:
+            return False
         self.prediction = prediction
+        return True
 
     def prediction_answers(self, ego_stamp_s: float) -> bool:
         """The prediction in hand is the one of this ego state's step."""

@@ -37,9 +37,12 @@ def prediction_from_msg(msg: m.TrafficPrediction) -> PredictionInput:
     density = np.asarray(msg.density_veh_per_m, dtype=float)
     now = density[:lanes * cells].reshape(lanes, cells) if lanes * cells and density.size >= lanes * cells \
         else None   # step 0 of steps x lanes x cells: the estimate the prediction starts from
+    steps = int(msg.n_steps)
+    # the cells are predicted at t0 + dt, ..., t0 + n dt (ecolc_model.cell_model.rollout)
+    horizon = float(msg.dt_s) * steps if steps >= 1 else float("nan")
     return PredictionInput(to_seconds(msg.header.stamp), leader_from_msg(msg.preceding),
                            leader_from_msg(msg.cut_in), float(msg.cut_in_probability),
-                           now, float(msg.origin_m), float(msg.cell_length_m))
+                           now, float(msg.origin_m), float(msg.cell_length_m), horizon)
 
 
 def ego_from_msg(msg: m.EgoState) -> EgoState:

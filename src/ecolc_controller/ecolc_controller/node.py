@@ -85,7 +85,14 @@ class ControllerNode(Node):
             self.get_logger().warning("ignored a malformed /spat message", throttle_duration_sec=5.0)
 
     def _on_prediction(self, msg: TrafficPrediction) -> None:
-        self.cycle.on_prediction(convert.prediction_from_msg(msg))
+        prediction = convert.prediction_from_msg(msg)
+        if not self.cycle.on_prediction(prediction):
+            self.diagnostics.count("prediction_horizon_mismatch")
+            self.get_logger().error(
+                f"refused /traffic/prediction: its horizon is {prediction.horizon_s:g} s, the MPC's "
+                f"{self.core.mpc.params.horizon_s:g} s; start predictor and controller with the same "
+                "horizon_s (the safe law drives meanwhile)", once=True)
+            return
         if self._pending is not None and self.cycle.prediction_answers(to_seconds(self._pending.header.stamp)):
             self._answer(self._take_pending(), replan=True)
 
