@@ -20,7 +20,7 @@ the current signal state.  The law is::
   ``v' <= safe_set.max_safe_speed_after_step(gap, v_l, v)``.
 * A red or yellow light (or an unknown state near the line) is a standing obstacle
   ``stop_margin`` before the stop line, but only if the CAV can still stop before it
-  with ``|a_min|`` (its discrete stopping distance ``v^2/(2 b_e) + v dt/2 <= distance``).
+  with ``|a_min|`` (its discrete stopping distance, ``safe_set.stopping_distance_m``).
   When it cannot (the dilemma zone), the line is ignored and the CAV proceeds.
 * The law never accelerates toward such a line, nor toward a leader that stands
   (slower than ``queue_speed_mps``): it may only keep its speed or brake then, so a
