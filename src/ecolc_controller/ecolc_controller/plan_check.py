@@ -57,12 +57,17 @@ class PlanCheck:
     cause: str = ""  # machine-readable class of ``reason`` (empty when ok)
 
 
+def sumo_positions(times_s: np.ndarray, positions_m: np.ndarray,
+                   speeds_mps: np.ndarray) -> np.ndarray:
+    """The plan's positions k = 0..N in SUMO's discretisation, x' = x + v' dt."""
+    dt = np.diff(times_s)
+    return positions_m[0] + np.concatenate(([0.0], np.cumsum(speeds_mps[1:] * dt)))
+
+
 def front_positions(result: MpcResult) -> np.ndarray:
     """Per step k = 0..N, the further ahead of the two discretisations."""
-    x_mpc = result.positions_m
-    dt = np.diff(result.times_s)
-    x_sumo = x_mpc[0] + np.concatenate(([0.0], np.cumsum(result.speeds_mps[1:] * dt)))
-    return np.maximum(x_mpc, x_sumo)
+    return np.maximum(result.positions_m,
+                      sumo_positions(result.times_s, result.positions_m, result.speeds_mps))
 
 
 def _solver_ok(result: MpcResult, p: PlanCheckParams) -> Optional[str]:
@@ -120,9 +125,7 @@ def _red_crossing(times_s: np.ndarray, positions_m: np.ndarray, speeds_mps: np.n
     """(time, phase) of a crossing of the stop line on a phase that is not green, in
     either discretisation, or None."""
     line = spat.stop_line_m
-    dt = np.diff(times_s)
-    x_sumo = positions_m[0] + np.concatenate(([0.0], np.cumsum(speeds_mps[1:] * dt)))
-    for x in (positions_m, x_sumo):
+    for x in (positions_m, sumo_positions(times_s, positions_m, speeds_mps)):
         t_cross = _crossing_time(x, times_s, line)
         if t_cross is None:
             continue
