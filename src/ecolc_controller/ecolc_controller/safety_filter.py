@@ -40,6 +40,7 @@ class FilterOutput:
     accel_mps2: float
     limiter: str  # "" (candidate kept), "leader", "stop_line" or "speed_limit"
     restorable: bool  # False: no acceleration >= a_min keeps the safe set
+    line_accel_mps2: Optional[float] = None  # a_line when a line was given, else None
 
     @property
     def limited(self) -> bool:
@@ -83,14 +84,15 @@ def filter_acceleration(candidate_mps2: float, speed_mps: float,
             return FilterOutput(p.accel_min_mps2, "leader", False)
         if a_leader < a:
             a, limiter = a_leader, "leader"
+    a_line = None
     if line_distance_m is not None and math.isfinite(line_distance_m):
         a_line = line_stop_accel_mps2(v, line_distance_m, p)
         if a_line < p.accel_min_mps2:
-            return FilterOutput(p.accel_min_mps2, "stop_line", False)
+            return FilterOutput(p.accel_min_mps2, "stop_line", False, a_line)
         if a_line < a:
             a, limiter = a_line, "stop_line"
     if v + a * p.dt_s > p.speed_max_mps:
         a, limiter = max((p.speed_max_mps - v) / p.dt_s, p.accel_min_mps2), limiter or "speed_limit"
     if v + a * p.dt_s < 0.0:
         a = -v / p.dt_s
-    return FilterOutput(float(a), limiter, True)
+    return FilterOutput(float(a), limiter, True, a_line)

@@ -45,7 +45,7 @@ from ecolc_model.ego import EgoState
 from .mpc_params import MpcParams
 from .plan_check import PlanCheck, PlanCheckParams, check_plan, signal_crossing
 from .safe_law import SafeLawParams, safe_acceleration, safe_law_plan
-from .safety_filter import filter_acceleration, line_stop_accel_mps2
+from .safety_filter import filter_acceleration
 
 __all__ = ["InputAges", "SupervisorParams", "ControlDecision", "ControlSupervisor",
            "OPTIMAL", "FALLBACK", "HOLD", "FILTERED", "MODES"]
@@ -200,9 +200,8 @@ class ControlSupervisor:
                                   why + "; nothing milder than the safe law is safe",
                                   cause or f"hold_{out.limiter}", check)
         changed = out.limited
-        if line is not None:  # the rest of the plan stops before the line too
-            a_line = line_stop_accel_mps2(ego.speed_mps, line, p.safe_law)
-            rest = np.minimum(plan[1:], a_line)
+        if out.line_accel_mps2 is not None:  # the rest of the plan stops before the line too
+            rest = np.minimum(plan[1:], out.line_accel_mps2)
             changed = changed or bool(np.any(rest < plan[1:]))
             plan[1:] = rest
         plan[0] = out.accel_mps2
