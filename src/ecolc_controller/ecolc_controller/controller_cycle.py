@@ -136,8 +136,9 @@ class ControllerCycle:
         if spat is None and math.isfinite(self.map_stop_line_m):
             spat = SpatInfo(self.map_stop_line_m, ())   # no phase known: unknown = red
         ahead = 0.0
-        if pred is not None and spat is not None and math.isfinite(spat.stop_line_m):
-            # vehicles in the CAV's lane between its front and the line (queue-aware arrival)
+        if replan and pred is not None and spat is not None and math.isfinite(spat.stop_line_m):
+            # vehicles in the CAV's lane between its front and the line (queue-aware arrival;
+            # only a re-plan uses it)
             ahead = vehicles_between(pred.lane_density(int(ego.lane)), ego.position_m, spat.stop_line_m)
         step = self.core.step(now_s, ego, ages, replan=replan, leader=leader, spat=spat,
                               cut_in=cut_in, cut_in_probability=p_cut_in, vehicles_ahead=ahead)
