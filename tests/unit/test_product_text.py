@@ -29,9 +29,7 @@ DIARY = re.compile(r"\b(?:today|tonight|yesterday|this (?:morning|afternoon|even
 
 #: (file, word) pairs whose text is rewritten with a change under way elsewhere; each goes
 #: when that change lands. Any other occurrence in these files still fails.
-PENDING = {
-    ("src/ecolc_estimator/ecolc_estimator/ukf_core.py", "issue 3"),   # UKFParams' docstring
-}
+PENDING: set = set()
 
 
 def product_files() -> list[Path]:
