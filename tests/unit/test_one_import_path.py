@@ -9,11 +9,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {p.name for p in (ROOT / "src").iterdir() if (p / "package.xml").is_file()}
 
-#: Modules whose ``__all__`` still lists imported names, left to a rewrite under way
-#: elsewhere; every import through them is already fixed (checked below all the same).
-PENDING_ALL = {"ecolc_controller.mpc", "ecolc_controller.mpc_types", "ecolc_estimator.ukf_core"}
-
-
 def project_modules() -> dict[str, Path]:
     return {f"{p.parent.name}.{p.stem}": p for p in (ROOT / "src").glob("*/*/*.py") if p.stem != "__init__"}
 
@@ -64,8 +59,6 @@ def test_no_module_imports_a_name_through_a_module_that_only_imported_it():
 def test_no_dunder_all_lists_an_imported_name():
     offenders = []
     for module, path in project_modules().items():
-        if module in PENDING_ALL:
-            continue
         own_imports = imported_names(path, module)
         offenders += [f"{module}.__all__: {name}" for name in dunder_all(path) if name in own_imports]
     assert not offenders, "__all__ re-exports imported names:\n" + "\n".join(offenders)

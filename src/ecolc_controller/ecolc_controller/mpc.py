@@ -26,14 +26,10 @@ from scipy.optimize import minimize
 
 from .mpc_params import MpcParams
 from .mpc_problem import LinearDynamics, MpcProblem, build_problem
-from ecolc_model.preceding import PrecedingTrajectory
-from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
 from .mpc_types import MpcInput, MpcResult
 from .sqp import SqpOptions, solve_sqp
 
-__all__ = ["EcoMpc", "MpcInput", "MpcResult", "PrecedingTrajectory", "SpatInfo",
-           "PhaseInterval", "GREEN", "YELLOW", "RED", "STATUS_TIMEOUT",
-           "STATUS_NOT_SOLVED", "STATUS_BAD_INPUT", "STATUS_EXCEPTION"]
+__all__ = ["EcoMpc", "STATUS_TIMEOUT", "STATUS_NOT_SOLVED", "STATUS_BAD_INPUT", "STATUS_EXCEPTION"]
 
 STATUS_TIMEOUT = -10
 STATUS_NOT_SOLVED = -20  # the signal plan is unavoidable-infeasible; no solve

@@ -30,7 +30,7 @@ SLSQP's identity-initialised BFGS likes).
   ``arrival_target``, ``pace_weight`` and, for a predicted cut-in kept apart from the
   measured leader, its slack s3 of weight w5 = probability * w4; see ``MpcParams``); the
   hinge terms are C1, their gradients are continuous.  v_g is the glide speed of a
-  queue-aware arrival still ahead (``SignalPlan.glide_speed_mps``; v0 otherwise): the
+  queue-aware arrival still ahead (``SignalConstraints.glide_speed_mps``; v0 otherwise): the
   terminal term credits kinetic energy only up to the speed that reaches the line when
   the queue has cleared, since more would be braked away there (the min is a softplus of
   scale 1 m^2/s^2).  It is divided by
@@ -62,7 +62,7 @@ from .mpc_params import MpcParams
 from .mpc_types import MpcInput
 from .safe_set import (leader_advance_m, leader_stop_distance_m, stopping_distance_curvature,
                        stopping_distance_m, stopping_distance_slope)
-from .signal_plan import SignalPlan, plan_signal
+from .signal_plan import SignalConstraints, plan_signal
 
 __all__ = ["LinearDynamics", "ConstraintRows", "MpcProblem", "build_problem"]
 
@@ -150,7 +150,7 @@ class MpcProblem:
     """One instance of the program; see the module docstring."""
 
     def __init__(self, inp: MpcInput, p: MpcParams, dyn: LinearDynamics,
-                 regime: str, signal: Optional[SignalPlan], rows: ConstraintRows,
+                 regime: str, signal: Optional[SignalConstraints], rows: ConstraintRows,
                  use_s1: bool, use_s2: bool, use_s3: bool = False, w_cut_in: float = 0.0,
                  pace: Optional[Tuple[np.ndarray, np.ndarray]] = None):
         self.inp, self.p, self.dyn = inp, p, dyn

@@ -16,13 +16,11 @@ from typing import Optional
 
 import numpy as np
 
-from ecolc_model.preceding import PrecedingTrajectory   # the one preceding-trajectory type
-from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo   # the one signal-plan type
+from ecolc_model.preceding import PrecedingTrajectory
+from ecolc_model.signal import SpatInfo
 
-__all__ = [
-    "GREEN", "YELLOW", "RED", "PhaseInterval", "SpatInfo", "PrecedingTrajectory",
-    "MpcInput", "MpcResult", "compose_cut_in",
-]
+__all__ = ["MpcInput", "MpcResult", "compose_cut_in"]
+
 
 def compose_cut_in(leader: Optional[PrecedingTrajectory],
                    cut_in: Optional[PrecedingTrajectory]) -> Optional[PrecedingTrajectory]:

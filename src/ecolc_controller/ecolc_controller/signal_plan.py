@@ -34,14 +34,14 @@ from .queue_arrival import queue_clear_time_s
 from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_model.signal import GREEN, SpatInfo
 
-__all__ = ["SignalPlan", "green_windows", "extreme_positions", "plan_signal",
+__all__ = ["SignalConstraints", "green_windows", "extreme_positions", "plan_signal",
            "free_flow_arrival_s"]
 
 _LINE_TOL_M = 0.05  # closest the front bumper may be asked to stop to the line
 
 
 @dataclass(frozen=True)
-class SignalPlan:
+class SignalConstraints:
     """The signal constraints of one solve (regime "spat")."""
 
     status: str  # "target_green" | "no_green_known" | "unavoidable"
@@ -147,7 +147,7 @@ def _arrival_target(t0_s, x0_m, v0_mps, green_start_s, t_late_s, d_pass_m, leade
 def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
                 leader: Optional[PrecedingTrajectory], p: MpcParams,
                 ramp_up: Optional[bool] = None, vehicles_ahead: float = 0.0,
-                skip_greens: int = 0) -> SignalPlan:
+                skip_greens: int = 0) -> SignalConstraints:
     """Choose the earliest reachable green and the signal constraints (eqspdspat, eqdsig).
 
     ``skip_greens`` passes over that many reachable greens (the MPC's second try when the
@@ -179,7 +179,7 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
         if start > t0_s:
             x_brake = _position_at(start - t0_s, x_lo, v_lo, dt)
             if x_brake > line - _LINE_TOL_M:
-                return SignalPlan("unavoidable", start, end, 0.0, False, np.zeros(n),
+                return SignalConstraints("unavoidable", start, end, 0.0, False, np.zeros(n),
                                   reason="cannot stop before the line before the green starts")
             # already inside the margin: stopping where full braking ends is enough
             d_stop_eff = max(d_stop, min(x_brake + 0.01, line - _LINE_TOL_M))
@@ -198,7 +198,7 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
         glide = None
         if p.queue_aware_arrival and t_arr is not None and t_clear > t0_s and t_arr > t0_s:
             glide = float(min(max((d_pass - x0_m) / (t_arr - t0_s), 0.0), p.speed_max_mps))
-        return SignalPlan("target_green", None if green_now else start, t_late, v_opt,
+        return SignalConstraints("target_green", None if green_now else start, t_late, v_opt,
                           ramp, v_low, d_stop_eff, "", t_arr, x_arr,
                           t_clear if t_clear > start else None, glide)
 
@@ -207,8 +207,8 @@ def plan_signal(t0_s: float, x0_m: float, v0_mps: float, spat: SpatInfo,
     t_hold = max(known_end, t0_s + p.horizon_s)
     x_brake = _position_at(t_hold - t0_s, x_lo, v_lo, dt)
     if x_brake > line - _LINE_TOL_M:
-        return SignalPlan("unavoidable", t_hold, None, 0.0, False, np.zeros(n),
+        return SignalConstraints("unavoidable", t_hold, None, 0.0, False, np.zeros(n),
                           reason="no reachable green and cannot stop before the line")
-    return SignalPlan("no_green_known", t_hold, None, 0.0, False, np.zeros(n),
+    return SignalConstraints("no_green_known", t_hold, None, 0.0, False, np.zeros(n),
                       max(d_stop, min(x_brake + 0.01, line - _LINE_TOL_M)),
                       "no reachable green in the known phases: stop before the line")

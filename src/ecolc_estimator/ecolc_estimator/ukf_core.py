@@ -687,4 +687,4 @@ class TrafficUKF:
         return self.update(reports)
 
 
-__all__ = ("UKFParams", "MeasurementSet", "TrafficUKF", "repair_covariance")
+__all__ = ("UKFParams", "TrafficUKF", "repair_covariance")
