@@ -42,7 +42,7 @@ __all__ = [
     "parse_override_items",
     "SimulationSettings",
     "Geometry",
-    "SignalPlan",
+    "FixedTimeProgram",
     "V2I",
     "V2V",
     "Demand",
@@ -162,7 +162,7 @@ class Geometry:
 
 
 @dataclass(frozen=True)
-class SignalPlan:
+class FixedTimeProgram:
     """Fixed-time plan: green, then yellow, then red; ``offset_s`` as in SUMO's tlLogic."""
 
     intersection_id: str = _spec("tls")
@@ -360,7 +360,7 @@ class Scenario:
     seed: int = _spec(1, 0, 2**31 - 1)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     geometry: Geometry = field(default_factory=Geometry)
-    signal: SignalPlan = field(default_factory=SignalPlan)
+    signal: FixedTimeProgram = field(default_factory=FixedTimeProgram)
     v2i: V2I = field(default_factory=V2I)
     v2v: V2V = field(default_factory=V2V)
     demand: Demand = field(default_factory=Demand)
