@@ -36,7 +36,8 @@ from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
 from ecolc_model.preceding import SOURCE_PREDICTED_CUT_IN
 from ecolc_predictor.prediction import PredictorSettings
 
-LEAD_MIN_S, LEAD_MAX_S, TOL_S, TOL_CELLS = 2.0, 6.0, 2.0, 1
+LEAD_MIN_S, TOL_S, TOL_CELLS = 2.0, 2.0, 1
+LEAD_MAX_S = LaneChangeParams().horizon_s       # a prediction reaches up to the lane-change horizon
 NEAR_S = 3.0    # lead split of the event probability (precision near / far)
 
 

@@ -20,8 +20,8 @@ to ``results/oracle[_<setting>]_cut_ins.json``; both readings are kept, one file
 ``--scenario`` runs every run in another world (``scenarios/lane_drop.yaml`` ...): into
 ``runs/oracle[_<setting>]_<world>`` and ``results/oracle[_<setting>]_<world>[_cut_ins].json``.
 
-``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next 6 s
-(``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
+``eco-oracle`` is eco-lc whose predictor is given the true lane changes of the next lane-change
+horizon, 6 s (``LaneChangeParams.horizon_s``, ``ecolc_system.run_graph.ORACLE_PARAMS``) instead of its lane-change model's; same MPC,
 same constraints. Rolling SUMO ahead with ``saveState``/``loadState`` is not exact (the
 restore loses per-lane random draws and the junction's approach state: 5 of 20 such runs
 jammed at the signal), so the true future comes from a run that already happened:
@@ -63,6 +63,7 @@ from ecolc_common.cli import entry_point
 from ecolc_eval.analysis import mean_std, paired_change
 from ecolc_eval.calibrate_lc import EVALUATION_SEEDS
 from ecolc_eval.lc_closed_loop import MPR, VOLUME_VPHPL
+from ecolc_model.params import LaneChangeParams
 #: a told lane change and a lived one are the same if vehicle and target lane agree and
 #: their times differ by at most this (SUMO steps are 0.5 s; a change is dated to its step)
 MATCH_TOL_S = 0.5
@@ -71,6 +72,10 @@ MATCH_TOL_S = 0.5
 CUT_IN_TOL_S = 1.0
 COMPARED = ("energy_road_load_J", "energy_road_load_dissipated_J", "travel_time_s", "energy_mmpevem_J")
 EVENTS_FILE = "lane_changes.json"
+
+#: How far ahead the oracle tells the true lane changes: the predictor's lane-change
+#: horizon (``ecolc_system.run_graph.ORACLE_PARAMS`` passes the same value to the bridge).
+LC_HORIZON_S = LaneChangeParams().horizon_s
 #: the runs that can tell a series' first pass: the baseline's lane changes happen without any
 #: anticipation, eco-lc's with the predictor's (its opened gaps invite some of them)
 STARTS = ("eco-nolc", "eco-lc")
@@ -325,12 +330,13 @@ def main(argv=None) -> int:
                          "readings": series_readings(root, start, args.seeds, passes, summaries, args.oracle_mode)}
     doc = {
         "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
-        "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
+        "method": f"record and replay: eco-oracle's predictor is given the true lane changes of the next "
+                  f"{LC_HORIZON_S:g} s from "
                   "the previous lockstep run of the same seed; a series starts from eco-nolc's or eco-lc's run "
                   "and iterates passes",
         "setting": args.setting, "node_params": setting, "oracle_mode": args.oracle_mode,
         "scenario": args.scenario or "default", "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
-        "lc_horizon_s": 6.0, "n_passes": args.passes,
+        "lc_horizon_s": LC_HORIZON_S, "n_passes": args.passes,
         "baselines_completed": {k: len(v) for k, v in summaries.items()},
         "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])
                                      for k, v in summaries.items()},

@@ -18,14 +18,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ecolc_model.params import LaneChangeParams
+
 #: Topics read.
 GROUND_TRUTH_TOPIC = "/sim/ground_truth"
 SPAT_TOPIC = "/spat"
 COMMAND_TOPIC = "/ego/accel_cmd"
 PREDICTION_TOPIC = "/traffic/prediction"
 
-#: Lane changes are predicted 4-6 s ahead (docs/method.md).
-LEAD_S = 6.0
+#: Lane changes are predicted 4-6 s ahead (docs/method.md): up to the lane-change horizon.
+LEAD_S = LaneChangeParams().horizon_s
 TOLERANCE_S = 2.0
 
 

@@ -15,7 +15,7 @@ Controllers (docs/method.md, Evaluation protocol):
   (standard PW baseline / modified PW with lane-change prediction); these need the
   node packages ``ecolc_estimator``, ``ecolc_predictor`` and ``ecolc_controller``.
 * ``eco-oracle`` — evaluation only: eco-lc whose predictor gets the true lane changes of
-  the next 6 s instead of predicting them, from a previous lockstep run's
+  the lane-change horizon (``LaneChangeParams.horizon_s``) instead of predicting them, from a previous lockstep run's
   ``lane_changes.json`` (node parameter ``SumoBridge.oracle_events_file``; made and
   iterated by ``python -m ecolc_eval.oracle_replay``).
 """
@@ -30,6 +30,7 @@ from pathlib import Path
 from rclpy.parameter import Parameter
 
 from ecolc_common.node_util import build_checked
+from ecolc_model.params import LaneChangeParams
 
 from ecolc_system.graph import InProcessGraph, start_when_matched, wait_recorded
 from ecolc_system.loopback import LoopbackError, LoopbackGraph
@@ -44,9 +45,11 @@ EXIT_TIMED_OUT = 3
 #: Controllers whose CAV the vehicle-side nodes of the launch file drive.
 ECO_CONTROLLERS = ("eco-nolc", "eco-lc", "eco-oracle")
 
-#: Evaluation only: eco-lc whose predictor is given the true lane changes of the next 6 s
-#: (the bridge rolls SUMO ahead, see SumoSession.future_lane_changes).
-ORACLE_PARAMS = {"PredictorNode": {"oracle": True}, "SumoBridge": {"oracle_horizon_s": 6.0}}
+#: Evaluation only: eco-lc whose predictor is given the true lane changes of the next
+#: lane-change horizon (``LaneChangeParams.horizon_s``, 6 s; the bridge answers them from a
+#: previous run, see SumoSession.future_lane_changes).
+ORACLE_PARAMS = {"PredictorNode": {"oracle": True},
+                 "SumoBridge": {"oracle_horizon_s": LaneChangeParams().horizon_s}}
 
 
 def launch_args(controller: str, **more) -> dict:
