@@ -33,12 +33,12 @@ def _run(tmp_path, name, events=None, horizon_s=6.0):
 def test_recorded_lane_changes_are_the_lane_changes_that_happen(tmp_path):
     seen, recorded, _, summary = _run(tmp_path, "a")
     assert len(recorded) >= 3 and summary["lane_changes_total"] == len(recorded)
-    as_seen = [(e["time_s"], e["vehicle_id"], e["from_lane"], e["to_lane"]) for e in recorded]
+    as_seen = [(e.time_s, e.vehicle_id, e.from_lane, e.to_lane) for e in recorded]
     # the truth's lane index also changes on a junction's internal lane; the record keeps
     # the corridor's edges only, so every recorded change was seen, at the same time
     assert set(as_seen) <= set(seen)
-    assert all(0.0 <= e["speed_mps"] <= 15.0 * 1.2 and 0.0 <= e["position_m"] <= 900.0 for e in recorded)
-    assert [e["time_s"] for e in recorded] == sorted(e["time_s"] for e in recorded)
+    assert all(0.0 <= e.speed_mps <= 15.0 * 1.2 and 0.0 <= e.position_m <= 900.0 for e in recorded)
+    assert [e.time_s for e in recorded] == sorted(e.time_s for e in recorded)
 
 
 def test_replayed_future_is_the_recorded_run_and_exact_when_the_traffic_is(tmp_path):
@@ -48,7 +48,7 @@ def test_replayed_future_is_the_recorded_run_and_exact_when_the_traffic_is(tmp_p
     # future is exactly what happens
     assert replayed_run == recorded
     for t0, told in future.items():
-        assert told == [e for e in recorded if t0 < e["time_s"] <= t0 + 6.0]
+        assert told == [e for e in recorded if t0 < e.time_s <= t0 + 6.0]
     assert sum(len(v) for v in future.values()) >= len(recorded)
 
 

@@ -79,15 +79,15 @@ def test_lane_drop_nobody_drives_past_the_end_and_everyone_merges_before_it(lane
     d, signal = lane_drop.scenario.lane_drop, lane_drop.scenario.geometry.signal_m
     in_lane = [tr.position_m for r in lane_drop.steps for tr in r.truth if tr.lane == d.lane]
     assert in_lane and max(in_lane) <= d.end_m + 1e-6
-    out = [lc for lc in lane_drop.lane_changes if lc["from_lane"] == d.lane]
+    out = [lc for lc in lane_drop.lane_changes if lc.from_lane == d.lane]
     starters = {v for v, track in _tracks(lane_drop).items() if track[0][1].lane == d.lane}
-    merged = {lc["vehicle_id"] for lc in out}
+    merged = {lc.vehicle_id for lc in out}
     # every vehicle that set off in the dropped lane and reached the signal changed out of it
     reached = {v for v, track in _tracks(lane_drop).items() if track[-1][1].position_m > signal}
     assert (starters & reached) and (starters & reached) <= merged
-    assert all(lc["position_m"] <= d.end_m + 1e-6 for lc in out)
+    assert all(lc.position_m <= d.end_m + 1e-6 for lc in out)
     # the CAV's lane takes them: lane changes into it, none out of it into the closed lane
-    assert not [lc for lc in lane_drop.lane_changes if lc["to_lane"] == d.lane and lc["position_m"] > d.end_m]
+    assert not [lc for lc in lane_drop.lane_changes if lc.to_lane == d.lane and lc.position_m > d.end_m]
     v2v = [rep for r in lane_drop.steps for rep in r.v2v
            if rep.lane == d.lane and d.end_m + 1e-6 < rep.position_m]
     assert v2v == []
@@ -108,7 +108,7 @@ def test_bus_stop_buses_dwell_and_the_vehicles_behind_change_lanes(bus_stop):
         assert max(stood) - min(stood) >= b.dwell_s - 2 * step, vid
     # vehicles behind a dwelling bus change into the other lane upstream of the stop
     around = [lc for lc in bus_stop.lane_changes
-              if lc["from_lane"] == b.lane and lc["position_m"] <= b.start_m + b.length_m]
+              if lc.from_lane == b.lane and lc.position_m <= b.start_m + b.length_m]
     assert len(around) >= 2
 
 

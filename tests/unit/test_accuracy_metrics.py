@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchTolerance, PredictedLaneChange,
-                                         SquaredError, TrueLaneChange, improvement_pct, lane_change_cells,
+                                         SquaredError, improvement_pct, lane_change_cells,
                                          match_lane_changes, mean_std, signal_red_intervals, truth_on_cells)
+from ecolc_model.lane_change_truth import TrueLaneChange
 
 
 def test_truth_counts_front_bumpers_and_averages_speeds_per_cell():

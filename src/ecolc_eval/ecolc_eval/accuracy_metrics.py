@@ -22,6 +22,8 @@ from typing import Dict, Iterable, List, Sequence, Tuple
 
 import numpy as np
 
+from ecolc_model.lane_change_truth import TrueLaneChange
+
 
 # ----------------------------------------------------------------------------- truth on cells
 
@@ -94,23 +96,6 @@ def improvement_pct(baseline: float, method: float) -> float:
 
 
 # ----------------------------------------------------------------------------- true lane changes
-
-@dataclass(frozen=True)
-class TrueLaneChange:
-    """A lane change observed in the ground truth.
-
-    ``time_s`` is the middle of the simulation step in which the lane index changed
-    (SUMO changes lanes instantaneously within a step), ``position_m`` and
-    ``speed_mps`` are the vehicle's after the step.
-    """
-
-    time_s: float
-    position_m: float
-    from_lane: int
-    to_lane: int
-    speed_mps: float
-    vehicle_id: str
-
 
 class LaneChangeDetector:
     """Turns the per-step truth into lane-change events (lane index differs from the

@@ -34,11 +34,11 @@ import numpy as np
 from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchResult, MatchTolerance,
-                                         PredictedLaneChange, SquaredError, TrueLaneChange,
-                                         lane_change_cells, match_lane_changes,
-                                         signal_red_intervals, truth_on_cells)
+                                         PredictedLaneChange, SquaredError, lane_change_cells,
+                                         match_lane_changes, signal_red_intervals, truth_on_cells)
 from ecolc_model import cell_model as cm
 from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
+from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle

@@ -32,14 +32,17 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Dict, List, Sequence
 
+from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_eval.lc_replay import LEAD_MAX_S, LEAD_MIN_S, TOL_CELLS, TOL_S, _near, load_run, replay
 
 MATCH_M = 10.0
 NEVER_S = 10.0
 
 
-class Truth:
-    """Ground truth per step: time -> {id: (lane, position, speed)}; lane changes per id."""
+class RecordedTruth:
+    """A bag's ground truth per step: time -> {id: (lane, position, speed)}; its lane
+    changes per id (:class:`~ecolc_model.lane_change_truth.TrueLaneChange`, dated to the
+    middle of their step, ``half_step_s`` before the stamp of the step that shows them)."""
 
     def __init__(self, run_dir: Path) -> None:
         from rclpy.serialization import deserialize_message
@@ -57,13 +60,18 @@ class Truth:
             self.steps.append({v.vehicle_id: (int(v.lane), float(v.position_m), float(v.speed_mps))
                                for v in msg.vehicles})
             self.cv_ids.update(v.vehicle_id for v in msg.vehicles if v.vehicle_type == 1)
-        self.changes: Dict[str, List[tuple]] = defaultdict(list)     # id -> [(t, from, to, x)]
+        self.half_step_s = 0.5 * (self.times[1] - self.times[0]) if len(self.times) > 1 else 0.25
+        self.changes: Dict[str, List[TrueLaneChange]] = defaultdict(list)
         last: Dict[str, int] = {}
         for t, step in zip(self.times, self.steps):
-            for vid, (lane, x, _v) in step.items():
+            for vid, (lane, x, v) in step.items():
                 if vid in last and last[vid] != lane:
-                    self.changes[vid].append((t, last[vid], lane, x))
+                    self.changes[vid].append(TrueLaneChange(t - self.half_step_s, x, last[vid], lane, v, vid))
                 last[vid] = lane
+
+    def shown_s(self, change: TrueLaneChange) -> float:
+        """The stamp of the step whose ground truth first shows ``change``."""
+        return change.time_s + self.half_step_s
 
     def at(self, t: float) -> Dict[str, tuple]:
         i = bisect.bisect_left(self.times, t - 1e-6)
@@ -97,7 +105,7 @@ def tau_of(vid: str, cv_ids) -> float:
     return 1.0 if vid == "cav" or vid not in cv_ids else 0.9
 
 
-def gap_ratios(truth: "Truth", cv_ids, t: float, vid: str, to_lane: int) -> tuple:
+def gap_ratios(truth: "RecordedTruth", cv_ids, t: float, vid: str, to_lane: int) -> tuple:
     """(leader gap / secure gap, follower gap / secure gap) for ``vid`` changing to
     ``to_lane`` in the true state at time t (inf where there is no such neighbour)."""
     step = truth.at(t)
@@ -119,7 +127,7 @@ def _gaps(step: Dict[str, tuple], lane: int, x: float, length_m: float = 5.0) ->
     return lead, foll
 
 
-def classify(run, truth: Truth, in_front: Sequence[tuple], events_meta: Sequence[dict]) -> List[dict]:
+def classify(run, truth: RecordedTruth, in_front: Sequence[tuple], events_meta: Sequence[dict]) -> List[dict]:
     dx = run.cell_length_m
     out = []
     for p, meta in zip(in_front, events_meta):
@@ -150,11 +158,12 @@ def classify(run, truth: Truth, in_front: Sequence[tuple], events_meta: Sequence
         elif true_id is None:
             cls = "no_vehicle"
         else:
-            ch = [c for c in truth.changes.get(true_id, []) if c[2] == b and t0 - 1.0 <= c[0] <= t0 + NEVER_S]
+            ch = [c for c in truth.changes.get(true_id, [])
+                  if c.to_lane == b and t0 - 1.0 <= truth.shown_s(c) <= t0 + NEVER_S]
             if not ch:
                 cls = "never_changed"
             else:
-                tc = ch[0][0]
+                tc = truth.shown_s(ch[0])
                 if tc > t_ev + TOL_S:
                     cls = "changed_late"
                 elif tc < t_ev - TOL_S:
@@ -230,15 +239,15 @@ def main(argv=None) -> int:
         if not (d / "summary.json").is_file():
             continue
         run = load_run(d)
-        truth = Truth(d)
+        truth = RecordedTruth(d)
         pred, meta = replay_with_meta(run, lc)
         for r in classify(run, truth, pred.in_front, meta):
             r["seed"] = s
             recs.append(r)
         for vid, chs in truth.changes.items():
-            for (tc, _a, b, _x) in chs:
+            for c in chs:
                 # the state of the step before the change (SUMO decided on it)
-                accepted.append(gap_ratios(truth, truth.cv_ids, tc - 0.5, vid, b))
+                accepted.append(gap_ratios(truth, truth.cv_ids, truth.shown_s(c) - 0.5, vid, c.to_lane))
         for m in missed(run, pred.in_front):
             m["seed"] = s
             miss.append(m)

@@ -49,6 +49,7 @@ from ecolc_common.qos import CLOCK_QOS, DATA_QOS
 from ecolc_common.schedule import on_grid
 from ecolc_common.timeconv import to_time_msg
 from ecolc_common.source_gate import FOREIGN_PUBLISHER, KEY_MISMATCH, SourceGate
+from ecolc_model.lane_change_truth import lane_changes_from_json, lane_changes_to_json
 from ecolc_msgs.msg import (AccelCommand, EgoState, GroundTruth, LaneChangeEvent, SPaT, TrafficPrediction,
                             TrafficState, V2VArray)
 from sumo_bridge import conversions
@@ -343,7 +344,7 @@ class SumoBridge(Node):
                 if not self.oracle_events_file:
                     raise ValueError("oracle_horizon_s > 0 needs oracle_events_file (a previous run's "
                                      "lane_changes.json; python -m ecolc_eval.oracle_replay makes them)")
-                events = json.loads(Path(self.oracle_events_file).read_text())
+                events = lane_changes_from_json(Path(self.oracle_events_file).read_text())
             self._session = SumoSession(self.scenario, self.run_dir, cav_mode=self.cav_mode,
                                         oracle_events=events)
             self._session.start()
@@ -436,9 +437,8 @@ class SumoBridge(Node):
         msg = TrafficPrediction()
         msg.header.stamp = stamp
         msg.lane_change_model_enabled = True
-        msg.lane_changes = [LaneChangeEvent(time_s=float(e["time_s"]), position_m=float(e["position_m"]),
-                                            from_lane=int(e["from_lane"]), to_lane=int(e["to_lane"]),
-                                            speed_mps=float(e["speed_mps"]), vehicle_id=str(e["vehicle_id"]),
+        msg.lane_changes = [LaneChangeEvent(time_s=e.time_s, position_m=e.position_m, from_lane=e.from_lane,
+                                            to_lane=e.to_lane, speed_mps=e.speed_mps, vehicle_id=e.vehicle_id,
                                             probability=1.0) for e in events]
         self.pub_future.publish(msg)
 
@@ -486,7 +486,7 @@ class SumoBridge(Node):
             except Exception as exc:  # noqa: BLE001 - the summary must still be written
                 summary = {"summary_error": str(exc)}
             try:      # every lane change on the corridor (truth; what an oracle replay reads)
-                (self.run_dir / "lane_changes.json").write_text(json.dumps(self._session.lane_changes) + "\n")
+                (self.run_dir / "lane_changes.json").write_text(lane_changes_to_json(self._session.lane_changes))
             except OSError as exc:   # the summary must still be written and SUMO closed
                 self.get_logger().warning(f"could not write lane_changes.json: {exc}")
             try:

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from ecolc_model.ego import EgoState
+from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.reports import V2VReport
 
 from .metrics import CavMetrics, SegmentEnergy, road_load_model, road_load_params
@@ -131,19 +132,15 @@ class _Corridor:
         return off + lane_pos_m * self.scale[road_id]
 
 
-def _oracle_event(e: Any) -> Dict[str, Any]:
-    """One told lane change with its fields' types checked (ValueError: what is wrong)."""
-    if not isinstance(e, dict):
-        raise ValueError(f"oracle_events: an event is not a mapping: {e!r}")
-    missing = {"time_s", "vehicle_id", "from_lane", "to_lane", "speed_mps", "position_m"} - set(e)
-    if missing:
-        raise ValueError(f"oracle_events: an event lacks {', '.join(sorted(missing))}: {e}")
+def _oracle_event(e: Any) -> TrueLaneChange:
+    """One told lane change, a :class:`TrueLaneChange` or its JSON object with the fields'
+    types checked (ValueError: what is wrong)."""
+    if isinstance(e, TrueLaneChange):
+        return e
     try:
-        return {"time_s": float(e["time_s"]), "vehicle_id": str(e["vehicle_id"]),
-                "from_lane": int(e["from_lane"]), "to_lane": int(e["to_lane"]),
-                "speed_mps": float(e["speed_mps"]), "position_m": float(e["position_m"])}
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"oracle_events: an event has a field of the wrong type ({exc}): {e}") from exc
+        return TrueLaneChange.from_dict(e)
+    except ValueError as exc:
+        raise ValueError(f"oracle_events: {exc}") from exc
 
 
 class SumoSession:
@@ -164,7 +161,7 @@ class SumoSession:
                  speed_mode: int = DEFAULT_SPEED_MODE,
                  extra_sumo_args: Sequence[str] = (),
                  record_lc_state: bool = False,
-                 oracle_events: Optional[Sequence[Dict[str, Any]]] = None) -> None:
+                 oracle_events: Optional[Sequence[Any]] = None) -> None:
         if cav_mode not in CAV_MODES:
             raise ValueError(f"cav_mode: {cav_mode!r} is not one of {', '.join(CAV_MODES)}")
         if backend not in ("auto", "libsumo", "traci"):
@@ -182,9 +179,9 @@ class SumoSession:
         self.extra_sumo_args = tuple(extra_sumo_args)
         # evaluation only (eco-oracle): future_lane_changes() answers from these lane
         # changes (a previous lockstep run's ``lane_changes``)
-        self._replay: Optional[List[Dict[str, Any]]] = None
+        self._replay: Optional[List[TrueLaneChange]] = None
         if oracle_events is not None:
-            self._replay = sorted((_oracle_event(e) for e in oracle_events), key=lambda e: e["time_s"])
+            self._replay = sorted((_oracle_event(e) for e in oracle_events), key=lambda e: e.time_s)
         # evaluation only: LC2013's own decisions per vehicle and step (sumo_bridge.lc_truth);
         # off by default: four extra libsumo calls per vehicle and step
         self.record_lc_state = bool(record_lc_state)
@@ -217,7 +214,7 @@ class SumoSession:
         self._cav_lane_prev: Optional[int] = None
         self.cut_ins: List[Dict[str, Any]] = []
         # every lane change on the corridor's edges (truth, same fields as future_lane_changes)
-        self.lane_changes: List[Dict[str, Any]] = []
+        self.lane_changes: List[TrueLaneChange] = []
         self._edge_lane: Dict[str, int] = {}
         self._wall_s = 0.0
         self._last_ego: Optional[EgoState] = None
@@ -429,11 +426,11 @@ class SumoSession:
         v2v = self._v2v(truth, t, cav if self.cav_state == CAV_DRIVING else None)
         return StepResult(t, v2v, ego, spat, tuple(truth), self.cav_state)
 
-    def _lane_change(self, t: float, tr: VehicleTruth, from_lane: int) -> Dict[str, Any]:
+    def _lane_change(self, t: float, tr: VehicleTruth, from_lane: int) -> TrueLaneChange:
         """One lane change seen after the step that ended at ``t`` (dated to the step's middle)."""
-        return {"time_s": t - 0.5 * self.scenario.simulation.step_s, "vehicle_id": tr.vehicle_id,
-                "from_lane": int(from_lane), "to_lane": int(tr.lane), "speed_mps": float(tr.speed_mps),
-                "position_m": float(tr.position_m)}
+        return TrueLaneChange(time_s=t - 0.5 * self.scenario.simulation.step_s, vehicle_id=tr.vehicle_id,
+                              from_lane=int(from_lane), to_lane=int(tr.lane), speed_mps=float(tr.speed_mps),
+                              position_m=float(tr.position_m))
 
     def _record_lc_state(self, t: float, truth: Sequence[VehicleTruth]) -> None:
         from .lc_truth import LaneChangeStateRecord
@@ -453,11 +450,10 @@ class SumoSession:
             self.lc_states.append(LaneChangeStateRecord(t, vid, tr.lane, int(left), int(right), lp, rp))
         self.lc_state_wall_s += time.perf_counter() - w0
 
-    def future_lane_changes(self, horizon_s: float) -> List[Dict[str, Any]]:
+    def future_lane_changes(self, horizon_s: float) -> List[TrueLaneChange]:
         """Evaluation only (the ``eco-oracle`` controller): the lane changes of the session's
-        ``oracle_events`` in (now, now + ``horizon_s``], each a :attr:`lane_changes` record
-        (``time_s`` the middle of the step in which the lane index changed, ``vehicle_id``,
-        ``from_lane``, ``to_lane``, ``position_m`` and ``speed_mps`` after it). Exact for a
+        ``oracle_events`` in (now, now + ``horizon_s``], each a
+        :class:`~ecolc_model.lane_change_truth.TrueLaneChange` as :attr:`lane_changes` holds them. Exact for a
         run whose traffic is the recorded run's; ``ecolc_eval.oracle_replay`` iterates runs
         towards that and scores how far each got. (Rolling SUMO ahead from
         ``simulation.saveState`` and restoring it is not exact: ``loadState`` does not give
@@ -465,7 +461,7 @@ class SumoSession:
         if self._replay is None:
             raise SimulationError("future_lane_changes needs a session started with oracle_events")
         t0 = self.time_s
-        return [dict(e) for e in self._replay if t0 < e["time_s"] <= t0 + horizon_s + 1e-9]
+        return [e for e in self._replay if t0 < e.time_s <= t0 + horizon_s + 1e-9]
 
     def _leader(self, vid: str) -> Tuple[str, float, float]:
         """(leader id or "", bumper-to-bumper gap, leader speed) within sensing range."""
