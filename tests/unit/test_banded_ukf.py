@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from ecolc_estimator.banded_ukf import BandedTrafficUKF
-from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
+from ecolc_estimator.estimator_core import EstimatorCore
+from ecolc_model.grid import CellGrid
 from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
@@ -190,9 +191,9 @@ def test_settings_are_validated_and_the_core_selects_the_filter():
         UKFParams(filter_form="sparse")
     with pytest.raises(ValueError, match="density"):
         BandedTrafficUKF(2, 20, P, UKFParams.paper(filter_form="banded"))
-    core = EstimatorCore(GridSpec(), P, UKFParams(filter_form="banded"))
+    core = EstimatorCore(CellGrid.covering(2, 850.0, P.cell_length_m), P, UKFParams(filter_form="banded"))
     assert isinstance(core.ukf, BandedTrafficUKF)
-    assert isinstance(EstimatorCore(GridSpec(), P, UKFParams(filter_form="dense")).ukf, TrafficUKF)
+    assert isinstance(EstimatorCore(CellGrid.covering(2, 850.0, P.cell_length_m), P, UKFParams(filter_form="dense")).ukf, TrafficUKF)
     est = core.cycle(0.5, [V2VReport("a", 0, 100.0, 12.0, 0.0, 0.5, True, 20.0, 11.0)])
     assert est.rho_veh_per_m.shape == (2, 57) and est.n_measurements > 0
     assert np.isfinite(est.v_var).all()

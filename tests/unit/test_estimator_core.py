@@ -2,12 +2,13 @@
 import math
 from collections import Counter
 
-from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
+from ecolc_estimator.estimator_core import EstimatorCore
+from ecolc_model.grid import CellGrid
 from ecolc_model.reports import V2VReport
 
 
 def test_a_cycle_filters_reports_counts_the_drops_and_says_when_it_only_predicted():
-    core = EstimatorCore(GridSpec(n_lanes=2, corridor_length_m=150.0))
+    core = EstimatorCore(CellGrid.covering(2, 150.0, 15.0))
     assert core.n_cells == 10                                   # 150 m of 15 m cells
     good = V2VReport("a", 0, 50.0, 10.0, 0.0, 10.0, False, math.nan, math.nan)
     bad = V2VReport("b", 5, 50.0, 10.0, 0.0, 10.0, False, math.nan, math.nan)   # no lane 5
@@ -29,7 +30,7 @@ def test_a_replaced_filter_is_freed_at_once_without_the_cycle_collector():
 
     from ecolc_estimator.estimator_core import EstimatorCore
 
-    core = EstimatorCore()
+    core = EstimatorCore(CellGrid.covering(2, 850.0, 15.0))
     core.cycle(10.0, [])
     old_filter = weakref.ref(core.ukf)
     gc.disable()

@@ -7,7 +7,7 @@ upstream-edge (offset 0.0) conventions; the numbers are worked out in the commen
 import numpy as np
 import pytest
 
-from ecolc_model.grid import cell_index, interp_field, interp_weights
+from ecolc_model.grid import CellGrid, cell_index, interp_field, interp_weights
 
 DX = 10.0
 
@@ -107,3 +107,17 @@ def test_interp_field_is_exact_for_a_linear_field_between_the_centres():
     x = np.array([7.0, 21.3, 33.0])
     np.testing.assert_allclose(interp_field(field, np.zeros(3, dtype=int), x, 0.0, DX),
                                2.0 * x + 1.0, atol=1e-12)
+
+
+def test_a_cell_grid_covers_its_length_with_whole_cells():
+    g = CellGrid.covering(2, 850.0, 15.0)            # 56.67 cells: the 57th reaches past the end
+    assert (g.n_lanes, g.n_cells, g.cell_length_m, g.origin_m, g.end_m) == (2, 57, 15.0, 0.0, 855.0)
+    assert CellGrid.covering(3, 150.0, 15.0, origin_m=10.0) == CellGrid(3, 10, 15.0, 10.0)   # exact: no 11th
+    assert CellGrid.covering(1, 6.9, 0.3).n_cells == 23      # 6.9 / 0.3 = 23.000000000000004: rounding, no 24th
+
+
+def test_the_estimator_refuses_a_grid_of_another_cell_length():
+    from ecolc_estimator.estimator_core import EstimatorCore
+
+    with pytest.raises(ValueError, match="cell model"):
+        EstimatorCore(CellGrid.covering(2, 150.0, 10.0))

@@ -13,7 +13,8 @@ from ecolc_controller.controller_cycle import Command
 from ecolc_controller.controller_core import ControlStep
 from ecolc_controller.supervisor import HOLD, ControlDecision
 from ecolc_estimator import convert as est
-from ecolc_estimator.estimator_core import Estimate, GridSpec
+from ecolc_estimator.estimator_core import Estimate
+from ecolc_model.grid import CellGrid
 from ecolc_model import ego as ego_type
 from ecolc_model.reports import V2VReport
 from ecolc_msgs.msg import (AccelCommand, EgoState, LaneChangeEvent, MovementState, PhaseInterval,
@@ -60,7 +61,7 @@ def test_traffic_state_of_an_estimate():
     rho = np.array([[0.01, 0.02], [0.03, 0.04]])
     e = Estimate(5.0, rho, rho * 100, rho / 10, rho, n_measurements=3, rejected=Counter(stale=2, nonfinite=1),
                  predict_only=False, reset=False)
-    msg = est.traffic_state_msg(e, GridSpec(n_lanes=2, corridor_length_m=30.0, origin_m=10.0), 15.0)
+    msg = est.traffic_state_msg(e, CellGrid(2, 2, 15.0, 10.0))
     assert (msg.n_lanes, msg.n_cells, msg.origin_m, msg.cell_length_m) == (2, 2, 10.0, 15.0)
     assert list(msg.density_veh_per_m) == [0.01, 0.02, 0.03, 0.04] and msg.n_reports_rejected == 3
     back = pred.estimate_from_msg(msg)

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 
+from ecolc_model.grid import CellGrid
 from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_predictor.predictor_cycle import (STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, STATUS_SKIPPED,
                                    EstimateInput, PredictorCycle)
@@ -11,9 +12,9 @@ from ecolc_model.ego import EgoState
 N_CELLS = 20
 
 
-def _est(t, rho=0.02, **kw):
+def _est(t, rho=0.02, cell_length_m=15.0, **kw):
     n = 2 * N_CELLS
-    d = dict(t_s=t, n_lanes=2, n_cells=N_CELLS, cell_length_m=15.0, origin_m=0.0,
+    d = dict(t_s=t, grid=CellGrid(2, N_CELLS, cell_length_m, 0.0),
              density_veh_per_m=[rho] * n, speed_mps=[10.0] * n, speed_var=[1.0] * n)
     d.update(kw)
     return EstimateInput(**d)

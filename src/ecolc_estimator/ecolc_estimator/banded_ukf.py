@@ -71,7 +71,8 @@ from scipy.linalg import lapack as _lapack
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
-from ecolc_estimator.measurements import Grid, MeasurementSet, build_measurements
+from ecolc_estimator.measurements import MeasurementSet, build_measurements
+from ecolc_model.grid import CellGrid
 from ecolc_estimator.ukf_core import UKFParams, scaled_beta
 
 _pbtrf = _lapack.dpbtrf
@@ -172,7 +173,7 @@ class BandedTrafficUKF:
         self._bidx = _BandIndex(self.n_lanes * C, self.band)
         self._maps: dict = {}
         self._analysis_maps()
-        self.grid = Grid(self.n_lanes, C, cell_params.cell_length_m, self.origin_m)
+        self.grid = CellGrid(self.n_lanes, C, cell_params.cell_length_m, self.origin_m)
         self.last_measurements: Optional[MeasurementSet] = None
         self.n_repairs = 0
         self._x = np.zeros((self.n_lanes, C, 2))

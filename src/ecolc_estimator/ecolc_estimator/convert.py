@@ -6,7 +6,8 @@ from typing import List
 
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
-from ecolc_estimator.estimator_core import Estimate, GridSpec
+from ecolc_estimator.estimator_core import Estimate
+from ecolc_model.grid import CellGrid
 from ecolc_model.reports import V2VReport
 from ecolc_model.signal import SpatInfo
 from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
@@ -27,12 +28,12 @@ def spat_from_msg(msg: SPaT) -> SpatInfo | None:
     return spat_intervals(msg, to_seconds(msg.header.stamp))
 
 
-def traffic_state_msg(est: Estimate, grid: GridSpec, cell_length_m: float) -> TrafficState:
+def traffic_state_msg(est: Estimate, grid: CellGrid) -> TrafficState:
     """``/traffic/estimate`` of one cycle's :class:`Estimate`."""
     msg = TrafficState()
     msg.header.stamp = to_time_msg(est.t_s)
     msg.header.frame_id = "corridor"
-    msg.cell_length_m = float(cell_length_m)
+    msg.cell_length_m = float(grid.cell_length_m)
     msg.origin_m = float(grid.origin_m)
     msg.n_lanes, msg.n_cells = est.rho_veh_per_m.shape
     msg.density_veh_per_m = est.rho_veh_per_m.ravel().tolist()

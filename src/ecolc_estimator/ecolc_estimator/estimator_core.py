@@ -7,7 +7,6 @@ process model (eq. eqVe's red-light treatment via ``SignalTiming``).
 """
 from __future__ import annotations
 
-import math
 from collections import Counter
 from dataclasses import dataclass
 from typing import Optional, Sequence
@@ -19,18 +18,8 @@ from ecolc_model.reports import V2VReport
 from ecolc_estimator.banded_ukf import BandedTrafficUKF
 from ecolc_estimator.ukf_core import TrafficUKF, UKFParams
 from ecolc_model import cell_model as cm
+from ecolc_model.grid import CellGrid
 from ecolc_model.params import CellModelParams
-
-
-@dataclass(frozen=True)
-class GridSpec:
-    """Cells of the estimated corridor: lanes x ceil(length / dx) cells from ``origin_m``."""
-    n_lanes: int = 2
-    corridor_length_m: float = 850.0
-    origin_m: float = 0.0
-
-    def n_cells(self, cell_length_m: float) -> int:
-        return int(math.ceil(self.corridor_length_m / cell_length_m - 1e-9))
 
 
 @dataclass
@@ -49,11 +38,16 @@ class Estimate:
 
 
 class EstimatorCore:
-    """Report validation + :class:`TrafficUKF`, with time bookkeeping."""
+    """Report validation + :class:`TrafficUKF`, with time bookkeeping.
 
-    def __init__(self, grid: GridSpec = GridSpec(), cell_params: CellModelParams = CellModelParams(),
+    ``grid`` is the estimated corridor's cells (its cell length the cell model's);
+    ``limits`` default to reports on the grid's lanes up to its last cell's end."""
+
+    def __init__(self, grid: CellGrid, cell_params: CellModelParams = CellModelParams(),
                  ukf_params: UKFParams = UKFParams(), limits: Optional[ReportLimits] = None,
                  period_s: float = 0.5, max_gap_s: float = 30.0):
+        if grid.cell_length_m != cell_params.cell_length_m:
+            raise ValueError(f"grid cells of {grid.cell_length_m} m, cell model of {cell_params.cell_length_m} m")
         self.grid = grid
         #: a longer silence restarts the filter: predicting across it would cost
         #: ~dt/(CFL step) model sub-steps for a state no better than the prior
@@ -61,9 +55,8 @@ class EstimatorCore:
         self.cell_params = cell_params
         self.ukf_params = ukf_params
         self.period_s = float(period_s)
-        self.n_cells = grid.n_cells(cell_params.cell_length_m)
-        self.limits = limits or ReportLimits(corridor_length_m=grid.origin_m + grid.corridor_length_m,
-                                             n_lanes=grid.n_lanes)
+        self.n_cells = grid.n_cells
+        self.limits = limits or ReportLimits(corridor_length_m=grid.end_m, n_lanes=grid.n_lanes)
         self.filter = ReportFilter(self.limits)
         self.ukf = self._new_ukf()
         self.last_t_s: Optional[float] = None

@@ -53,7 +53,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from ecolc_model.grid import cell_index, interp_weights
+from ecolc_model.grid import CellGrid, cell_index, interp_weights
 from ecolc_model.reports import VehicleReport, report_columns
 
 
@@ -159,20 +159,6 @@ class MeasurementSet:
         return out if np.ndim(states) == 2 else out[0]
 
 
-@dataclass(frozen=True)
-class Grid:
-    """Where the cells are: ``n_lanes`` x ``n_cells`` of ``cell_length_m`` from ``origin_m``."""
-
-    n_lanes: int
-    n_cells: int
-    cell_length_m: float
-    origin_m: float = 0.0
-
-    @property
-    def end_m(self) -> float:
-        return self.origin_m + self.n_cells * self.cell_length_m
-
-
 class _Rows:
     """Measurement rows being collected (parallel lists, concatenated at the end)."""
 
@@ -194,7 +180,7 @@ class _Rows:
         return {k: np.concatenate(v) for k, v in self.cols.items()}
 
 
-def build_measurements(reports: Sequence[VehicleReport], p, grid: Grid, v_max_mps: float) -> MeasurementSet:
+def build_measurements(reports: Sequence[VehicleReport], p, grid: CellGrid, v_max_mps: float) -> MeasurementSet:
     """Measurement rows of this step's reports (see the module docstring), indexed into
     the full state ``[rho (lanes x cells), v (lanes x cells)]``. ``p`` is the
     :class:`~ecolc_estimator.ukf_core.UKFParams`. Reports outside the grid or with
@@ -279,13 +265,13 @@ def _union(a: np.ndarray, b: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     return np.asarray(out_a), np.asarray(out_b)
 
 
-def _overlap(a: np.ndarray, b: np.ndarray, grid: Grid) -> np.ndarray:
+def _overlap(a: np.ndarray, b: np.ndarray, grid: CellGrid) -> np.ndarray:
     """(intervals, cells) overlap lengths [m] of the intervals [a_i, b_i] with the cells."""
     edges = grid.origin_m + grid.cell_length_m * np.arange(grid.n_cells + 1)
     return np.clip(np.minimum(b[:, None], edges[None, 1:]) - np.maximum(a[:, None], edges[None, :-1]), 0.0, None)
 
 
-def coverage_counts(lane, pos, has, lead_pos, free, p, grid: Grid):
+def coverage_counts(lane, pos, has, lead_pos, free, p, grid: CellGrid):
     """(lane, cell, count) of the cells whose occupancy the reports determine (module
     docstring, "coverage counts")."""
     dx = grid.cell_length_m
@@ -309,7 +295,7 @@ def coverage_counts(lane, pos, has, lead_pos, free, p, grid: Grid):
     return np.concatenate(out_l), np.concatenate(out_c), np.concatenate(out_n)
 
 
-def gap_densities(lane, pos, has, lead_pos, free, p, grid: Grid):
+def gap_densities(lane, pos, has, lead_pos, free, p, grid: CellGrid):
     """(lane, cell, vehicles) of eq. (eqrhomeasure) spread over each gap: a cell a gap
     covers for at least half its length has the gap's density 1/s (0 in a free
     sensing range), overlap-weighted where two gaps meet."""

@@ -29,9 +29,10 @@ from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator import convert
 from ecolc_estimator.cycle_trigger import COUNT, CYCLE, CycleTrigger
-from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
+from ecolc_estimator.estimator_core import EstimatorCore
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_model.cell_model import SignalTiming
+from ecolc_model.grid import CellGrid
 from ecolc_model.params import CellModelParams
 from ecolc_model.report_filter import ReportLimits
 from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
@@ -53,12 +54,14 @@ class EstimatorNode(Node):
         self.period_s = float(self.declare_parameter("period_s", 0.5).value)
         self.trigger = CycleTrigger(self.period_s, float(self.declare_parameter("ego_wait_s", 0.05).value),
                                     float(self.declare_parameter("ego_tolerance_s", 0.25).value))
-        grid = GridSpec(n_lanes=int(self.declare_parameter("n_lanes", 2).value),
-                        corridor_length_m=float(self.declare_parameter("corridor_length_m", 850.0).value),
-                        origin_m=float(self.declare_parameter("origin_m", 0.0).value))
+        n_lanes = int(self.declare_parameter("n_lanes", 2).value)
+        corridor_length_m = float(self.declare_parameter("corridor_length_m", 850.0).value)
+        origin_m = float(self.declare_parameter("origin_m", 0.0).value)
         cell = CellModelParams(**declare_dataclass_params(self, "cell", CellModelParams, CELL_PARAMS))
         ukf = UKFParams(**declare_dataclass_params(self, "ukf", UKFParams, UKF_PARAMS))
-        limits = ReportLimits(corridor_length_m=grid.origin_m + grid.corridor_length_m, n_lanes=grid.n_lanes,
+        grid = CellGrid.covering(n_lanes, corridor_length_m, cell.cell_length_m, origin_m)
+        # reports up to the corridor's end (the last cell may reach past it)
+        limits = ReportLimits(corridor_length_m=origin_m + corridor_length_m, n_lanes=n_lanes,
                               **declare_dataclass_params(self, "limits", ReportLimits, LIMIT_PARAMS))
         self.core = EstimatorCore(grid, cell, ukf, limits, self.period_s)
         self._spat, self.n_cycles, self.n_predict_only = None, 0, 0
@@ -125,7 +128,7 @@ class EstimatorNode(Node):
             spat.stop_line_m, spat.red_intervals(), core.grid.origin_m, core.cell_params.cell_length_m)
         est = self.core.cycle(t_s, reports, signal)
         self.n_cycles += 1
-        self.pub.publish(convert.traffic_state_msg(est, self.core.grid, self.core.cell_params.cell_length_m))
+        self.pub.publish(convert.traffic_state_msg(est, self.core.grid))
         d, log = self.diagnostics, self.get_logger()
         for reason, n in est.rejected.items():
             d.count(f"reports_dropped_{reason}", n)

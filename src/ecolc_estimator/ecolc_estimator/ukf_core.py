@@ -52,7 +52,8 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unsce
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
-from ecolc_estimator.measurements import Grid, MeasurementSet, build_measurements
+from ecolc_estimator.measurements import MeasurementSet, build_measurements
+from ecolc_model.grid import CellGrid
 
 _potrf = _lapack.dpotrf
 
@@ -460,7 +461,7 @@ class TrafficUKF:
         for lanes in self.blocks:
             r = np.concatenate([lane * self.n_cells + cells for lane in lanes])
             self._gidx.append(np.concatenate((r, r + n_half)))
-        self.grid = Grid(self.n_lanes, self.n_cells, cell_params.cell_length_m, self.origin_m)
+        self.grid = CellGrid(self.n_lanes, self.n_cells, cell_params.cell_length_m, self.origin_m)
         self.last_measurements: Optional[MeasurementSet] = None
         self.reset(rho_init, v_init)
 

@@ -31,13 +31,15 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
+from ecolc_estimator.estimator_core import EstimatorCore
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchResult, MatchTolerance,
                                          PredictedLaneChange, SquaredError, lane_change_cells,
                                          match_lane_changes, signal_red_intervals, truth_on_cells)
 from ecolc_model import cell_model as cm
+from ecolc_model.grid import CellGrid
 from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
+from ecolc_model.report_filter import ReportLimits
 from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.ego import EgoState
@@ -110,11 +112,10 @@ class RunResult:
     sim_steps: int = 0
 
 
-def estimate_input(t_s: float, est, cell_length_m: float) -> EstimateInput:
-    """The estimator core's output as the predictor receives it (``/traffic/estimate``)."""
-    n_lanes, n_cells = est.rho_veh_per_m.shape
-    return EstimateInput(t_s, n_lanes, n_cells, cell_length_m, 0.0, est.rho_veh_per_m.ravel().tolist(),
-                         est.v_mps.ravel().tolist(), est.v_var.ravel().tolist())
+def estimate_input(t_s: float, est, grid: CellGrid) -> EstimateInput:
+    """The estimator core's output on ``grid`` as the predictor receives it (``/traffic/estimate``)."""
+    return EstimateInput(t_s, grid, est.rho_veh_per_m.ravel().tolist(), est.v_mps.ravel().tolist(),
+                         est.v_var.ravel().tolist())
 
 
 def ego_input(ego: Optional[EgoState], t_s: float, vehicle_id: str) -> Optional[EgoState]:
@@ -157,10 +158,11 @@ class AccuracyRun:
 
         spec = self.spec
         scenario = load_scenario(spec.scenario, overrides=spec.overrides())
-        grid = GridSpec(n_lanes=scenario.geometry.lanes,
-                        corridor_length_m=scenario.geometry.approach_m + scenario.geometry.before_signal_m
-                        + scenario.geometry.after_signal_m)
-        core = EstimatorCore(grid, self.cell, self.ukf_params, period_s=scenario.simulation.step_s)
+        corridor_m = scenario.geometry.approach_m + scenario.geometry.before_signal_m + scenario.geometry.after_signal_m
+        grid = CellGrid.covering(scenario.geometry.lanes, corridor_m, self.cell.cell_length_m)
+        # reports up to the corridor's end, as the estimator node limits them
+        limits = ReportLimits(corridor_length_m=corridor_m, n_lanes=grid.n_lanes)
+        core = EstimatorCore(grid, self.cell, self.ukf_params, limits, period_s=scenario.simulation.step_s)
         n_lanes, n_cells, dx = grid.n_lanes, core.n_cells, self.cell.cell_length_m
         sig = scenario.signal
         plan_end_s = spec.end_s + PLAN_MARGIN_S       # beyond every horizon and SPaT's 90 s
@@ -222,7 +224,7 @@ class AccuracyRun:
                            and abs(t / spec.prediction_dt_s - round(t / spec.prediction_dt_s)) < 1e-6)
                     if due:
                         snapshots.append(_Snapshot(t, est.rho_veh_per_m.copy(), est.v_mps.copy()))
-                        est_in = estimate_input(t, est, dx)
+                        est_in = estimate_input(t, est, grid)
                         ego = ego_input(step.ego, t, cav_id)
                         if self.record is not None:
                             self.record.append((est_in, v2v, ego))

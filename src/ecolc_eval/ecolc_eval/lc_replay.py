@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional, Sequence
 
+from ecolc_model.grid import CellGrid
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
@@ -110,8 +111,8 @@ def load_run(run_dir: Path) -> RecordedRun:
                 spat = parsed
         elif m.topic == "/traffic/estimate":
             dx = float(msg.cell_length_m)
-            est = EstimateInput(_stamp(msg.header), int(msg.n_lanes), int(msg.n_cells), dx,
-                                float(msg.origin_m), list(msg.density_veh_per_m), list(msg.speed_mps),
+            grid = CellGrid(int(msg.n_lanes), int(msg.n_cells), dx, float(msg.origin_m))
+            est = EstimateInput(_stamp(msg.header), grid, list(msg.density_veh_per_m), list(msg.speed_mps),
                                 list(msg.speed_var))
             cycles.append(CycleInputs(est, v2v, v2v_stamp, ego, spat))
         elif m.topic == "/traffic/prediction":

@@ -1,5 +1,6 @@
-"""Cell grid helpers: which cell a position falls in, and linear interpolation of
-cell values at a position (the interpolation of eqs. (eqvmeasure), (eqrhomeasure)).
+"""The cell grid: :class:`CellGrid` (where the cells are), which cell a position falls in,
+and linear interpolation of cell values at a position (the interpolation of eqs.
+(eqvmeasure), (eqrhomeasure)).
 
 Cell ``j`` covers ``[origin + j dx, origin + (j+1) dx)``. Cell values are taken to
 sit at the cell centres (``offset = 0.5``): a vehicle in the middle of a cell sees
@@ -12,10 +13,36 @@ a homogeneous cell.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Tuple
 
 import numpy as np
 from numba import njit
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """Where the cells are: ``n_lanes`` x ``n_cells`` of ``cell_length_m`` from ``origin_m``
+    (the upstream edge of cell 0, metres along the corridor). The one grid type of the
+    estimator, its filters and measurement rows, and the estimate the predictor reads."""
+
+    n_lanes: int
+    n_cells: int
+    cell_length_m: float
+    origin_m: float = 0.0
+
+    @property
+    def end_m(self) -> float:
+        """The downstream edge of the last cell."""
+        return self.origin_m + self.n_cells * self.cell_length_m
+
+    @staticmethod
+    def covering(n_lanes: int, length_m: float, cell_length_m: float, origin_m: float = 0.0) -> "CellGrid":
+        """The grid of ``n_lanes`` lanes whose cells cover ``length_m`` from ``origin_m``
+        (``ceil(length / dx)`` cells; the last may reach past the end)."""
+        return CellGrid(int(n_lanes), int(math.ceil(length_m / cell_length_m - 1e-9)), float(cell_length_m),
+                        float(origin_m))
 
 
 def cell_index(position_m, origin_m: float, cell_length_m: float) -> np.ndarray:

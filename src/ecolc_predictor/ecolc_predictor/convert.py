@@ -14,15 +14,15 @@ from ecolc_model.signal import SpatInfo
 from ecolc_msgs import msg as m
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
+from ecolc_model.grid import CellGrid
 from ecolc_predictor.predictor_cycle import EstimateInput
 from ecolc_predictor.prediction import Prediction
 from ecolc_predictor.predictor_inputs import V2VInput
 
 
 def estimate_from_msg(msg: m.TrafficState) -> EstimateInput:
-    return EstimateInput(to_seconds(msg.header.stamp), int(msg.n_lanes), int(msg.n_cells),
-                         float(msg.cell_length_m), float(msg.origin_m), msg.density_veh_per_m, msg.speed_mps,
-                         msg.speed_var)
+    grid = CellGrid(int(msg.n_lanes), int(msg.n_cells), float(msg.cell_length_m), float(msg.origin_m))
+    return EstimateInput(to_seconds(msg.header.stamp), grid, msg.density_veh_per_m, msg.speed_mps, msg.speed_var)
 
 
 def v2v_from_msg(msg: m.V2VArray) -> V2VInput:

@@ -29,6 +29,7 @@ import numpy as np
 
 from ecolc_common.schedule import is_due, on_grid
 from ecolc_model import cell_model as cm
+from ecolc_model.grid import CellGrid
 from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.report_filter import ReportFilter, ReportLimits
@@ -44,12 +45,10 @@ STATUS_MALFORMED = "estimates_rejected_malformed"
 
 @dataclass(frozen=True)
 class EstimateInput:
-    """The content of one ``/traffic/estimate`` (flat row-major arrays, lanes x cells)."""
+    """The content of one ``/traffic/estimate``: its cells and flat row-major arrays over
+    them (lanes x cells)."""
     t_s: float
-    n_lanes: int
-    n_cells: int
-    cell_length_m: float
-    origin_m: float
+    grid: CellGrid
     density_veh_per_m: Sequence[float]
     speed_mps: Sequence[float]
     speed_var: Sequence[float]
@@ -80,12 +79,13 @@ class PredictorCycle:
         self.n_cycles = 0
 
     def grid_ok(self, est: EstimateInput) -> bool:
-        n = est.n_lanes * est.n_cells
+        g = est.grid
+        n = g.n_lanes * g.n_cells
         sizes = {len(est.density_veh_per_m), len(est.speed_mps), len(est.speed_var)}
-        return (est.n_lanes >= 2 and est.n_cells >= 2 and sizes == {n}
+        return (g.n_lanes >= 2 and g.n_cells >= 2 and sizes == {n}
                 and all(map(math.isfinite, est.density_veh_per_m)) and all(map(math.isfinite, est.speed_mps))
-                and all(math.isfinite(x) and x >= 0.0 for x in est.speed_var) and math.isfinite(est.origin_m)
-                and abs(est.cell_length_m - self.cell.cell_length_m) < 1e-9)
+                and all(math.isfinite(x) and x >= 0.0 for x in est.speed_var) and math.isfinite(g.origin_m)
+                and abs(g.cell_length_m - self.cell.cell_length_m) < 1e-9)
 
     def due(self, t_s: float) -> bool:
         return (on_grid(t_s, self.period_s) or self.last_t_s is None) and is_due(t_s, self.last_t_s, self.period_s)
@@ -103,12 +103,12 @@ class PredictorCycle:
             return CycleOutput(STATUS_SKIPPED)
         if not self.grid_ok(est):
             return CycleOutput(STATUS_MALFORMED)
-        if self.core is None or self._origin != est.origin_m or (self.last_t_s is not None and t_s < self.last_t_s):
-            self._origin = est.origin_m
-            self.core = TrafficPredictorCore(self.cell, self.lc, self.settings, origin_m=est.origin_m)
-            self._filter = ReportFilter(ReportLimits(
-                corridor_length_m=est.origin_m + est.n_cells * est.cell_length_m, n_lanes=est.n_lanes))
-        shape = (est.n_lanes, est.n_cells)
+        grid = est.grid
+        if self.core is None or self._origin != grid.origin_m or (self.last_t_s is not None and t_s < self.last_t_s):
+            self._origin = grid.origin_m
+            self.core = TrafficPredictorCore(self.cell, self.lc, self.settings, origin_m=grid.origin_m)
+            self._filter = ReportFilter(ReportLimits(corridor_length_m=grid.end_m, n_lanes=grid.n_lanes))
+        shape = (grid.n_lanes, grid.n_cells)
         # physical bounds (a corrupt density of 1e3 veh/m would make the lane-change model
         # place millions of vehicles)
         rho, v = cm.clip_state(np.asarray(est.density_veh_per_m, float).reshape(shape),
@@ -121,8 +121,8 @@ class PredictorCycle:
             received.append(ego.report())
         reports, rejected = self._filter.filter(received, now_s=t_s)
         if spat is not None:
-            signal = cm.SignalTiming.at_stop_line(spat.stop_line_m, spat.red_intervals(), est.origin_m,
-                                                  est.cell_length_m)
+            signal = cm.SignalTiming.at_stop_line(spat.stop_line_m, spat.red_intervals(), grid.origin_m,
+                                                  grid.cell_length_m)
         pred = self.core.predict(t_s, rho, v, v_var, reports=reports, ego=ego_info, signal=signal,
                                  lane_change_override=lane_change_override)
         self.last_t_s = t_s
