@@ -1,16 +1,20 @@
 """Every module, object and file that docs/*.md and the README name exists.
 
-Four forms are checked: a full dotted name (`ecolc_eval.oracle_replay`,
+Five forms are checked: a full dotted name (`ecolc_eval.oracle_replay`,
 `ecolc_model.ego.EgoState`), a module-qualified one in backticks (`sim.SumoSession`,
 `run_graph.run_scenario`: some module of that name holds it), a file name in backticks
 (`predictor_cycle.py`) or a repository path (`src/ecolc_model/ecolc_model/vehicle.py`,
 `tests/unit/test_x.py`, globs allowed), and the package table of docs/architecture.md, whose
-node classes and core modules are named relative to the row's package. A dotted parameter
+node classes and core modules are named relative to the row's package, and a bare class name in
+backticks (`TrueLaneChange`, `CellGrid`: a class, function or constant some module of ours
+defines, a message of msg/, a Python builtin, or one of the few outside names of
+:data:`OUTSIDE_NAMES`). A dotted parameter
 name (`mpc.timeout_s`, the keys of config/*.yaml) is not a module path. The docstrings' full
 cross references (:class:`~ecolc_model.ego.EgoState`) are held to the same rule.
 """
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import re
@@ -28,6 +32,11 @@ FILE_NAME = re.compile(r"`([\w-]+\.py)`")
 REPO_PATH = re.compile(r"(?<![\w/.<-])((?:src|tests|bench|tools|config|launch|scenarios|experiments|docs|msg|docker)"
                        r"/[\w./*-]*[\w*])")
 QUOTED_ERROR = re.compile(r"`error: [^`]*`")
+#: A CamelCase name in backticks (`SumoSession`, `LaneChangeParams()`), not dotted.
+BARE_CLASS = re.compile(r"`([A-Z][a-z0-9]+(?:[A-Z][A-Za-z0-9]*)+)(?:\(\))?`")
+#: Outside classes the docs name bare, with the module that defines them.
+OUTSIDE_NAMES = {"EventsExecutor": "rclpy.experimental", "InvalidHandle": "rclpy._rclpy_pybind11",
+                 "UnscentedKalmanFilter": "filterpy.kalman"}
 FILE_SUFFIXES = {"py", "yaml", "json", "md", "xml", "mcap", "csv", "png", "txt", "sh", "toml"}
 
 
@@ -90,8 +99,29 @@ def path_exists(path: str) -> bool:
     return any(ROOT.glob(path)) if "*" in path else (ROOT / path).exists()
 
 
-def stale_names(text: str, stems: dict[str, list[str]], params: set[str], py_names: set[str]) -> list[str]:
+@functools.lru_cache(maxsize=1)
+def defined_names() -> frozenset[str]:
+    """Top-level classes, functions and constants of our modules, and our message types."""
+    import ast
+    import builtins
+
+    names = {p.stem for p in (ROOT / "msg").rglob("*.msg")} | set(dir(builtins))
+    for path in (ROOT / "src").glob("*/*/*.py"):
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, (ast.ClassDef, ast.FunctionDef)):
+                names.add(node.name)
+            elif isinstance(node, ast.Assign):
+                names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+    for name, module in OUTSIDE_NAMES.items():
+        if hasattr(importlib.import_module(module), name):
+            names.add(name)
+    return frozenset(names)
+
+
+def stale_names(text: str, stems: dict[str, list[str]], params: set[str], py_names: set[str],
+                defined: frozenset[str] | None = None) -> list[str]:
     stale = []
+    defined = defined_names() if defined is None else defined
     for line in text.splitlines():
         for name in FULL_NAME.findall(line):
             if name.rsplit(".", 1)[-1] not in FILE_SUFFIXES and not resolves(name):
@@ -105,6 +135,7 @@ def stale_names(text: str, stems: dict[str, list[str]], params: set[str], py_nam
                 stale.append(f"{stem}.{attr}")      # a class of a module that does not exist
         stale += [name for name in FILE_NAME.findall(line) if name not in py_names]
         stale += [path for path in REPO_PATH.findall(line) if not path_exists(path)]
+        stale += [name for name in BARE_CLASS.findall(line) if name not in defined]
     return stale
 
 
@@ -142,18 +173,20 @@ def architecture_table_stale(text: str) -> list[str]:
     ("`src/ecolc_controller/ecolc_controller/mpc*.py`, `tests/unit/test_doc_names.py`, `spat_conv.py`", []),
     ("`src/ecolc_controller/mpc*.py`, --params-file config/x.yaml", ["src/ecolc_controller/mpc*.py"]),
     ("`no_such_module.py`, runs/<run>/bag", ["no_such_module.py"]),
+    ("`TrueLaneChange` and `CellGrid` of `SumoSession`, `TrafficState`, `ValueError`", []),
+    ("the old `GridSpec`, `SignalPlan` and `Truth`", ["GridSpec", "SignalPlan"]),
 ])
 def test_the_checks_tell_stale_names_from_current_ones(text, expected):
     assert stale_names(text, module_stems(), parameter_names(), tracked_py_names()) == expected
 
 
 def test_every_name_in_the_docs_and_the_readme_exists():
-    stems, params, py_names = module_stems(), parameter_names(), tracked_py_names()
+    stems, params, py_names, defined = module_stems(), parameter_names(), tracked_py_names(), defined_names()
     stale = []
     for path in doc_files():
         # quoted output of a command (`error: node.param: ...`) names nodes, not modules
         text = QUOTED_ERROR.sub("", path.read_text(encoding="utf-8"))
-        stale += [f"{path.relative_to(ROOT)}: {name}" for name in stale_names(text, stems, params, py_names)]
+        stale += [f"{path.relative_to(ROOT)}: {name}" for name in stale_names(text, stems, params, py_names, defined)]
     stale += [f"docs/architecture.md (package table): {name}"
               for name in architecture_table_stale((ROOT / "docs/architecture.md").read_text())]
     assert not stale, "the docs name modules, objects or files that do not exist:\n" + "\n".join(stale)
@@ -164,7 +197,7 @@ ROLE = re.compile(r":(?:class|func|mod|meth|attr|data|exc):`~?([\w.]+)`")
 
 #: Files whose references are rewritten with a change under way elsewhere; each entry goes
 #: when that change lands (a new stale reference elsewhere still fails).
-PENDING_REFERENCES = {"src/ecolc_controller/ecolc_controller/controller_core.py"}
+PENDING_REFERENCES: set = set()
 
 
 def test_every_full_cross_reference_in_the_docstrings_exists():

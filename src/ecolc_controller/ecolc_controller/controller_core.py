@@ -2,10 +2,10 @@
 supervisor pick optimal / hold / fallback.
 
 The node turns its messages into the plain records used here: the CAV's measurement
-(:class:`~ecolc_controller.plan_check.EgoState`), the predicted preceding
-vehicle (:class:`~ecolc_controller.mpc_types.PrecedingTrajectory`, rear-bumper
+(:class:`~ecolc_model.ego.EgoState`), the predicted preceding
+vehicle (:class:`~ecolc_model.preceding.PrecedingTrajectory`, rear-bumper
 positions as published by the predictor) and the signal plan
-(:class:`~ecolc_controller.mpc_types.SpatInfo`).
+(:class:`~ecolc_model.signal.SpatInfo`).
 """
 from __future__ import annotations
 
