@@ -1,4 +1,5 @@
-"""Traffic-state UKF (core, no ROS): filterpy's UnscentedKalmanFilter over all cells.
+"""Traffic-state UKF (core, no ROS): the batched UKF (:mod:`ecolc_estimator.batched_ukf`,
+filterpy's UnscentedKalmanFilter with batched numpy) over all cells.
 
 State ``x = [rho (lanes x cells, row-major), v (lanes x cells, row-major)]``
 (``n = 2 L C``; 228 for the default 2 x 57 corridor). Process model: the modified
@@ -14,19 +15,12 @@ Bounds in the process model: sigma points go through the cell model unclipped
 (``clip_sigma_points=False``; clipped points bias the mean, see
 :class:`UKFParams`); the mean is clipped below.
 
-filterpy is used as is for the UKF algebra (``MerweScaledSigmaPoints`` weights,
-``unscented_transform`` maths, the predict/update equations). The vectorised mode
-(default) only replaces filterpy's per-sigma-point Python loops with batched
-numpy: the process model runs once on all sigma points (of all lane blocks
-together), the measurement function likewise, the cross covariance is one matrix
-product, the sigma points are filled in two calls, the covariance sum is one
-weighted product instead of filterpy's dense ``diag(Wc)`` product, and the
-Cholesky goes to LAPACK potrf directly, and filterpy's redraw of the sigma points at
-the end of predict is deferred to a nonlinear update (the linear update does not use
-them; with non-negative weights and a positive diagonal Q the prior is positive
-definite by construction, so the redraw could not repair it either: bit-identical
-posteriors, 30 % less estimator CPU on a default run). ``vectorised=False`` is filterpy's stock code and loops
-(the reference the benchmark compares against); the two agree to ~1e-13.
+The vectorised mode (default) is :class:`~ecolc_estimator.batched_ukf.BatchedUKF`'s: the
+process model runs once on all sigma points of all lane blocks together, the measurement
+function likewise, and the sigma-point redraw after predict is deferred (bit-identical
+posteriors, 30 % less estimator CPU on a default run). ``vectorised=False`` is filterpy's
+stock code and loops (the reference the benchmark compares against); the two agree to
+~1e-13.
 
 Lane blocks (default): one filterpy filter per lane; exact for this model (see
 :class:`TrafficUKF`), 4x cheaper than one filter over 228 states.
@@ -45,17 +39,14 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
-import scipy.linalg
-from scipy.linalg import lapack as _lapack
-from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from ecolc_model import cell_model as cm
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
 from ecolc_estimator.measurements import MeasurementSet, build_measurements
+from ecolc_estimator.batched_ukf import BatchedUKF, RobustSqrt, StackedSigmaPoints
 from ecolc_model.grid import CellGrid
-
-_potrf = _lapack.dpotrf
 
 
 @dataclass(frozen=True)
@@ -213,198 +204,6 @@ def scaled_beta(p: "UKFParams", n: int) -> float:
     lam = p.alpha ** 2 * (n + p.kappa) - n
     return p.alpha ** 2 - 1.0 - lam / (n + lam)
 
-
-class _RobustSqrt:
-    """Upper Cholesky factor for filterpy's sigma points, repairing non-PD input."""
-
-    def __init__(self, min_eigenvalue: float) -> None:
-        self.min_eigenvalue = min_eigenvalue
-        self.repaired: Optional[np.ndarray] = None   # last repaired matrix, if any
-        self.n_repairs = 0
-
-    def __call__(self, a: np.ndarray) -> np.ndarray:
-        self.repaired = None
-        u = _cholesky_upper(a)
-        if u is not None:
-            return u
-        self.n_repairs += 1
-        scale = max(1e-300, float(np.max(np.abs(np.diag(a)))))
-        # cheap first: rounding-level indefiniteness goes away with a tiny jitter
-        jittered = 0.5 * (a + a.T) + np.eye(a.shape[0]) * (1e-9 * scale)
-        u = _cholesky_upper(jittered)
-        if u is not None:
-            self.repaired = jittered
-            return u
-        fixed = repair_covariance(a, self.min_eigenvalue * scale)
-        self.repaired = fixed
-        return scipy.linalg.cholesky(fixed, lower=False, check_finite=False)
-
-
-def _cholesky_upper(a: np.ndarray) -> Optional[np.ndarray]:
-    """Upper Cholesky factor U (U^T U = a), as scipy.linalg.cholesky(lower=False)
-    returns it to filterpy, via LAPACK potrf directly (less overhead); None if
-    ``a`` is not positive definite or not finite."""
-    if not np.isfinite(a).all():
-        return None
-    c, info = _potrf(a, lower=0, clean=1, overwrite_a=0)
-    return c if info == 0 else None
-
-
-def repair_covariance(p: np.ndarray, min_eigenvalue: float) -> np.ndarray:
-    """Nearest symmetric matrix with eigenvalues >= min_eigenvalue (NaN -> 0)."""
-    p = np.nan_to_num(0.5 * (p + p.T))
-    w, vecs = np.linalg.eigh(p)
-    w = np.maximum(w, min_eigenvalue)
-    out = (vecs * w) @ vecs.T
-    return 0.5 * (out + out.T)
-
-
-class _StackedSigmaPoints(MerweScaledSigmaPoints):
-    """filterpy's Merwe scaled sigma points, filled in two numpy calls (same values:
-    row 0 = x, rows 1..n = x + U[k], rows n+1..2n = x - U[k])."""
-
-    def sigma_points(self, x, P):
-        x = np.asarray(x, dtype=float)
-        n = self.n
-        lambda_ = self.alpha ** 2 * (n + self.kappa) - n
-        U = self.sqrt((lambda_ + n) * P)
-        out = np.empty((2 * n + 1, n))
-        out[0] = x
-        np.add(x, U, out=out[1:n + 1])
-        np.subtract(x, U, out=out[n + 1:])
-        return out
-
-
-def _fast_unscented_transform(sigmas, Wm, Wc, noise_cov=None, mean_fn=None, residual_fn=None):
-    """filterpy's unscented_transform (default mean/residual) without its dense
-    ``diag(Wc)`` product (a 457 x 457 matrix for the joint filter):
-    ``x = Wm sigmas``, ``P = sum_k Wc_k y_k y_k^T + noise`` as one weighted product."""
-    x = Wm @ sigmas
-    y = sigmas - x[None, :]
-    P = (y.T * Wc) @ y
-    if noise_cov is not None:
-        P += noise_cov
-    return x, P
-
-
-class _TrafficFilter(UnscentedKalmanFilter):
-    """filterpy UKF with batched sigma-point propagation and physical bounds."""
-
-    def __init__(self, *, fx_batch, vectorised: bool, bound, sqrt_fn: _RobustSqrt, **kw):
-        super().__init__(**kw)
-        self._wc_non_negative = bool(np.all(self.Wc >= 0.0))
-        self._sigmas_stale = False
-        self._q_checked, self._q_diagonal_positive = None, False
-        self._fx_batch = fx_batch
-        self._vectorised = vectorised
-        self._bound = bound
-        self._sqrt_fn = sqrt_fn
-
-    # --- sigma points, with write-back of a repaired covariance
-    def _sigma_points(self, x, P):
-        sig = self.points_fn.sigma_points(x, P)
-        if self._sqrt_fn.repaired is not None:
-            scale = self.points_fn.alpha ** 2 * (self._dim_x + self.points_fn.kappa)
-            self.P = self._sqrt_fn.repaired / scale
-            self._sqrt_fn.repaired = None
-        return sig
-
-    def compute_process_sigmas(self, dt, fx=None, **fx_args):
-        sigmas = self._sigma_points(self.x, self.P)
-        if self._vectorised:
-            self.sigmas_f = self._fx_batch(sigmas, dt, **fx_args)
-        else:
-            fx = self.fx if fx is None else fx
-            for i, s in enumerate(sigmas):          # filterpy's reference loop
-                self.sigmas_f[i] = fx(s, dt, **fx_args)
-
-    def cross_variance(self, x, z, sigmas_f, sigmas_h):
-        if not self._vectorised:
-            return super().cross_variance(x, z, sigmas_f, sigmas_h)
-        return (sigmas_f - x[None, :]).T @ ((sigmas_h - z[None, :]) * self.Wc[:, None])
-
-    def predict(self, dt=None, UT=None, fx=None, **fx_args):
-        """filterpy's predict, with the prior clipped to bounds before the sigma
-        points are redrawn from it."""
-        dt = self._dt if dt is None else dt
-        self.compute_process_sigmas(dt, fx, **fx_args)
-        self.finish_predict(UT)
-
-    def finish_predict(self, UT=None):
-        """Second half of predict once ``sigmas_f`` holds the propagated sigma points
-        (lets :class:`TrafficUKF` propagate several filters' points in one call)."""
-        UT = (_fast_unscented_transform if self._vectorised else unscented_transform) if UT is None else UT
-        self.x, self.P = UT(self.sigmas_f, self.Wm, self.Wc, self.Q, self.x_mean, self.residual_x)
-        self._bound(self)
-        if self._vectorised and self._prior_is_positive_definite():
-            # filterpy redraws the sigma points from the prior here for the update's
-            # unscented transform; the linear update (``H``) does not use them, and the
-            # redraw can change nothing else, so it is deferred to a nonlinear update
-            self._sigmas_stale = True
-        else:
-            self.sigmas_f = self._sigma_points(self.x, self.P)
-            self._sigmas_stale = False
-        self.x_prior = np.copy(self.x)
-        self.P_prior = np.copy(self.P)
-
-    def _prior_is_positive_definite(self) -> bool:
-        """True when the prior ``P = sum_k Wc_k y_k y_k^T + Q`` is positive definite by
-        construction: every Wc_k >= 0 and Q diagonal with a positive diagonal. Then the
-        redraw's Cholesky cannot fail, so it cannot repair (change) P either."""
-        Q = self.Q
-        if Q is not self._q_checked:     # the same Q object every step of the same dt
-            self._q_checked = Q
-            self._q_diagonal_positive = bool(np.ndim(Q) == 2 and np.all(np.diag(Q) > 0.0)
-                                             and np.count_nonzero(Q) == Q.shape[0])
-        return self._wc_non_negative and self._q_diagonal_positive
-
-    def update(self, z, R=None, UT=None, hx=None, H=None, **hx_args):
-        """filterpy's update; in vectorised mode ``hx`` is applied to all sigma points
-        at once. Posterior clipped to bounds.
-
-        ``H`` (vectorised mode): the measurement function is linear, ``h(x) = H x``.
-        The unscented transform of a linear function is exact - its mean is ``H x``,
-        its covariance ``H P H^T`` and the cross covariance ``P H^T`` (the sigma
-        points are symmetric about x and reproduce P) - so these are computed
-        directly instead of from the 2n+1 points; the gain and the update are
-        filterpy's equations unchanged."""
-        if z is not None and self._vectorised and H is not None:
-            R = self.R if R is None else R
-            PHt = self.P @ H.T
-            zp = H @ self.x
-            self.S = H @ PHt + R
-            self.SI = self.inv(self.S)
-            self.K = PHt @ self.SI
-            self.y = self.residual_z(z, zp)
-            self.x = self.state_add(self.x, self.K @ self.y)
-            self.P = self.P - self.K @ self.S @ self.K.T
-            self.z = np.array(z, copy=True)
-            self._log_likelihood = self._likelihood = self._mahalanobis = None
-        elif z is None or not self._vectorised:
-            super().update(z, R=R, UT=UT, hx=hx, **hx_args)
-        else:
-            if self._sigmas_stale:      # deferred at predict (finish_predict)
-                self.sigmas_f = self._sigma_points(self.x, self.P)
-                self._sigmas_stale = False
-            hx = self.hx if hx is None else hx
-            R = self.R if R is None else R
-            self.sigmas_h = np.atleast_2d(hx(self.sigmas_f, **hx_args))
-            zp, self.S = _fast_unscented_transform(self.sigmas_h, self.Wm, self.Wc, R)
-            self.SI = self.inv(self.S)
-            Pxz = self.cross_variance(self.x, zp, self.sigmas_f, self.sigmas_h)
-            self.K = Pxz @ self.SI
-            self.y = self.residual_z(z, zp)
-            self.x = self.state_add(self.x, self.K @ self.y)
-            self.P = self.P - self.K @ self.S @ self.K.T
-            self.z = np.array(z, copy=True)
-            self._log_likelihood = None
-            self._likelihood = None
-            self._mahalanobis = None
-        self._bound(self)
-        self.x_post = self.x.copy()
-        self.P_post = self.P.copy()
-
-
 def _lane_slice(value, lanes: Sequence[int]):
     """Per-lane boundary value (scalar or (n_lanes,)) restricted to ``lanes``."""
     if value is None or np.ndim(value) == 0:
@@ -451,7 +250,7 @@ class TrafficUKF:
         self.blocks: Tuple[Tuple[int, ...], ...] = (
             tuple((lane,) for lane in range(self.n_lanes)) if lane_blocks
             else (tuple(range(self.n_lanes)),))
-        self._sqrt = _RobustSqrt(ukf_params.min_eigenvalue)
+        self._sqrt = RobustSqrt(ukf_params.min_eigenvalue)
         self._process_noise: dict = {}
         self._filters = [self._make_filter(lanes) for lanes in self.blocks]
         # global state index of each block entry ([rho(lanes), v(lanes)] layout)
@@ -465,10 +264,10 @@ class TrafficUKF:
         self.last_measurements: Optional[MeasurementSet] = None
         self.reset(rho_init, v_init)
 
-    def _make_filter(self, lanes: Tuple[int, ...]) -> "_TrafficFilter":
+    def _make_filter(self, lanes: Tuple[int, ...]) -> "BatchedUKF":
         p = self.params
         n = 2 * len(lanes) * self.n_cells
-        points_cls = _StackedSigmaPoints if self.vectorised else MerweScaledSigmaPoints
+        points_cls = StackedSigmaPoints if self.vectorised else MerweScaledSigmaPoints
         points = points_cls(n, alpha=p.alpha, beta=self._beta(n), kappa=p.kappa,
                             sqrt_method=self._sqrt)
         n_half = n // 2
@@ -500,7 +299,7 @@ class TrafficUKF:
         def fx_single(x, dt, **kw):
             return fx_batch(x[None, :], dt, **kw)[0]
 
-        return _TrafficFilter(fx_batch=fx_batch, vectorised=self.vectorised, bound=bound,
+        return BatchedUKF(fx_batch=fx_batch, vectorised=self.vectorised, bound=bound,
                               sqrt_fn=self._sqrt, dim_x=n, dim_z=1, dt=0.5, hx=None,
                               fx=fx_single, points=points)
 
@@ -688,4 +487,4 @@ class TrafficUKF:
         return self.update(reports)
 
 
-__all__ = ("UKFParams", "TrafficUKF", "repair_covariance")
+__all__ = ("UKFParams", "scaled_beta", "TrafficUKF")

@@ -75,9 +75,9 @@ def rotated_square_root():
     orthogonal, so (L R)(L R)^T = P and the banded factor keeps its band. A filter whose
     estimate changed with it depends on the choice of root, which the unscented transform
     leaves open (the measure of the clamps' effect at the points' spread)."""
-    from ecolc_estimator import banded_ukf, ukf_core
+    from ecolc_estimator import banded_ukf, batched_ukf
 
-    dense_sqrt, banded_cols = ukf_core._RobustSqrt.__call__, banded_ukf.BandedTrafficUKF._cholesky_columns
+    dense_sqrt, banded_cols = batched_ukf.RobustSqrt.__call__, banded_ukf.BandedTrafficUKF._cholesky_columns
 
     def dense(self, a):
         u = dense_sqrt(self, a)              # rows: columns of L; rho rows 0..C-1, v rows C..2C-1
@@ -93,11 +93,11 @@ def rotated_square_root():
                                     (low[..., 0] - low[..., 1]) / math.sqrt(2.0))
         return out
 
-    ukf_core._RobustSqrt.__call__, banded_ukf.BandedTrafficUKF._cholesky_columns = dense, banded
+    batched_ukf.RobustSqrt.__call__, banded_ukf.BandedTrafficUKF._cholesky_columns = dense, banded
     try:
         yield
     finally:
-        ukf_core._RobustSqrt.__call__, banded_ukf.BandedTrafficUKF._cholesky_columns = dense_sqrt, banded_cols
+        batched_ukf.RobustSqrt.__call__, banded_ukf.BandedTrafficUKF._cholesky_columns = dense_sqrt, banded_cols
 
 
 def spec_for(seed: int, index: int) -> RunSpec:
