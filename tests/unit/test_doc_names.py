@@ -8,7 +8,7 @@ Five forms are checked: a full dotted name (`ecolc_eval.oracle_replay`,
 node classes and core modules are named relative to the row's package, and a bare class name in
 backticks (`TrueLaneChange`, `CellGrid`: a class, function or constant some module of ours
 defines, a message of msg/, a Python builtin, or one of the few outside names of
-:data:`OUTSIDE_NAMES`). A dotted parameter
+:data:`OUTSIDE_NAMES`) or a private one (`_advance`: a function or method of ours). A dotted parameter
 name (`mpc.timeout_s`, the keys of config/*.yaml) is not a module path. The docstrings' full
 cross references (:class:`~ecolc_model.ego.EgoState`) are held to the same rule.
 """
@@ -34,6 +34,8 @@ REPO_PATH = re.compile(r"(?<![\w/.<-])((?:src|tests|bench|tools|config|launch|sc
 QUOTED_ERROR = re.compile(r"`error: [^`]*`")
 #: A CamelCase name in backticks (`SumoSession`, `LaneChangeParams()`), not dotted.
 BARE_CLASS = re.compile(r"`([A-Z][a-z0-9]+(?:[A-Z][A-Za-z0-9]*)+)(?:\(\))?`")
+#: A private name in backticks (`_advance`): some function or method of ours.
+BARE_PRIVATE = re.compile(r"`(_[a-z]\w*)(?:\(\))?`")
 #: Outside classes the docs name bare, with the module that defines them.
 OUTSIDE_NAMES = {"EventsExecutor": "rclpy.experimental", "InvalidHandle": "rclpy._rclpy_pybind11",
                  "UnscentedKalmanFilter": "filterpy.kalman"}
@@ -101,14 +103,17 @@ def path_exists(path: str) -> bool:
 
 @functools.lru_cache(maxsize=1)
 def defined_names() -> frozenset[str]:
-    """Top-level classes, functions and constants of our modules, and our message types."""
+    """Top-level classes, functions and constants of our modules, every function and method
+    of theirs, and our message types."""
     import ast
     import builtins
 
     names = {p.stem for p in (ROOT / "msg").rglob("*.msg")} | set(dir(builtins))
     for path in (ROOT / "src").glob("*/*/*.py"):
-        for node in ast.parse(path.read_text(encoding="utf-8")).body:
-            if isinstance(node, (ast.ClassDef, ast.FunctionDef)):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        names |= {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
+        for node in tree.body:
+            if isinstance(node, ast.ClassDef):
                 names.add(node.name)
             elif isinstance(node, ast.Assign):
                 names |= {t.id for t in node.targets if isinstance(t, ast.Name)}
@@ -135,7 +140,7 @@ def stale_names(text: str, stems: dict[str, list[str]], params: set[str], py_nam
                 stale.append(f"{stem}.{attr}")      # a class of a module that does not exist
         stale += [name for name in FILE_NAME.findall(line) if name not in py_names]
         stale += [path for path in REPO_PATH.findall(line) if not path_exists(path)]
-        stale += [name for name in BARE_CLASS.findall(line) if name not in defined]
+        stale += [name for name in BARE_CLASS.findall(line) + BARE_PRIVATE.findall(line) if name not in defined]
     return stale
 
 
@@ -175,6 +180,7 @@ def architecture_table_stale(text: str) -> list[str]:
     ("`no_such_module.py`, runs/<run>/bag", ["no_such_module.py"]),
     ("`TrueLaneChange` and `CellGrid` of `SumoSession`, `TrafficState`, `ValueError`", []),
     ("the old `GridSpec`, `SignalPlan` and `Truth`", ["GridSpec", "SignalPlan"]),
+    ("the compiled `_safe_speed` and the bridge's `_advance`", ["_safe_speed"]),
 ])
 def test_the_checks_tell_stale_names_from_current_ones(text, expected):
     assert stale_names(text, module_stems(), parameter_names(), tracked_py_names()) == expected

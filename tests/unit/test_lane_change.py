@@ -5,6 +5,8 @@ import pytest
 
 from ecolc_model import cell_model as cm
 from ecolc_model import lane_change as lcm
+from ecolc_model import lane_change_equations as lce
+from ecolc_model import lane_change_vehicles as lcv
 from helpers.lc_vehicles import vehicles as _veh
 from functools import partial
 
@@ -27,23 +29,23 @@ def _index(veh, lane, pos):
 
 
 def test_worked_example_safe_speed_and_benefit():
-    v_safe = float(lcm.safe_speed_mps(15.0, 15.0, EX, v_max_mps=20.0))
+    v_safe = float(lce.safe_speed_mps(15.0, 15.0, EX, v_max_mps=20.0))
     assert v_safe == pytest.approx(15.35, abs=0.005)
     assert v_safe == pytest.approx(-4.05 + np.sqrt(4.05 ** 2 + 15 ** 2 + 2 * 4.5 * 15), abs=1e-12)
-    benefit = float(lcm.lane_change_benefit(20.0, v_safe, 20.0))
+    benefit = float(lce.lane_change_benefit(20.0, v_safe, 20.0))
     assert benefit == pytest.approx(0.233, abs=0.001)
     # capped by v_max for a large gap, and zero gap gives the leader speed minus a margin
-    assert float(lcm.safe_speed_mps(15.0, 500.0, EX, v_max_mps=20.0)) == 20.0
+    assert float(lce.safe_speed_mps(15.0, 500.0, EX, v_max_mps=20.0)) == 20.0
     # zero gap: -4.05 + sqrt(4.05^2 + 15^2 + 0) = -4.05 + sqrt(241.4025) = -4.05 + 15.5371 = 11.487
-    v_zero_gap = float(lcm.safe_speed_mps(15.0, 0.0, EX, v_max_mps=20.0))
+    v_zero_gap = float(lce.safe_speed_mps(15.0, 0.0, EX, v_max_mps=20.0))
     assert v_zero_gap == pytest.approx(11.487, abs=5e-4)
     assert v_zero_gap == pytest.approx(-4.05 + np.sqrt(241.4025), abs=1e-12)
     # a negative gap counts as zero
-    assert float(lcm.safe_speed_mps(15.0, -3.0, EX, v_max_mps=20.0)) == v_zero_gap
+    assert float(lce.safe_speed_mps(15.0, -3.0, EX, v_max_mps=20.0)) == v_zero_gap
 
 
 def test_memory_adds_positive_benefit_and_halves_otherwise():
-    np.testing.assert_allclose(lcm.update_benefit_memory([1.0, 1.0, 1.0, 0.4], [0.3, 0.0, -0.2, 0.1]),
+    np.testing.assert_allclose(lce.update_benefit_memory([1.0, 1.0, 1.0, 0.4], [0.3, 0.0, -0.2, 0.1]),
                                [1.3, 0.5, 0.5, 0.5])
 
 
@@ -74,7 +76,7 @@ def test_memory_is_halved_when_the_target_lane_is_slower():
     assert m5 == pytest.approx(5 * 0.23245, abs=1e-3)
     # a slow vehicle appears in lane 1 just ahead of A: v_safe(target) < v_safe(current)
     mem = veh.memory.copy()
-    veh2 = lcm.Vehicles.concat([veh, _veh([1], [110.0], [5.0])])
+    veh2 = lcv.Vehicles.concat([veh, _veh([1], [110.0], [5.0])])
     veh2.memory[:len(veh)] = mem
     veh2 = veh2.sorted()
     a2 = _index(veh2, 0, 100.0)
@@ -93,7 +95,7 @@ def test_gap_check_postpones_until_space_is_free():
     assert veh.memory[a, 1] > EX.threshold          # wants to change, has to wait
     # D drops back to 90 m: 100 - 5 - 90 = 5 >= 2.5 -> the change happens at the next step
     mem = veh.memory.copy()
-    moved = lcm.Vehicles(veh.lane, np.where(veh.lane == 1, 90.0, veh.position_m), veh.speed_mps,
+    moved = lcv.Vehicles(veh.lane, np.where(veh.lane == 1, 90.0, veh.position_m), veh.speed_mps,
                          veh.vehicle_id, veh.measured, mem).sorted()
     dec = lcm.lane_change_step(moved, 2, P, EX)
     assert [moved.position_m[i] for i in dec.changer] == [100.0] and list(dec.to_lane) == [1]
@@ -164,11 +166,11 @@ def test_no_lane_changes_on_homogeneous_road():
 
 def test_v2v_reports_name_the_changing_vehicles_and_frozen_ids_never_change():
     rho, v = _slow_lane_state()
-    plain = lcm.locate_vehicles(rho, v, P, LaneChangeParams())
+    plain = lcv.locate_vehicles(rho, v, P, LaneChangeParams())
     lane0 = np.nonzero(plain.lane == 0)[0]
     reps = [VehicleReport(f"cv{i}", 0, float(plain.position_m[i]), float(plain.speed_mps[i]))
             for i in lane0]
-    located = lcm.locate_vehicles(rho, v, P, LaneChangeParams(), reports=reps)
+    located = lcv.locate_vehicles(rho, v, P, LaneChangeParams(), reports=reps)
     assert len(located) == len(plain)                       # replaced, not added
     assert located.measured.sum() == len(reps)
     named = lcm.predict_with_lane_changes(rho, v, P, LaneChangeParams(), reports=reps)
@@ -183,20 +185,20 @@ def test_locate_vehicles_from_occupancy_and_reports():
     rho[0, 3] = 2.0 / 15.0          # two vehicles in cell 3 of lane 0
     rho[1, 5] = 1.0 / 15.0          # one in cell 5 of lane 1
     v = np.full((2, 20), 8.0)
-    veh = lcm.locate_vehicles(rho, v, P, LaneChangeParams())
+    veh = lcv.locate_vehicles(rho, v, P, LaneChangeParams())
     assert list(veh.lane) == [0, 0, 1]
     assert np.all((veh.position_m[:2] > 45.0) & (veh.position_m[:2] < 60.0))
     assert 75.0 < veh.position_m[2] < 90.0
     np.testing.assert_allclose(veh.speed_mps, 8.0)
     # a CV and its leader inside the occupied cell: both located vehicles are replaced
-    near = lcm.locate_vehicles(rho, v, P, LaneChangeParams(),
+    near = lcv.locate_vehicles(rho, v, P, LaneChangeParams(),
                                reports=[VehicleReport("cv", 0, 50.0, 7.0, True, 2.0, 9.0)])
     lane0 = near.take(np.nonzero(near.lane == 0)[0])
     np.testing.assert_allclose(lane0.position_m, [50.0, 57.0])
     np.testing.assert_allclose(lane0.speed_mps, [7.0, 9.0])
     assert lane0.measured.all() and list(lane0.vehicle_id) == ["cv", ""]
     # a leader far from any located vehicle is added
-    far = lcm.locate_vehicles(rho, v, P, LaneChangeParams(),
+    far = lcv.locate_vehicles(rho, v, P, LaneChangeParams(),
                               reports=[VehicleReport("cv", 0, 50.0, 7.0, True, 60.0, 9.0)])
     lane0 = far.take(np.nonzero(far.lane == 0)[0])
     assert len(lane0) == 3 and 115.0 in lane0.position_m
@@ -204,20 +206,20 @@ def test_locate_vehicles_from_occupancy_and_reports():
 
 def test_events_to_density_alpha_and_transfer_modes():
     ev = lcm.LaneChangeEvent(2.3, 100.0, 0, 1, 12.0)
-    r, vl = lcm.events_to_lane_change_density([ev], 2, 10, 5, 1.0)
+    r, vl = lce.events_to_lane_change_density([ev], 2, 10, 5, 1.0)
     assert r[2, 1, 6] == pytest.approx(1 / 15) and r[2, 0, 6] == pytest.approx(-1 / 15)
     assert vl[2, 1, 6] == 12.0 and np.count_nonzero(r) == 2
-    r2, _ = lcm.events_to_lane_change_density([ev], 2, 10, 10, 0.5)
+    r2, _ = lce.events_to_lane_change_density([ev], 2, 10, 10, 0.5)
     # alpha = 0.5 / 1.0 over the two half-second steps of the 1 s manoeuvre
     assert r2[4, 1, 6] == pytest.approx(0.5 / 15) and r2[5, 1, 6] == pytest.approx(0.5 / 15)
     assert np.count_nonzero(r2) == 4
     one = LaneChangeParams(transfer="one_vehicle")
-    r3, v3 = lcm.events_to_lane_change_density([ev], 2, 10, 10, 0.5, lc_params=one)
+    r3, v3 = lce.events_to_lane_change_density([ev], 2, 10, 10, 0.5, lc_params=one)
     moved = (0.5 * r3[:, 1] * v3[:, 1]).sum()                 # dt * sum(rho_LC V_LC)
     assert moved == pytest.approx(1.0)
     paper_moved = (0.5 * r2[:, 1] * 12.0).sum()
     assert paper_moved == pytest.approx(0.5 * 12.0 / 15.0)    # alpha V_LC dt / dx
-    assert lcm.lane_change_alpha(0.5, 1.0) == 0.5
+    assert lce.lane_change_alpha(0.5, 1.0) == 0.5
 
 
 def test_predictor_carries_benefit_memory_between_calls():
@@ -263,7 +265,7 @@ def test_low_probability_event_changes_predicted_speeds_less():
 
     def speeds(prob, params=lc):
         ev = lcm.LaneChangeEvent(0.0, 100.0, 0, 1, 6.0, probability=prob)   # a slow entrant
-        r, vl = lcm.events_to_lane_change_density([ev], n_lanes, n_cells, k_steps, 1.0, lc_params=params)
+        r, vl = lce.events_to_lane_change_density([ev], n_lanes, n_cells, k_steps, 1.0, lc_params=params)
         out = cm.rollout(rho, v, P, horizon_s=float(k_steps), dt_s=1.0, rho_lc_steps=r, v_lc_steps=vl)
         return r, out.v
 

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from ecolc_model import lane_change as lcm
+from ecolc_model import lane_change_lc2013 as lc13
+from ecolc_model import lane_change_vehicles as lcv
 from helpers.lc_vehicles import vehicles as _veh
 from ecolc_model.params import CellModelParams, LaneChangeParams
 
@@ -18,7 +20,7 @@ LC = LaneChangeParams(variant="lc2013", reaction_time_s=0.9, decel_mps2=4.5, ass
 
 
 def _update(p, own, right, left, has_right, has_left, dt):
-    out, _, _ = lcm.lc2013_memory_update(np.array([p]), np.array([own]), np.array([right]),
+    out, _, _ = lc13.lc2013_memory_update(np.array([p]), np.array([own]), np.array([right]),
                                          np.array([left]), np.array([has_right]),
                                          np.array([has_left]), dt, LC)
     return float(out[0])
@@ -55,10 +57,10 @@ def test_right_side_memory_and_threshold():
 
 def test_secure_gap_hand_computed():
     # follower 15 m/s, leader 8 m/s, tau 1 s, b 4.5: 15 + (225 - 64) / 9 = 32.889 m
-    assert float(lcm.secure_gap_m(15.0, 8.0, 1.0, 4.5)) == pytest.approx(15.0 + 161.0 / 9.0)
+    assert float(lc13.secure_gap_m(15.0, 8.0, 1.0, 4.5)) == pytest.approx(15.0 + 161.0 / 9.0)
     # assertive 2 halves it; a faster leader never gives a negative gap
-    assert float(lcm.secure_gap_m(15.0, 8.0, 1.0, 4.5, 2.0)) == pytest.approx((15.0 + 161.0 / 9.0) / 2)
-    assert float(lcm.secure_gap_m(0.0, 15.0, 1.0, 4.5)) == 0.0
+    assert float(lc13.secure_gap_m(15.0, 8.0, 1.0, 4.5, 2.0)) == pytest.approx((15.0 + 161.0 / 9.0) / 2)
+    assert float(lc13.secure_gap_m(0.0, 15.0, 1.0, 4.5)) == 0.0
 
 
 def _behind_bus(follower=None, follower_id="", memory=0.0):
@@ -177,10 +179,10 @@ def test_krauss_particles_follow_their_leader_and_stop_at_red():
     veh = _veh([0, 0], [80.0, 100.0], [12.0, 8.0])
     # follower: gap 100 - 5 - 2.5 - 80 = 12.5 m; v_safe = -4.05 + sqrt(16.4025 + 64 + 112.5)
     v_safe = -4.05 + np.sqrt(192.9025)                          # 9.839 m/s < 12 + 2.6
-    out = lcm._follow_speeds(veh, 1.0, lc, 15.0)
+    out = lcv.follow_speeds(veh, 1.0, lc, 15.0)
     assert out[0] == pytest.approx(v_safe, abs=1e-9) and out[1] == pytest.approx(10.6)
     # a red stop line at 120 m: the leader may not exceed -4.05 + sqrt(16.4025 + 180)
-    out = lcm._follow_speeds(veh, 1.0, lc, 15.0, stop_m=120.0)
+    out = lcv.follow_speeds(veh, 1.0, lc, 15.0, stop_m=120.0)
     assert out[1] == pytest.approx(-4.05 + np.sqrt(196.4025), abs=1e-9) and out[0] == pytest.approx(v_safe)
 
 

@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from ecolc_model import lane_change as lcm
+from ecolc_model import lane_change_equations as lce
+from ecolc_model import lane_change_vehicles as lcv
 from functools import partial
 
 from ecolc_model import params as _params
@@ -24,7 +26,7 @@ STEP_BENEFIT = (20.0 - (-4.05 + np.sqrt(4.05 ** 2 + 15.0 ** 2 + 2 * 4.5 * 15.0))
 
 def _veh(lanes, positions, speeds, memory):
     n = len(lanes)
-    return lcm.Vehicles(np.asarray(lanes, np.int64), np.asarray(positions, float),
+    return lcv.Vehicles(np.asarray(lanes, np.int64), np.asarray(positions, float),
                         np.asarray(speeds, float), np.asarray([""] * n, dtype=object),
                         np.zeros(n, bool), np.asarray(memory, float)).sorted()
 
@@ -95,7 +97,7 @@ def test_safe_speed_gap_check_blocks_a_fast_follower():
     # (gap 7 m, 5 m/s): v_safe = -4.05 + sqrt(16.4025 + 25 + 63) = 6.168 < 15 -> benefit > 0.
     # Lane 1: follower F at x=90 -> gap 100 - 5 - 90 = 5 m >= 2.5 (paper check passes).
     # F behind A: v_safe = -4.05 + sqrt(16.4025 + 10^2 + 2*4.5*5) = -4.05 + 12.704 = 8.654 m/s.
-    v_safe_f = float(lcm.safe_speed_mps(10.0, 5.0, LC_GAP, np.inf))
+    v_safe_f = float(lce.safe_speed_mps(10.0, 5.0, LC_GAP, np.inf))
     assert v_safe_f == pytest.approx(8.654, abs=1e-3)
     for v_f, allowed in ((15.0, False), (8.0, True)):      # 15 > 8.654 unsafe; 8 <= 8.654 safe
         mem = [[0.0, 3.0], [0.0, 0.0], [0.0, 0.0]]
@@ -113,7 +115,7 @@ def test_safe_speed_gap_check_blocks_a_slow_target_leader_too_close():
     # v_safe(lane 1) = -4.05 + sqrt(16.4025 + 4 + 90) = 6.457 > 6.168 (own lane) -> small
     # benefit, memory 3.019 > 2.5; gap 10 >= 2.5 passes the paper's check, but A cannot
     # keep 10 m/s behind that leader (6.457 < 10): blocked with "safe_speed".
-    assert float(lcm.safe_speed_mps(2.0, 10.0, LC_GAP, np.inf)) == pytest.approx(6.457, abs=1e-3)
+    assert float(lce.safe_speed_mps(2.0, 10.0, LC_GAP, np.inf)) == pytest.approx(6.457, abs=1e-3)
     mem = [[0.0, 3.0], [0.0, 0.0], [0.0, 0.0]]
     veh = _veh([0, 0, 1], [100.0, 112.0, 115.0], [10.0, 5.0, 2.0], mem)
     assert _changes(veh, LC_GAP) == [(0, 100.0, 1)]

@@ -7,15 +7,15 @@ from pathlib import Path
 import numpy as np
 
 from ecolc_estimator.ukf_core import TrafficUKF
-from ecolc_model import cell_kernel, grid, lane_change
+from ecolc_model import cell_kernel, grid, lane_change_equations, lane_change_lc2013, lane_change_vehicles
 from ecolc_model.ego import EgoState
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
 from ecolc_predictor import prediction
 
 ROOT = Path(__file__).resolve().parents[2]
-KERNELS = (cell_kernel.advance_rows, grid._weights, grid._values, lane_change._lc2013_memory_kernel,
-           lane_change._neighbours, lane_change._safe_speeds, prediction.move_along_speed_field)
+KERNELS = (cell_kernel.advance_rows, grid._weights, grid._values, lane_change_lc2013.lc2013_memory_kernel,
+           lane_change_vehicles.neighbours, lane_change_equations.safe_speeds_kernel, prediction.move_along_speed_field)
 
 
 def _signatures():

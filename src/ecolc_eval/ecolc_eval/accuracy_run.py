@@ -12,7 +12,7 @@ the cell grid. Every prediction period (1 s) from ``t_first_prediction_s`` on it
 * keeps the estimate, so that after the run - when the lane changes of the next
   10 s are known - the standard PW rollout (what the predictor core runs with the
   LC model off) and the modified PW rollout with the true lane changes as rho_LC
-  (:func:`ecolc_model.lane_change.events_to_lane_change_density`, eq.
+  (:func:`ecolc_model.lane_change_equations.events_to_lane_change_density`, eq.
   rhoLCestimation) can be compared with the truth (paper, "Traffic prediction
   accuracy evaluation": "the LC density ... is given for cells").
 
@@ -38,7 +38,8 @@ from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchResult, MatchT
                                          match_lane_changes, signal_red_intervals, truth_on_cells)
 from ecolc_model import cell_model as cm
 from ecolc_model.grid import CellGrid
-from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
+from ecolc_model.lane_change import LaneChangeEvent
+from ecolc_model.lane_change_equations import events_to_lane_change_density
 from ecolc_model.report_filter import ReportLimits
 from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.params import CellModelParams, LaneChangeParams

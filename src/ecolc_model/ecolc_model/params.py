@@ -179,14 +179,14 @@ class LaneChangeParams:
         per step, memory halved, ``threshold`` in benefit-steps, footprint gap check).
         "lc2013": a time-consistent model that mirrors SUMO's LC2013 speed-gain logic
         (``MSLCM_LC2013::_wantsChange``, read in SUMO's source; see
-        :func:`ecolc_model.lane_change.lc2013_memory_update`): one signed memory per
+        :func:`ecolc_model.lane_change_lc2013.lc2013_memory_update`): one signed memory per
         vehicle accrues ``dt * relative gain`` (relative gain = (v_safe,neigh -
         v_safe,own) / max(v_safe,neigh, ``relgain_min_speed_mps``)), decays by
         0.5^dt when the own lane is better and 0.8^dt when equal, requests a left
         change above ``0.2 / speed_gain`` and a right one below
         ``-0.2 / (speed_gain * speed_gain_right)`` (seconds of relative gain), is
         reset after a change, and executes only with secure gaps to the new leader and
-        the new follower (:func:`ecolc_model.lane_change.secure_gap_m`). The memory,
+        the new follower (:func:`ecolc_model.lane_change_lc2013.secure_gap_m`). The memory,
         thresholds and decays are per second, so the prediction step does not change
         the timing.
     speed_gain, speed_gain_right:

@@ -49,7 +49,8 @@ from numba import njit
 from ecolc_model import cell_model as cm
 from ecolc_model.ego import EgoState
 from ecolc_model.grid import value_at
-from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor, events_to_lane_change_density
+from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor
+from ecolc_model.lane_change_equations import events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
 from ecolc_model.reports import VehicleReport
