@@ -62,3 +62,20 @@ def test_no_dunder_all_lists_an_imported_name():
         own_imports = imported_names(path, module)
         offenders += [f"{module}.__all__: {name}" for name in dunder_all(path) if name in own_imports]
     assert not offenders, "__all__ re-exports imported names:\n" + "\n".join(offenders)
+
+
+def test_no_module_gives_a_class_or_function_of_ours_a_second_name():
+    """An alias (``PrecedingPrediction = PrecedingTrajectory``) is a second path to one type."""
+    files = sorted((ROOT / "src").glob("*/*/*.py"))
+    trees = {p: ast.parse(p.read_text(encoding="utf-8")) for p in files}
+    ours = {n.name for t in trees.values() for n in t.body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
+    aliases = []
+    for path, tree in trees.items():
+        for node in tree.body:
+            if isinstance(node, (ast.Assign, ast.AnnAssign)) and node.value is not None:
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                value = node.value
+                name = value.id if isinstance(value, ast.Name) else getattr(value, "attr", None)
+                if name in ours and all(isinstance(t, ast.Name) for t in targets):
+                    aliases += [f"{path.relative_to(ROOT)}:{node.lineno}: {t.id} = {name}" for t in targets]
+    assert not aliases, "one name per type:\n" + "\n".join(aliases)
