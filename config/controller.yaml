@@ -17,7 +17,7 @@ ecolc_controller:
     mpc.pace_while_gliding: true
     mpc.queue_aware_arrival: true
     mpc.recuperation_efficiency: 0.0
-    mpc.solver: slsqp
+    mpc.solver: sqp
     mpc.spat_range_m: 350.0
     mpc.speed_max_mps: 15.0
     mpc.time_headway_min_s: 1.5

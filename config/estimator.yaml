@@ -27,7 +27,7 @@ ecolc_estimator:
     ukf.analysis_cells: 8
     ukf.analysis_halo_cells: 4
     ukf.band_cells: 4
-    ukf.filter_form: dense
+    ukf.filter_form: banded
     ukf.max_spacing_m: 60.0
     ukf.p0_density_std: 0.03
     ukf.p0_speed_std: 4.0

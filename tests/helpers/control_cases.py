@@ -16,6 +16,17 @@ DT = S.dt_s
 PT = MpcParams(timeout_s=5.0)
 SUP = SupervisorParams(check=PlanCheckParams(solve_timeout_s=5.0))
 FRESH = InputAges(prediction_s=0.1, ego_s=0.0, spat_s=0.1)
+SOLVER_ENTRY = {"slsqp": "minimize", "sqp": "solve_sqp"}  # what EcoMpc calls, per solver
+
+
+def patch_solver(monkeypatch, solver: str, make_fake):
+    """Replace the solver call ``EcoMpc`` makes for ``solver`` by ``make_fake(real)``."""
+    from ecolc_controller import mpc as mpc_module
+
+    name = SOLVER_ENTRY[solver]
+    real = getattr(mpc_module, name)
+    monkeypatch.setattr(mpc_module, name, make_fake(real))
+    return real
 
 
 def _ego(t, x=0.0, v=15.0, gap=None, vl=None):

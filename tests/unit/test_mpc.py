@@ -252,7 +252,7 @@ def _independent_check(inp, res, p=P):
         assert np.all(gap[1:] >= p.gap_floor_m - tol)  # hard floor
     if res.regime == "free":
         if inp.leader is None:
-            assert np.all(s1 >= 0.0)
+            assert np.all(s1 >= -1e-12)  # the slack's bound, to round-off (the QP's bounds)
     else:
         line = inp.spat.stop_line_m
 
@@ -437,11 +437,12 @@ def test_timeout_is_reported(monkeypatch):
     assert not res.success and res.status == STATUS_TIMEOUT
 
 
-def test_solver_exception_is_caught(monkeypatch):
+@pytest.mark.parametrize("solver", ["slsqp", "sqp"])
+def test_solver_exception_is_caught(monkeypatch, solver):
     def boom(*args, **kwargs):
         raise FloatingPointError("synthetic")
-    monkeypatch.setattr(mpc_module, "minimize", boom)
-    res = EcoMpc(PT).solve(MpcInput(0.0, 0.0, 15.0, 0.0))
+    monkeypatch.setattr(mpc_module, {"slsqp": "minimize", "sqp": "solve_sqp"}[solver], boom)
+    res = EcoMpc(dataclasses.replace(PT, solver=solver)).solve(MpcInput(0.0, 0.0, 15.0, 0.0))
     assert not res.success and "synthetic" in res.message
 
 

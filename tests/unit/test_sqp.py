@@ -157,4 +157,4 @@ def test_deadline_is_checked_between_iterations():
 def test_solver_parameter_is_validated():
     with pytest.raises(ValueError):
         MpcParams(solver="ipopt")
-    assert MpcParams().solver == "slsqp"      # SLSQP stays the default (the reference)
+    assert MpcParams().solver == "sqp"        # the SQP is the default, SLSQP the reference

@@ -10,21 +10,22 @@ from ecolc_controller.mpc import EcoMpc
 from ecolc_controller.mpc_types import MpcInput
 from ecolc_model.signal import GREEN, RED, PhaseInterval, SpatInfo
 from ecolc_controller.supervisor import FALLBACK, FILTERED, HOLD, OPTIMAL, ControlSupervisor, InputAges
-from helpers.control_cases import FRESH, PT, SUP, S, _ego, _solve
+from helpers.control_cases import FRESH, PT, SOLVER_ENTRY, SUP, S, _ego, _solve, patch_solver
 
 
-def test_solver_failure_falls_back_then_recovers(monkeypatch):
-    mpc, sup = EcoMpc(PT), ControlSupervisor(SUP)
+@pytest.mark.parametrize("solver", ["slsqp", "sqp"])
+def test_solver_failure_falls_back_then_recovers(monkeypatch, solver):
+    mpc, sup = EcoMpc(dataclasses.replace(PT, solver=solver)), ControlSupervisor(SUP)
     d = sup.decide(0.0, _ego(0.0, gap=40.0, vl=15.0), FRESH, _solve(mpc, 0.0))
     assert d.mode == OPTIMAL and d.reason == ""
 
-    real = mpc_module.minimize
-
-    def failing(*args, **kwargs):
-        out = real(*args, **kwargs)
-        out.success, out.status, out.message = False, 4, "Inequality constraints incompatible"
-        return out
-    monkeypatch.setattr(mpc_module, "minimize", failing)
+    def make_failing(real):
+        def failing(*args, **kwargs):
+            out = real(*args, **kwargs)
+            out.success, out.status, out.message = False, 4, "Inequality constraints incompatible"
+            return out
+        return failing
+    real = patch_solver(monkeypatch, solver, make_failing)
     held = sup._plan[2]     # the accepted plan's step at t = 1 s
     res = _solve(mpc, 1.0)
     d = sup.decide(1.0, _ego(1.0, gap=40.0, vl=15.0), FRESH, res)
@@ -37,7 +38,7 @@ def test_solver_failure_falls_back_then_recovers(monkeypatch):
     d = sup.decide(1.5, _ego(1.5, gap=40.0, vl=15.0), FRESH, None)
     assert d.mode == HOLD and d.accel_mps2 == pytest.approx(sup._plan[1])
 
-    monkeypatch.setattr(mpc_module, "minimize", real)
+    monkeypatch.setattr(mpc_module, SOLVER_ENTRY[solver], real)
     d = sup.decide(2.0, _ego(2.0, gap=40.0, vl=15.0), FRESH, _solve(mpc, 2.0))
     assert d.mode == OPTIMAL
     d = sup.decide(2.5, _ego(2.5, gap=40.0, vl=15.0), FRESH, None)
@@ -45,12 +46,16 @@ def test_solver_failure_falls_back_then_recovers(monkeypatch):
     assert sup.n_fallback == 0 and sup.n_filtered == 1
 
 
-def test_solver_exception_falls_back(monkeypatch):
-    def boom(*args, **kwargs):
-        raise ValueError("synthetic SLSQP crash")
-    monkeypatch.setattr(mpc_module, "minimize", boom)
+@pytest.mark.parametrize("solver", ["slsqp", "sqp"])
+def test_solver_exception_falls_back(monkeypatch, solver):
+    def make_boom(real):
+        def boom(*args, **kwargs):
+            raise ValueError("synthetic solver crash")
+        return boom
+    patch_solver(monkeypatch, solver, make_boom)
     sup = ControlSupervisor(SUP)
-    d = sup.decide(0.0, _ego(0.0), FRESH, EcoMpc(PT).solve(MpcInput(0.0, 0.0, 15.0)))
+    mpc = EcoMpc(dataclasses.replace(PT, solver=solver))
+    d = sup.decide(0.0, _ego(0.0), FRESH, mpc.solve(MpcInput(0.0, 0.0, 15.0)))
     assert d.mode == FILTERED and "synthetic" in d.reason and d.cause == "solver"
 
 

@@ -1,18 +1,17 @@
 """Energy-optimal MPC of the CAV (paper, "Optimal control"), no rclpy import.
 
-:class:`EcoMpc` solves eqobjective2 subject to eqcons with SLSQP
-(``scipy.optimize.minimize(method="SLSQP")``) every cycle, warm-started from the
+:class:`EcoMpc` solves eqobjective2 subject to eqcons every cycle, warm-started from the
 previous plan shifted by the elapsed steps.  The program itself (dynamics, objective,
 constraints and their analytic derivatives) is :mod:`mpc_problem`; the signal logic
 (v_optimal, t_green, t_red) is :mod:`signal_plan`.
 
 ``MpcParams.solver == "sqp"`` solves the same program with :mod:`ecolc_controller.sqp`
-(exact Hessian from :meth:`MpcProblem.hessian`, dense active-set QP) instead; SLSQP
-stays the default and the reference.
+(exact Hessian from :meth:`MpcProblem.hessian`, dense active-set QP), the default;
+``"slsqp"`` is SLSQP, the reference.
 
 ``gradients="analytic"`` passes the analytic objective gradient and the constant
 constraint Jacobian; ``gradients="fd"`` passes ``jac=None`` everywhere so SLSQP uses
-its own finite differences (the benchmark's reference).
+its own finite differences (the benchmark's reference; SLSQP whatever the solver).
 """
 
 from __future__ import annotations
@@ -115,7 +114,7 @@ class EcoMpc:
 
     def _run(self, prob: MpcProblem, z0: np.ndarray, mode: str, t_start: float) -> MpcResult:
         """The chosen solver (``MpcParams.solver``) on one problem."""
-        if self.params.solver == "sqp":
+        if self.params.solver == "sqp" and mode != "fd":
             return self._run_sqp(prob, z0, t_start)
         return self._run_slsqp(prob, z0, mode, t_start)
 

@@ -142,10 +142,10 @@ class MpcParams:
     arrival_buffer_s: float = 1.0
 
     # --- solver
-    # "slsqp": scipy's SLSQP (BFGS Hessian), the reference; "sqp": ecolc_controller.sqp,
-    # the exact Hessian of mpc_problem with the dense active-set QP DAQP (same program,
-    # same limits below, same status codes towards the plan check).
-    solver: str = "slsqp"
+    # "sqp" (default): ecolc_controller.sqp, the exact Hessian of mpc_problem with the
+    # dense active-set QP DAQP; "slsqp": scipy's SLSQP (BFGS Hessian), the reference
+    # (same program, same limits below, same status codes towards the plan check).
+    solver: str = "sqp"
     max_iterations: int = 100
     ftol: float = 1e-6  # on the scaled objective
     cost_scale: float = 1e4  # the objective is divided by this for conditioning

@@ -134,9 +134,9 @@ class UKFParams:
     min_eigenvalue: floor used when P has to be repaired.
     cell_value_offset: interpolation anchor (0.5 = cell centres, 0 = paper edges).
     Filter form (:class:`~ecolc_estimator.banded_ukf.BandedTrafficUKF`):
-      filter_form: "dense" (default, the reference: this module's filter, a full P
-        per lane) or "banded" (the localized filter, cost linear in cells; needs
-        spacing_form "density"). alpha, beta, kappa scale the banded filter's
+      filter_form: "banded" (default: the localized filter, cost linear in cells;
+        needs spacing_form "density") or "dense" (the reference: this module's
+        filter, a full P per lane; the paper's 1/rho spacing rows need it). alpha, beta, kappa scale the banded filter's
         points by its local dimension, see that module.
       band_cells: P keeps the covariances of cells at most this far apart; 4.
       analysis_cells: cells updated together in one local analysis; 8.
@@ -172,7 +172,7 @@ class UKFParams:
     leader_dedupe_m: float = 3.5
     min_eigenvalue: float = 1e-10
     cell_value_offset: float = 0.5
-    filter_form: str = "dense"
+    filter_form: str = "banded"
     band_cells: int = 4
     analysis_cells: int = 8
     analysis_halo_cells: int = 4

@@ -107,6 +107,11 @@ EXPERIMENTS = (
                "(beyond the paper), 70 % MPR, 1300 veh/h/lane", "sweep",
                OBJECTIVE_KEY, "MPC energy objective",
                comparisons=(Comparison("eco-lc", "eco-nolc", paper=False),) + _PEERS),
+    # Beyond the paper: the shipped controller and lane-change model on 100 seed pairs,
+    # the source of REPORT.md's first paragraph (ecolc_eval.finding).
+    Experiment("shipped_default_100", "S", "The shipped controller, eco-lc vs eco-nolc, Krauss "
+               "and GLOSA (beyond the paper), 70 % MPR, 1300 veh/h/lane, 100 seed pairs", "pair",
+               comparisons=(Comparison("eco-lc", "eco-nolc", paper=False),) + _PEERS),
 )
 
 BY_NAME = {e.name: e for e in EXPERIMENTS}

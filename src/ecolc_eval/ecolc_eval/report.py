@@ -290,13 +290,14 @@ def lockstep_lines(info: Mapping) -> list[str]:
             f"the machine's load; rerun them on a quieter machine: {shown}{tail}"]
 
 
-def header_section(info: Mapping) -> str:
+def header_section(info: Mapping, finding: str = "") -> str:
     mode = ("QUICK (3 seeds, coarse sweeps)" if info.get("quick") else
             "full (20 seeds; 100 seed pairs for the headline comparisons (i) and (iii) at "
             "1300 veh/h/lane)")
     lines = [
         "# ecolc: the paper's numerical results, reproduced",
         "",
+        *([finding.rstrip("\n"), ""] if finding else []),
         f"Mode: **{mode}**. Generated {info.get('finished_at', '?')} on {info.get('host', '?')} "
         f"from commit `{info.get('git_commit', '?')}`"
         + (" (working tree with uncommitted changes)" if info.get("git_dirty") else "") + ".",
@@ -560,8 +561,9 @@ def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping |
                  discussion: str = "") -> str:
     """The whole REPORT.md text."""
     from ecolc_eval.discussion import differences_section
+    from ecolc_eval.finding import finding_section
 
-    parts = [header_section(info), main_section(docs, accuracy),
+    parts = [header_section(info, finding_section(docs)), main_section(docs, accuracy),
              differences_section(docs, info) if not discussion else discussion,
              "## Experiments\n"]
     parts += [experiment_section(doc) for doc in docs.values()]
