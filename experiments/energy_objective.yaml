@@ -9,6 +9,17 @@
 # weight 10, shipped LC model) is experiments/combined_default.yaml.
 name: energy_objective
 description: "eco-lc vs eco-nolc under the paper's and the traction objective, 70 % MPR, 1300 veh/h/lane"
+study:
+  kind: sweep
+  roman: iii-b
+  order: 7
+  title: "eco-lc vs eco-nolc under both energy objectives (beyond the paper), 70 % MPR, 1300 veh/h/lane"
+  x: {key: node_params.ControllerNode.mpc.energy_objective, label: "MPC energy objective"}
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc, paper: false}
+    - {treatment: eco-lc, baseline: krauss, paper: false}
+    - {treatment: eco-nolc, baseline: krauss, paper: false}
+    - {treatment: glosa, baseline: krauss, paper: false}
 scenario: default
 controllers: [eco-lc, eco-nolc, glosa, krauss]
 seeds: 20

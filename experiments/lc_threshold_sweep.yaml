@@ -6,6 +6,14 @@
 # every threshold.
 name: lc_threshold_sweep
 description: "(ii) LC threshold sweep, eco-lc vs eco-nolc, 70 % MPR, 1300 veh/h/lane"
+study:
+  kind: sweep
+  roman: ii
+  order: 2
+  title: "Energy benefit of LC prediction vs LC threshold, 70 % MPR, 1300 veh/h/lane"
+  x: {key: node_params.PredictorNode.lane_change.threshold, label: "LC model threshold"}
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc}
 scenario: default
 controllers: [eco-lc, eco-nolc]
 seeds: 20

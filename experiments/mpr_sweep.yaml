@@ -4,6 +4,17 @@
 # the LC prediction's precision/recall per MPR where the runs report them.
 name: mpr_sweep
 description: "(iv) MPR sweep 10-100 %, threshold 2.5, 1300 veh/h/lane"
+study:
+  kind: sweep
+  roman: iv
+  order: 4
+  title: "Energy benefit of LC prediction vs MPR, threshold 2.5, 1300 veh/h/lane"
+  x: {key: mpr, label: "MPR [%]", scale: 100.0}
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc}
+    - {treatment: eco-lc, baseline: krauss, paper: false}
+    - {treatment: eco-nolc, baseline: krauss, paper: false}
+    - {treatment: glosa, baseline: krauss, paper: false}
 scenario: default
 controllers: [eco-lc, eco-nolc, glosa, krauss]
 seeds: 20

@@ -6,6 +6,11 @@
 # seeds 1-20.
 name: pace_tuning
 description: "pace weight on tuning seeds 201-210 (not the evaluation seeds)"
+study:
+  kind: tuning
+  command: >-
+    python -m ecolc_eval.sweep experiments/pace_tuning.yaml --workers 2 --output results/pace_tuning_runs.json &&
+    python -m ecolc_eval.pareto results/pace_tuning_runs.json --out results/pace_tuning
 scenario: default
 controllers: [eco-nolc, krauss]
 seeds: [201, 202, 203, 204, 205, 206, 207, 208, 209, 210]

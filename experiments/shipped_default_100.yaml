@@ -3,10 +3,18 @@
 # combined_default grid with the seed count the power analysis asks for (a 95 % CI of
 # about +-2 pp for eco-lc vs eco-nolc at the measured spread). Seeds 1-20 are
 # combined_default's runs. Nothing is chosen from this grid.
-#   python -m ecolc_eval.sweep experiments/shipped_default_100.yaml --workers 2 --output results/shipped_default_100_runs.json
-#   python -m ecolc_eval.pareto results/shipped_default_100_runs.json --out results/shipped_default_100
 name: shipped_default_100
 description: "shipped defaults, eco-lc vs eco-nolc, Krauss and GLOSA, seeds 1-100"
+study:
+  kind: pair
+  roman: S
+  order: 8
+  title: "The shipped controller, eco-lc vs eco-nolc, Krauss and GLOSA (beyond the paper), 70 % MPR, 1300 veh/h/lane, 100 seed pairs"
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc, paper: false}
+    - {treatment: eco-lc, baseline: krauss, paper: false}
+    - {treatment: eco-nolc, baseline: krauss, paper: false}
+    - {treatment: glosa, baseline: krauss, paper: false}
 scenario: default
 controllers: [eco-nolc, eco-lc, krauss, glosa]
 seeds: 100

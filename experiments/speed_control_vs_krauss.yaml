@@ -4,6 +4,15 @@
 # Beyond the paper: SUMO's GLOSA device on the CAV as a peer.
 name: speed_control_vs_krauss
 description: "(i) speed control without LC prediction vs Krauss (+ GLOSA), 70 % MPR"
+study:
+  kind: pair
+  roman: i
+  order: 1
+  title: "Speed control without LC prediction vs Krauss, 70 % MPR, 1300 veh/h/lane"
+  comparisons:
+    - {treatment: eco-nolc, baseline: krauss}
+    - {treatment: glosa, baseline: krauss, paper: false}
+    - {treatment: eco-nolc, baseline: glosa, paper: false}
 scenario: default
 controllers: [eco-nolc, krauss, glosa]
 seeds: 20

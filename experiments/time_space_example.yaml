@@ -2,10 +2,13 @@
 # not picked for its result): eco-lc and eco-nolc with the shipped controller, stated
 # explicitly (traction objective, probabilistic cut-in, pace weight 10) and the shipped
 # lane-change model.
-#   python -m ecolc_eval.sweep experiments/time_space_example.yaml --workers 2 --output /tmp/time_space_runs.json
-#   python -m ecolc_eval.plot_run results/cache/<hash> --out results/time_space_eco_lc_seed1.png
 name: time_space_example
 description: "eco-lc and eco-nolc seed 1, shipped controller, recorded, for the time-space diagram"
+study:
+  kind: runs
+  command: >-
+    python -m ecolc_eval.sweep experiments/time_space_example.yaml --workers 2 --output /tmp/time_space_runs.json &&
+    python -m ecolc_eval.plot_run results/cache/<hash of the eco-lc run> --out results/time_space_eco_lc_seed1.png
 scenario: default
 controllers: [eco-lc, eco-nolc]
 seeds: [1]

@@ -5,6 +5,14 @@
 # recorded seed adds to the count of true cut-ins the LC prediction anticipated.
 name: trajectory
 description: "(vi) trajectory and speed of the CAV (seed 1), eco-lc vs eco-nolc; cut-in prediction counts"
+study:
+  kind: trajectory
+  roman: vi
+  order: 6
+  title: "Trajectory and speed of the CAV, eco-lc vs eco-nolc, 70 % MPR, 1300 veh/h/lane"
+  plot_seed: 1
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc}
 scenario: default
 controllers: [eco-lc, eco-nolc]
 seeds: 20

@@ -3,6 +3,17 @@
 # runs as (iii) (same grid: the shared cache runs them once).
 name: travel_time
 description: "(v) travel time per volume, eco-lc vs eco-nolc, 70 % MPR (the (iii) runs)"
+study:
+  kind: travel_time
+  roman: v
+  order: 5
+  title: "Travel time per volume, eco-lc vs eco-nolc, 70 % MPR"
+  x: {key: volume_vphpl, label: "traffic volume [veh/h/lane]"}
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc}
+    - {treatment: eco-lc, baseline: krauss, paper: false}
+    - {treatment: eco-nolc, baseline: krauss, paper: false}
+    - {treatment: glosa, baseline: krauss, paper: false}
 scenario: default
 controllers: [eco-lc, eco-nolc, glosa, krauss]
 seeds: 20

@@ -4,6 +4,17 @@
 # cheap) as peers.
 name: volume_sweep
 description: "(iii) volume sweep 800-2000 veh/h/lane, threshold 2.5, 70 % MPR"
+study:
+  kind: sweep
+  roman: iii
+  order: 3
+  title: "Energy benefit of LC prediction vs traffic volume, threshold 2.5, 70 % MPR"
+  x: {key: volume_vphpl, label: "traffic volume [veh/h/lane]"}
+  comparisons:
+    - {treatment: eco-lc, baseline: eco-nolc}
+    - {treatment: eco-lc, baseline: krauss, paper: false}
+    - {treatment: eco-nolc, baseline: krauss, paper: false}
+    - {treatment: glosa, baseline: krauss, paper: false}
 scenario: default
 controllers: [eco-lc, eco-nolc, glosa, krauss]
 seeds: 20

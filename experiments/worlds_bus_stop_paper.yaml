@@ -9,11 +9,14 @@
 # the energy at equal boundary states); if not, seeds from 501 on are added before the runs.
 # Compared on identical seeds: eco-nolc vs krauss, eco-lc vs eco-nolc; the ceiling (eco-oracle
 # vs eco-nolc) and the capture ratio come from the oracle on the same seeds:
-#   python -m ecolc_eval.oracle_replay --scenario scenarios/bus_stop.yaml --setting paper --oracle-mode cut_ins --seeds $(seq 401 500)
-#   python -m ecolc_eval.oracle_replay --scenario scenarios/bus_stop.yaml --setting paper --seeds $(seq 401 500)   (the full oracle, second reading)
-#   python -m ecolc_eval.sweep experiments/worlds_bus_stop_paper.yaml --workers 2 --output results/worlds_bus_stop_paper_runs.json
 name: worlds_bus_stop_paper
 description: "pre-declared, not yet run: a bus stop in the slow lane, paper controller, 70 % MPR, seeds 401-500"
+study:
+  kind: pre_declared
+  command: >-
+    python -m ecolc_eval.oracle_replay --scenario scenarios/bus_stop.yaml --setting paper --oracle-mode cut_ins --seeds $(seq 401 500) &&
+    python -m ecolc_eval.oracle_replay --scenario scenarios/bus_stop.yaml --setting paper --seeds $(seq 401 500) &&
+    python -m ecolc_eval.sweep experiments/worlds_bus_stop_paper.yaml --workers 2 --output results/worlds_bus_stop_paper_runs.json
 scenario: scenarios/bus_stop.yaml
 controllers: [krauss, eco-nolc, eco-lc]
 seeds: [401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420,

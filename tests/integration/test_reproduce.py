@@ -10,8 +10,10 @@ must take every run from the cache.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
+import yaml
 
 from ecolc_eval import reproduce as reproduce_module
 
@@ -25,6 +27,13 @@ GRIDS = {
     "trajectory": "controllers: [krauss, glosa]\nseeds: [1]\nvolumes_vphpl: [400]\nrecord: true\n",
 }
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SHIPPED_GRIDS = Path(__file__).resolve().parents[2] / "experiments"
+
+
+def study_block(name: str) -> str:
+    """The registry entry (``study:``) of the shipped file of the same name."""
+    study = yaml.safe_load((SHIPPED_GRIDS / f"{name}.yaml").read_text())["study"]
+    return yaml.safe_dump({"study": study})
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +42,7 @@ def first_call(tmp_path_factory):
     grids = root / "experiments"
     grids.mkdir()
     for name, text in GRIDS.items():
-        (grids / f"{name}.yaml").write_text(text + TINY)
+        (grids / f"{name}.yaml").write_text(text + TINY + study_block(name))
     args = ["--quick", "--workers", "2", "--no-progress", "--no-accuracy", "--experiments", str(grids),
             "--cache", str(root / "cache"), "--results", str(root / "results")]
     code = reproduce_module.main(args)

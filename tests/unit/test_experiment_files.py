@@ -26,10 +26,10 @@ def test_the_paper_experiments_run_the_papers_controller(name):
 
 
 def test_energy_objective_differs_from_volume_sweep_at_1300_only_in_the_objective():
-    from ecolc_eval.experiments import BY_NAME, load_configs
+    from ecolc_eval.experiments import by_name, load_configs
 
-    objective = load_configs(BY_NAME["energy_objective"])
-    volume = {canonical_json(c.to_dict()) for c in load_configs(BY_NAME["volume_sweep"])}
+    objective = load_configs(by_name()["energy_objective"])
+    volume = {canonical_json(c.to_dict()) for c in load_configs(by_name()["volume_sweep"])}
     by_objective = {}
     for c in objective:
         value = c.node_params.get("ControllerNode", {}).get("mpc.energy_objective")
@@ -98,3 +98,33 @@ def test_the_pre_declared_world_grids_use_fresh_seeds_and_their_world(world):
         assert {Path(c.scenario_path).name for c in configs} == {f"{world}.yaml"}
     assert all(not c.node_params for c in shipped)
     assert all(dict(c.node_params["ControllerNode"]) == PAPER_CONTROLLER for c in paper if c.controller in MPC)
+
+
+def test_every_sweep_file_declares_its_study_and_the_registry_is_one_list():
+    from ecolc_eval.experiments import OTHER_KINDS, REPORT_KINDS, registry, reproduced
+
+    studies = registry()
+    assert {e.name for e in studies} == {p.stem for p in EXPERIMENTS.glob("*.yaml")}
+    assert all(e.kind in REPORT_KINDS + OTHER_KINDS for e in studies)
+    assert all(e.command for e in studies if not e.reproduced)      # each says how it runs
+    names = [e.name for e in reproduced()]
+    assert names[:6] == ["speed_control_vs_krauss", "lc_threshold_sweep", "volume_sweep",
+                         "mpr_sweep", "travel_time", "trajectory"]     # the paper's (i)-(vi)
+    assert "shipped_default_100" in names                             # REPORT's first paragraph
+    (iii,) = [e for e in studies if e.name == "volume_sweep"]
+    assert iii.x_key == "volume_vphpl" and iii.comparisons[0].paper
+    assert [c.paper for c in iii.comparisons[1:]] == [False, False, False]
+
+
+def test_a_malformed_study_block_is_a_user_error_naming_the_file(tmp_path):
+    from ecolc_eval.experiments import RegistryError, registry
+
+    (tmp_path / "a.yaml").write_text("name: a\ncontrollers: [krauss]\nseeds: 1\n")
+    with pytest.raises(RegistryError, match="a.yaml: a 'study:' mapping is required"):
+        registry(tmp_path)
+    (tmp_path / "a.yaml").write_text("study: {kind: pareto}\n")
+    with pytest.raises(RegistryError, match="names its command"):
+        registry(tmp_path)
+    (tmp_path / "a.yaml").write_text("study: {kind: pair, comparisons: [[eco-lc, krauss]]}\n")
+    with pytest.raises(RegistryError, match="comparison"):
+        registry(tmp_path)

@@ -15,7 +15,7 @@ import pytest
 
 from ecolc_eval import figures
 from ecolc_eval.analysis import find_change, find_point, mean_std, paired_changes
-from ecolc_eval.experiments import BY_NAME, THRESHOLD_KEY, normalise
+from ecolc_eval.experiments import THRESHOLD_KEY, by_name, normalise
 from ecolc_eval.outcome import RunOutcome
 from ecolc_eval.report import build_report, main_rows
 from ecolc_eval.results import build_document
@@ -108,7 +108,7 @@ def test_a_failed_run_drops_its_seed_pair_only(tmp_path):
     outcomes = [o for o in volume_outcomes(tmp_path, volumes=(1300,))
                 if not (o.config.controller == "eco-nolc" and o.config.seed == 2)]
     outcomes.append(outcome(tmp_path, "eco-nolc", 2, 0.0, ok=False))
-    doc = build_document(BY_NAME["volume_sweep"], outcomes, quick=True)
+    doc = build_document(by_name()["volume_sweep"], outcomes, quick=True)
     change = find_change(doc["comparisons"], "eco-lc", "eco-nolc", 1300.0)
     assert change["seeds"] == [1, 3] and change["n"] == 2
     assert doc["n_ok"] == len(outcomes) - 1 and doc["failed"][0]["error"] == "boom"
@@ -117,7 +117,7 @@ def test_a_failed_run_drops_its_seed_pair_only(tmp_path):
 
 
 def test_threshold_sweep_shares_one_baseline(tmp_path):
-    doc = build_document(BY_NAME["lc_threshold_sweep"], threshold_outcomes(tmp_path), quick=True)
+    doc = build_document(by_name()["lc_threshold_sweep"], threshold_outcomes(tmp_path), quick=True)
     baselines = [p for p in doc["points"] if p["controller"] == "eco-nolc"]
     assert len(baselines) == 1 and baselines[0]["x"] is None
     xs = sorted(r["x"] for r in doc["comparisons"])
@@ -130,7 +130,7 @@ def test_threshold_sweep_shares_one_baseline(tmp_path):
 
 # -- figures ----------------------------------------------------------------------------------
 def test_sweep_figures_are_pngs(tmp_path):
-    doc = json.loads(json.dumps(build_document(BY_NAME["volume_sweep"], volume_outcomes(tmp_path),
+    doc = json.loads(json.dumps(build_document(by_name()["volume_sweep"], volume_outcomes(tmp_path),
                                                quick=True)))
     paths = figures.render(doc, tmp_path / "out")
     assert [p.name for p in paths] == ["volume_sweep_benefit.png", "volume_sweep_energy.png"]
@@ -142,24 +142,24 @@ def test_mpr_benefit_figure_is_annotated_with_energies(tmp_path):
     outcomes = [outcome(tmp_path, o.config.controller, o.config.seed, o.metrics["energy_road_load_J"],
                         mpr=m, node_params=o.config.node_params)
                 for m in (0.3, 0.7) for o in volume_outcomes(tmp_path, volumes=(1300,))]
-    doc = build_document(BY_NAME["mpr_sweep"], outcomes, quick=True)
+    doc = build_document(by_name()["mpr_sweep"], outcomes, quick=True)
     path = figures.benefit_vs_x(doc, tmp_path / "mpr.png", annotate_energy=True)
     assert is_png(path)
 
 
 def test_threshold_energy_figure_draws_the_baseline_as_a_band(tmp_path):
-    doc = build_document(BY_NAME["lc_threshold_sweep"], threshold_outcomes(tmp_path), quick=True)
+    doc = build_document(by_name()["lc_threshold_sweep"], threshold_outcomes(tmp_path), quick=True)
     assert all(is_png(p) for p in figures.render(doc, tmp_path))
 
 
 def test_pair_travel_time_and_trajectory_figures(tmp_path):
     pair = [outcome(tmp_path, c, s, BASE_ENERGY_J[s] * FACTOR[c]) for c in ("eco-nolc", "krauss", "glosa")
             for s in SEEDS]
-    doc = build_document(BY_NAME["speed_control_vs_krauss"], pair, quick=True)
+    doc = build_document(by_name()["speed_control_vs_krauss"], pair, quick=True)
     assert math.isclose(find_change(doc["comparisons"], "eco-nolc", "krauss")["mean"],
                         100 * (1 / 1.1 - 1))
     assert is_png(figures.render(doc, tmp_path)[0])
-    travel = build_document(BY_NAME["travel_time"], volume_outcomes(tmp_path), quick=True)
+    travel = build_document(by_name()["travel_time"], volume_outcomes(tmp_path), quick=True)
     assert is_png(figures.render(travel, tmp_path)[0])
     times = [0.5 * k for k in range(200)]
     track = {"time_s": times, "position_m": [12.0 * t for t in times],
@@ -207,8 +207,8 @@ def test_unknown_figure_kind_is_an_error(tmp_path):
 
 # -- report -----------------------------------------------------------------------------------
 def test_report_puts_our_numbers_beside_the_papers(tmp_path):
-    docs = {"volume_sweep": build_document(BY_NAME["volume_sweep"], volume_outcomes(tmp_path), True),
-            "lc_threshold_sweep": build_document(BY_NAME["lc_threshold_sweep"],
+    docs = {"volume_sweep": build_document(by_name()["volume_sweep"], volume_outcomes(tmp_path), True),
+            "lc_threshold_sweep": build_document(by_name()["lc_threshold_sweep"],
                                                  threshold_outcomes(tmp_path), True)}
     rows = {(r[0], r[2]): r[3] for r in main_rows(docs, None)}
     assert rows[("iii", "-9.2 %")] == "-5.0 ± 0.0 % (n=3)"
@@ -235,13 +235,13 @@ def test_report_shows_raw_and_boundary_corrected_energy_side_by_side(tmp_path):
     for o in outcomes:
         f = FACTOR[o.config.controller] if o.config.controller != "eco-lc" else 1.0
         o.metrics["energy_road_load_dissipated_J"] = 0.5 * BASE_ENERGY_J[o.config.seed] * f
-    docs = {"volume_sweep": build_document(BY_NAME["volume_sweep"], outcomes, True)}
+    docs = {"volume_sweep": build_document(by_name()["volume_sweep"], outcomes, True)}
     line = next(ln for ln in main_section(docs, None).splitlines() if ln.startswith("| iii | energy"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[3] == "-5.0 ± 0.0 % (n=3)" and cells[4] == "+0.0 ± 0.0 % (n=3)"
     rmse = next(ln for ln in main_section(docs, None).splitlines() if ln.startswith("| vii |"))
     assert [c.strip() for c in rmse.strip("|").split("|")][4] == "-"
-    no_fair = {"volume_sweep": build_document(BY_NAME["volume_sweep"], volume_outcomes(tmp_path), True)}
+    no_fair = {"volume_sweep": build_document(by_name()["volume_sweep"], volume_outcomes(tmp_path), True)}
     line = next(ln for ln in main_section(no_fair, None).splitlines() if ln.startswith("| iii | energy"))
     assert [c.strip() for c in line.strip("|").split("|")][4] == "not measured"
 
@@ -292,7 +292,7 @@ def test_a_word_axis_the_energy_objective_gets_its_figures_and_table(tmp_path):
                 out.append(outcome(tmp_path, controller, seed, BASE_ENERGY_J[seed] * f,
                                    node_params=params))
     out += [outcome(tmp_path, "krauss", s, BASE_ENERGY_J[s] * 1.1) for s in SEEDS]
-    doc = build_document(BY_NAME["energy_objective"], out, quick=True)
+    doc = build_document(by_name()["energy_objective"], out, quick=True)
     assert doc["x_key"] == OBJECTIVE_KEY
     assert find_change(doc["comparisons"], "eco-lc", "eco-nolc", "traction")["mean"] == \
         pytest.approx(4.0)

@@ -213,10 +213,10 @@ def test_grid_more_seeds_adds_seeds_where_the_entry_says_and_not_under_quick():
 
 
 def test_experiment_files_give_headline_comparisons_100_seed_pairs_and_quick_stays_small():
-    from ecolc_eval.experiments import BY_NAME, load_configs
+    from ecolc_eval.experiments import by_name, load_configs
 
     def pairs(name, treatment, baseline, quick=False, **match):
-        configs = load_configs(BY_NAME[name], quick=quick)
+        configs = load_configs(by_name()[name], quick=quick)
         seeds = {}
         for c in configs:
             if all(getattr(c, k) == v for k, v in match.items()):

@@ -1,9 +1,23 @@
-"""The paper's experiments (docs/method.md, Evaluation protocol): grid files plus how to read them.
+"""The registry of studies: every sweep file ``experiments/<name>.yaml``, and how to read it.
 
-Each experiment is a sweep file ``experiments/<name>.yaml`` (the grid format of
-:mod:`ecolc_eval.grid`, with a ``quick:`` variant) and an :class:`Experiment` entry here
-that says what to compare: the x axis, which controller is the treatment and which the
-baseline on identical seeds, and the figure kind.
+Each file is a grid (the format of :mod:`ecolc_eval.grid`, with a ``quick:`` variant)
+and a ``study:`` block that says what it is and what to compare::
+
+    study:
+      kind: sweep                 # pair | sweep | travel_time | trajectory: make reproduce
+                                  # runs and reports it; pareto | tuning | runs |
+                                  # pre_declared: a command of its own (study.command)
+      roman: iii                  # its label in the tables
+      title: "Energy benefit of LC prediction vs traffic volume, ..."
+      order: 3                    # its place in REPORT.md
+      x: {key: volume_vphpl, label: "traffic volume [veh/h/lane]", scale: 1.0}
+      comparisons:                # treatment vs baseline on identical seeds
+        - {treatment: eco-lc, baseline: eco-nolc}               # the paper reports it
+        - {treatment: glosa, baseline: krauss, paper: false}    # a peer
+      plot_seed: 1                # trajectory: the seed whose runs are drawn
+      command: "python -m ..."    # the other kinds: how the study is run
+
+:func:`registry` reads them all; :func:`reproduced` are the ones ``make reproduce`` runs.
 
 Configurations are *normalised* before they run (:func:`normalise`): parameters a
 controller does not read are dropped (Krauss and GLOSA run no vehicle nodes; eco-nolc's
@@ -21,6 +35,9 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
+import yaml
+
+from ecolc_common.cli import UserError
 from ecolc_eval.grid import load_grid
 from ecolc_eval.run_config import RunConfig, canonical_json
 
@@ -50,12 +67,25 @@ class Comparison:
     paper: bool = True
 
 
+#: Study kinds ``make reproduce`` runs and reports (``ecolc_eval.results``, ``figures``,
+#: ``report``): one point with per-seed bars, benefit vs x, travel time per x, recorded runs.
+REPORT_KINDS = ("pair", "sweep", "travel_time", "trajectory")
+#: Study kinds with a command of their own (the file's ``study.command``), not yet run by
+#: ``make reproduce``: a Pareto table, a tuning grid, runs kept as a runs file for
+#: other studies; ``pre_declared``: fixed before any run, not run yet.
+OTHER_KINDS = ("pareto", "tuning", "runs", "pre_declared")
+STUDY_KEYS = ("kind", "roman", "title", "order", "x", "comparisons", "plot_seed", "command")
+X_KEYS = ("key", "label", "scale")
+
+
 @dataclass(frozen=True)
 class Experiment:
-    """One experiment: its grid file's name, axis, comparisons and figure kind.
+    """One study of the registry: its sweep file's ``study:`` block.
 
-    ``kind``: ``pair`` (one point, per-seed bars), ``sweep`` (benefit vs x),
-    ``travel_time`` (travel time per x), ``trajectory`` (recorded runs).
+    ``kind``: one of :data:`REPORT_KINDS` or :data:`OTHER_KINDS`; ``roman``: its label in
+    the tables ((i)-(vi) are the paper's experiments); ``order``: its place in REPORT.md;
+    ``x_key``: the grid axis the comparisons run over (``sweep`` and ``travel_time``);
+    ``command``: how a study of another kind is run.
     """
     name: str
     roman: str
@@ -66,55 +96,69 @@ class Experiment:
     x_scale: float = 1.0          # display factor (MPR 0..1 -> %)
     comparisons: tuple[Comparison, ...] = ()
     plot_seed: int = 1            # trajectory: the seed whose runs are drawn
+    order: int = 100
+    command: str = ""
 
     @property
     def grid_file(self) -> str:
         return f"experiments/{self.name}.yaml"
 
-    def x_display(self, x) -> str:
-        """The x value as the figures and tables show it."""
-        if x is None:
-            return "-"
-        return f"{x * self.x_scale:g}"
+    @property
+    def reproduced(self) -> bool:
+        """``make reproduce`` runs and reports it."""
+        return self.kind in REPORT_KINDS
 
 
-_LC_VS_NOLC = Comparison("eco-lc", "eco-nolc")
-_PEERS = (Comparison("eco-lc", "krauss", paper=False), Comparison("eco-nolc", "krauss", paper=False),
-          Comparison("glosa", "krauss", paper=False))
+class RegistryError(UserError):
+    """A sweep file whose ``study:`` block is missing or malformed; the message names it."""
 
-EXPERIMENTS = (
-    Experiment("speed_control_vs_krauss", "i", "Speed control without LC prediction vs Krauss, "
-               "70 % MPR, 1300 veh/h/lane", "pair",
-               comparisons=(Comparison("eco-nolc", "krauss"), Comparison("glosa", "krauss", False),
-                            Comparison("eco-nolc", "glosa", False))),
-    Experiment("lc_threshold_sweep", "ii", "Energy benefit of LC prediction vs LC threshold, "
-               "70 % MPR, 1300 veh/h/lane", "sweep", THRESHOLD_KEY, "LC model threshold",
-               comparisons=(_LC_VS_NOLC,)),
-    Experiment("volume_sweep", "iii", "Energy benefit of LC prediction vs traffic volume, "
-               "threshold 2.5, 70 % MPR", "sweep", "volume_vphpl", "traffic volume [veh/h/lane]",
-               comparisons=(_LC_VS_NOLC,) + _PEERS),
-    Experiment("mpr_sweep", "iv", "Energy benefit of LC prediction vs MPR, threshold 2.5, "
-               "1300 veh/h/lane", "sweep", "mpr", "MPR [%]", 100.0,
-               comparisons=(_LC_VS_NOLC,) + _PEERS),
-    Experiment("travel_time", "v", "Travel time per volume, eco-lc vs eco-nolc, 70 % MPR",
-               "travel_time", "volume_vphpl", "traffic volume [veh/h/lane]",
-               comparisons=(_LC_VS_NOLC,) + _PEERS),
-    Experiment("trajectory", "vi", "Trajectory and speed of the CAV, eco-lc vs eco-nolc, "
-               "70 % MPR, 1300 veh/h/lane", "trajectory",
-               comparisons=(_LC_VS_NOLC,)),
-    # Beyond the paper: (iii) at 1300 veh/h/lane under the paper's and the traction objective.
-    Experiment("energy_objective", "iii-b", "eco-lc vs eco-nolc under both energy objectives "
-               "(beyond the paper), 70 % MPR, 1300 veh/h/lane", "sweep",
-               OBJECTIVE_KEY, "MPC energy objective",
-               comparisons=(Comparison("eco-lc", "eco-nolc", paper=False),) + _PEERS),
-    # Beyond the paper: the shipped controller and lane-change model on 100 seed pairs,
-    # the source of REPORT.md's first paragraph (ecolc_eval.finding).
-    Experiment("shipped_default_100", "S", "The shipped controller, eco-lc vs eco-nolc, Krauss "
-               "and GLOSA (beyond the paper), 70 % MPR, 1300 veh/h/lane, 100 seed pairs", "pair",
-               comparisons=(Comparison("eco-lc", "eco-nolc", paper=False),) + _PEERS),
-)
 
-BY_NAME = {e.name: e for e in EXPERIMENTS}
+def study_from_spec(name: str, study) -> Experiment:
+    """The :class:`Experiment` a file's ``study:`` block declares."""
+    if not isinstance(study, dict):
+        raise RegistryError(f"experiments/{name}.yaml: a 'study:' mapping is required "
+                            f"(kind: one of {', '.join(REPORT_KINDS + OTHER_KINDS)})")
+    unknown = sorted(set(study) - set(STUDY_KEYS))
+    kind = study.get("kind")
+    if unknown or kind not in REPORT_KINDS + OTHER_KINDS:
+        raise RegistryError(f"experiments/{name}.yaml: study: unknown key {unknown[0]!r}" if unknown
+                            else f"experiments/{name}.yaml: study.kind {kind!r} is not one of "
+                                 f"{', '.join(REPORT_KINDS + OTHER_KINDS)}")
+    x = study.get("x") or {}
+    if sorted(set(x) - set(X_KEYS)):
+        raise RegistryError(f"experiments/{name}.yaml: study.x takes {', '.join(X_KEYS)}")
+    comparisons = []
+    for entry in study.get("comparisons") or ():
+        if not (isinstance(entry, dict) and {"treatment", "baseline"} <= set(entry)
+                and set(entry) <= {"treatment", "baseline", "paper"}):
+            raise RegistryError(f"experiments/{name}.yaml: a comparison is "
+                                f"{{treatment, baseline, paper (optional, default true)}}, got {entry!r}")
+        comparisons.append(Comparison(entry["treatment"], entry["baseline"], bool(entry.get("paper", True))))
+    if kind in OTHER_KINDS and not study.get("command"):
+        raise RegistryError(f"experiments/{name}.yaml: a {kind} study names its command")
+    return Experiment(name, str(study.get("roman", "")), str(study.get("title", name)), kind,
+                      x.get("key"), str(x.get("label", "")), float(x.get("scale", 1.0)),
+                      tuple(comparisons), int(study.get("plot_seed", 1)), int(study.get("order", 100)),
+                      str(study.get("command", "")))
+
+
+def registry(directory: Path | None = None) -> tuple[Experiment, ...]:
+    """Every study of ``experiments/``, in REPORT.md's order (then by name)."""
+    directory = directory or experiments_dir()
+    studies = []
+    for path in sorted(directory.glob("*.yaml")):
+        spec = yaml.safe_load(path.read_text()) or {}
+        studies.append(study_from_spec(path.stem, spec.get("study")))
+    return tuple(sorted(studies, key=lambda e: (e.order, e.name)))
+
+
+def reproduced(directory: Path | None = None) -> tuple[Experiment, ...]:
+    """The studies ``make reproduce`` runs, in order."""
+    return tuple(e for e in registry(directory) if e.reproduced)
+
+
+def by_name(directory: Path | None = None) -> dict[str, Experiment]:
+    return {e.name: e for e in registry(directory)}
 
 
 def experiments_dir() -> Path:

@@ -21,6 +21,8 @@ The grid is the product of its axes; every grid point runs with every seed::
       - {seeds: 100, controllers: [eco-lc, eco-nolc], volumes_vphpl: [1300]}   # comparison)
     quick:                               # keys replaced under --quick (default: seeds: 3)
       seeds: 3
+    study: {kind: pair, ...}             # what the file is for (ecolc_eval.experiments);
+                                         # not part of the grid
 
 Each ``more_seeds`` entry is the grid again with the entry's keys replaced (``seeds``
 and any of ``controllers``, ``mprs``, ``volumes_vphpl``, ``axes``): its runs are added to
@@ -41,7 +43,7 @@ from ecolc_common.cli import UserError
 from ecolc_eval.run_config import RunConfig, canonical_json
 
 GRID_KEYS = ("name", "description", "scenario", "controllers", "seeds", "mprs", "volumes_vphpl",
-             "overrides", "node_params", "axes", "record", "more_seeds", "quick")
+             "overrides", "node_params", "axes", "record", "more_seeds", "quick", "study")
 MORE_SEEDS_KEYS = ("seeds", "controllers", "mprs", "volumes_vphpl", "axes")
 QUICK_SEEDS = 3
 

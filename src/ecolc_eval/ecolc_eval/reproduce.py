@@ -41,7 +41,7 @@ from typing import Sequence
 
 from ecolc_common.cli import debug_requested, entry_point, print_user_error
 from ecolc_eval.analysis import config_key, mean_std
-from ecolc_eval.experiments import BY_NAME, EXPERIMENTS, Experiment, experiments_dir, load_configs
+from ecolc_eval.experiments import Experiment, by_name, experiments_dir, load_configs, reproduced
 from ecolc_eval.metrics import write_json_atomic
 from ecolc_eval.sweep import DEFAULT_TIMEOUT_S, default_cache_dir, run_sweep
 
@@ -58,13 +58,30 @@ def default_results_dir() -> Path:
     return (project_root() or Path.cwd()) / "results"
 
 
-def select(names: Sequence[str] | None) -> list[Experiment]:
-    """The experiments named (all when ``names`` is empty); ValueError for an unknown one."""
+def select(names: Sequence[str] | None, directory: Path | None = None) -> list[Experiment]:
+    """The studies named (all that ``make reproduce`` runs when ``names`` is empty);
+    ValueError for an unknown one or one of a kind it does not run."""
     wanted = [n for item in names or [] for n in item.split(",") if n]
-    unknown = [n for n in wanted if n not in BY_NAME]
+    known = by_name(directory)
+    runnable = [e.name for e in reproduced(directory)]
+    unknown = [n for n in wanted if n not in known]
     if unknown:
-        raise ValueError(f"unknown experiment(s) {unknown}; known: {', '.join(BY_NAME)}")
-    return [e for e in EXPERIMENTS if not wanted or e.name in wanted]
+        raise ValueError(f"unknown experiment(s) {unknown}; known: {', '.join(runnable)}")
+    other = [f"{n} (a {known[n].kind} study: {known[n].command})" for n in wanted if n not in runnable]
+    if other:
+        raise ValueError(f"not run by this command: {'; '.join(other)}")
+    return [e for e in reproduced(directory) if not wanted or e.name in wanted]
+
+
+def registry_text(directory: Path | None = None) -> str:
+    """One line per study: name, kind, and what runs it."""
+    from ecolc_eval.experiments import registry
+
+    lines = []
+    for e in registry(directory):
+        runner = "make reproduce" if e.reproduced else " ".join(e.command.split())
+        lines.append(f"{e.name:32s} {e.kind:13s} {runner}")
+    return "\n".join(lines)
 
 
 def unique(configs) -> list:
@@ -295,7 +312,7 @@ def main(argv=None) -> int:
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     parser.add_argument("--only", action="append", default=[], metavar="NAME",
-                        help=f"run only these experiments ({', '.join(BY_NAME)}); repeatable")
+                        help="run only these studies (--list names them); repeatable")
     parser.add_argument("--cache", type=Path, default=None, metavar="DIR",
                         help=f"run cache (default: {default_cache_dir()})")
     parser.add_argument("--results", type=Path, default=None, metavar="DIR",
@@ -310,12 +327,18 @@ def main(argv=None) -> int:
     parser.add_argument("--no-accuracy", action="store_true",
                         help=f"do not run {ACCURACY_MODULE} for (vii); read an existing "
                              f"<results>/{ACCURACY_FILE} if there is one")
+    parser.add_argument("--list", action="store_true",
+                        help="print the registry (every study of experiments/, its kind and, "
+                             "for one this command does not run, its own command) and exit")
     parser.add_argument("--render-only", action="store_true",
                         help="run nothing: redraw the figures and REPORT.md from the results "
                              "JSON files of an earlier run")
     args = parser.parse_args(argv)
     try:
-        experiments = select(args.only)
+        if args.list:
+            print(registry_text(args.experiments))
+            return 0
+        experiments = select(args.only, args.experiments)
     except ValueError as exc:
         if debug_requested():
             raise
