@@ -7,7 +7,7 @@ import pytest
 
 from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchTolerance, PredictedLaneChange,
                                          SquaredError, TrueLaneChange, improvement_pct, lane_change_cells,
-                                         match_lane_changes, mean_std, signal_red_intervals, truth_on_cells)
+                                         match_lane_changes, mean_population_std, signal_red_intervals, truth_on_cells)
 
 
 def test_truth_counts_front_bumpers_and_averages_speeds_per_cell():
@@ -35,7 +35,7 @@ def test_squared_error_rmse_masks_and_skips_missing_truth():
 
 
 def test_mean_std_and_improvement():
-    st = mean_std([1.0, 3.0, float("nan")])
+    st = mean_population_std([1.0, 3.0, float("nan")])
     assert st == {"mean": 2.0, "std": 1.0, "n": 2}
     assert improvement_pct(0.49, 0.465) == pytest.approx(5.1, abs=0.05)   # the paper's +5.1 %
     assert math.isnan(improvement_pct(0.0, 1.0))

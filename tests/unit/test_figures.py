@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 from ecolc_eval import figures
-from ecolc_eval.analysis import find_change, find_point, mean_std, paired_changes
+from ecolc_eval.analysis import find_change, find_point, paired_changes
+from ecolc_eval.ci import mean_std
 from ecolc_eval.experiments import THRESHOLD_KEY, by_name, normalise
 from ecolc_eval.outcome import RunOutcome
 from ecolc_eval.report import build_report, main_rows

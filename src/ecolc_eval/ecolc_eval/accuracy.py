@@ -58,7 +58,7 @@ import numpy as np
 from ecolc_common.cli import UserError, entry_point
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_eval.accuracy_metrics import (MatchResult, MatchTolerance, SquaredError, improvement_pct,
-                                         mean_std)
+                                         mean_population_std)
 from ecolc_eval.accuracy_run import AccuracyRun, RunResult, RunSpec
 from ecolc_model.params import CellModelParams, LaneChangeParams
 
@@ -136,7 +136,7 @@ def _pooled(errs: Sequence[SquaredError]) -> float:
 
 
 def _stat(errs: Sequence[SquaredError]) -> Dict[str, float]:
-    st = mean_std(e.rmse for e in errs)
+    st = mean_population_std(e.rmse for e in errs)
     st["pooled"] = _pooled(errs)
     st["per_seed"] = [e.rmse for e in errs]
     return st
@@ -149,7 +149,7 @@ def table_section(results: Sequence[RunResult]) -> Dict:
                  "n_predictions": sum(r.n_predictions for r in results),
                  "n_true_lane_changes": sum(r.n_true_lane_changes for r in results),
                  "n_lc_cell_samples": sum(r.n_lc_cell_samples for r in results),
-                 "mean_vehicles_on_corridor": mean_std(r.n_vehicles_mean for r in results)}
+                 "mean_vehicles_on_corridor": mean_population_std(r.n_vehicles_mean for r in results)}
     variants = AccuracyRun.VARIANTS
     fields = {("density_veh_per_cell", "all_cells"): "density_all", ("density_veh_per_cell", "lc_cells"): "density_lc",
               ("density_veh_per_cell", "lc_cells_next_step"): "density_lc_next",
@@ -194,8 +194,8 @@ def lc_section(results: Sequence[RunResult], thresholds: Sequence[float], tol: M
             total.merge(m)
             per_seed.append(m.summary())
         row = {"threshold": th, **total.summary(),
-               "precision_per_seed": mean_std(s["precision"] for s in per_seed),
-               "recall_per_seed": mean_std(s["recall"] for s in per_seed)}
+               "precision_per_seed": mean_population_std(s["precision"] for s in per_seed),
+               "recall_per_seed": mean_population_std(s["recall"] for s in per_seed)}
         rows.append(row)
     return {"tolerance": {"cells": tol.cells, "time_s": tol.time_s},
             "n_true_lane_changes": sum(r.n_true_lane_changes for r in results),

@@ -77,7 +77,7 @@ class SquaredError:
         return math.sqrt(self.sum_sq / self.n) if self.n else math.nan
 
 
-def mean_std(values: Iterable[float]) -> Dict[str, float]:
+def mean_population_std(values: Iterable[float]) -> Dict[str, float]:
     """Mean and (population) standard deviation of the finite values, with their count."""
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
     if v.size == 0:

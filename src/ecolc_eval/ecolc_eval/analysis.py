@@ -18,7 +18,7 @@ import math
 from dataclasses import replace
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from ecolc_eval.ci import half_width
+from ecolc_eval.ci import mean_ci, mean_std
 from ecolc_eval.metrics import METRIC_KEYS, METRIC_PREFIXES, read_document
 from ecolc_eval.run_config import RunConfig, canonical_json
 
@@ -28,16 +28,6 @@ COMPARED_METRICS = ("energy_road_load_J", "energy_road_load_dissipated_J",
                     "energy_mmpevem_J", "fuel_hbefa4_petrol_g", "energy_all_road_load_J_per_m")
 
 
-def mean_std(values: Sequence[float]) -> dict:
-    """``{"mean", "std", "n"}`` with the sample std (0 for one value; None without values)."""
-    n = len(values)
-    if n == 0:
-        return {"mean": None, "std": None, "n": 0}
-    mean = sum(values) / n
-    std = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1)) if n > 1 else 0.0
-    return {"mean": mean, "std": std, "n": n}
-
-
 def paired_change(treatment: Mapping[Any, Mapping], baseline: Mapping[Any, Mapping], key: str) -> dict:
     """Per-seed change of ``key`` in % of ``treatment`` over ``baseline`` (both keyed by seed),
     on the seeds both have with a value (and a non-zero baseline): ``seeds``, ``change_pct``,
@@ -45,12 +35,7 @@ def paired_change(treatment: Mapping[Any, Mapping], baseline: Mapping[Any, Mappi
     seeds = sorted(s for s in set(treatment) & set(baseline)
                    if treatment[s].get(key) is not None and baseline[s].get(key))
     change = [100.0 * (float(treatment[s][key]) / float(baseline[s][key]) - 1.0) for s in seeds]
-    st = mean_std(change)
-    ci = None
-    if st["n"] > 1:
-        h = half_width(st["std"], st["n"])
-        ci = [st["mean"] - h, st["mean"] + h]
-    return {"seeds": seeds, "change_pct": change, **st, "ci95": ci}
+    return {"seeds": seeds, "change_pct": change, **mean_ci(change)}
 
 
 def config_key(config: RunConfig) -> str:

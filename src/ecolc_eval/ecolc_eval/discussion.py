@@ -24,25 +24,17 @@ import math
 from typing import Mapping
 
 from ecolc_eval import paper
-from ecolc_eval.analysis import find_change, find_point, mean_std
+from ecolc_eval.analysis import find_change, find_point
+from ecolc_eval.ci import interval as ci_interval
+from ecolc_eval.ci import mean_std
 
 NEGLIGIBLE_PCT = 0.5
 ENERGY, BATTERY, TRAVEL = "energy_road_load_J", "energy_battery_consumed_J", "travel_time_s"
 LC_FRONT = "lane_changes_in_front"
 
 
-def confidence_interval(entry: Mapping, level: float = 0.95) -> tuple[float, float] | None:
-    """Two-sided Student-t interval of the mean of a change entry (None for n < 2)."""
-    if not entry or (entry.get("n") or 0) < 2 or entry.get("mean") is None:
-        return None
-    from scipy.stats import t
-
-    half = t.ppf(0.5 + level / 2, entry["n"] - 1) * entry["std"] / math.sqrt(entry["n"])
-    return entry["mean"] - half, entry["mean"] + half
-
-
 def _verdict(name: str, entry: Mapping | None, value: paper.PaperValue) -> str | None:
-    interval = confidence_interval(entry or {})
+    interval = ci_interval(entry or {})
     if interval is None:
         return None
     lo, hi = interval

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Mapping
 
 from ecolc_eval import paper
-from ecolc_eval.ci import half_width
+from ecolc_eval.ci import interval
 
 SHIPPED = "shipped_default_100"
 RAW = "energy_road_load_J"
@@ -40,9 +40,9 @@ def fmt_ci(entry: Mapping | None, signed: bool = True) -> str:
     """``-28.6 % [-32.6, -24.6]`` (mean and 95 % CI of the per-seed change)."""
     if entry is None:
         return "not measured"
-    mean, hw = entry["mean"], half_width(entry["std"], entry["n"])
+    low, high = interval(entry)
     spec = "+.1f" if signed else ".1f"
-    return f"{mean:{spec}} % [{mean - hw:{spec}}, {mean + hw:{spec}}]"
+    return f"{entry['mean']:{spec}} % [{low:{spec}}, {high:{spec}}]"
 
 
 def interventions_text(doc: Mapping | None, controllers=("eco-nolc", "eco-lc")) -> str:

@@ -60,7 +60,8 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from ecolc_common.cli import entry_point
-from ecolc_eval.analysis import mean_std, paired_change
+from ecolc_eval.analysis import paired_change
+from ecolc_eval.ci import mean_std
 from ecolc_eval.calibrate_lc import EVALUATION_SEEDS
 from ecolc_eval.lc_closed_loop import MPR, VOLUME_VPHPL
 #: a told lane change and a lived one are the same if vehicle and target lane agree and

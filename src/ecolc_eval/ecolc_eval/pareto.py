@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
+
+from ecolc_eval.ci import half_width, mean_std
 
 METRICS = ("energy_road_load_J", "energy_road_load_dissipated_J", "energy_mmpevem_J", "fuel_hbefa4_petrol_g",
            "energy_all_road_load_J_per_m", "travel_time_s")
@@ -28,17 +29,10 @@ BASELINES = ("krauss", "glosa")
 
 
 def ci95(values: Sequence[float]) -> dict:
-    """Mean, sample std, half-width of the 95 % CI (Student t) and n."""
-    n = len(values)
-    if n == 0:
-        return {"mean": None, "std": None, "ci95": None, "n": 0}
-    mean = sum(values) / n
-    if n == 1:
-        return {"mean": mean, "std": 0.0, "ci95": None, "n": 1}
-    std = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    from scipy.stats import t
-
-    return {"mean": mean, "std": std, "ci95": float(t.ppf(0.975, n - 1)) * std / math.sqrt(n), "n": n}
+    """Mean, sample std, n and ``ci95``, the half-width of the 95 % CI (Student t; None
+    below two values)."""
+    entry = mean_std(values)
+    return {**entry, "ci95": half_width(entry["std"], entry["n"]) if entry["n"] > 1 else None}
 
 
 def _ok(outcome: Mapping) -> bool:

@@ -31,8 +31,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from ecolc_common.cli import entry_point
-from ecolc_eval.analysis import mean_std
-from ecolc_eval.ci import half_width
+from ecolc_eval.ci import interval, mean_std
 from ecolc_eval.markdown import md_table, replace_section
 from ecolc_eval.metrics import write_json_atomic
 
@@ -83,10 +82,10 @@ def load_runs(paths: Sequence[str]) -> dict:
 
 def ci_entry(values: Sequence[float]) -> dict:
     """mean, std, n and the 95 % CI bounds of ``values``."""
-    entry = mean_std(list(values))
-    if entry["n"] >= 2:
-        hw = half_width(entry["std"], entry["n"])
-        entry.update(ci_low=entry["mean"] - hw, ci_high=entry["mean"] + hw)
+    entry = mean_std(values)
+    bounds = interval(entry)
+    if bounds is not None:
+        entry.update(ci_low=bounds[0], ci_high=bounds[1])
     return entry
 
 

@@ -192,7 +192,7 @@ def _all_points(docs: Mapping[str, Mapping], controller: str) -> list[Mapping]:
 
 
 def _pooled(points: Sequence[Mapping], metric: str) -> dict:
-    from ecolc_eval.analysis import mean_std
+    from ecolc_eval.ci import mean_std
 
     values, seen = [], set()
     for point in points:

@@ -40,7 +40,8 @@ from pathlib import Path
 from typing import Sequence
 
 from ecolc_common.cli import debug_requested, entry_point, print_user_error
-from ecolc_eval.analysis import config_key, mean_std
+from ecolc_eval.analysis import config_key
+from ecolc_eval.ci import mean_std
 from ecolc_eval.experiments import Experiment, by_name, experiments_dir, load_configs, reproduced
 from ecolc_eval.metrics import write_json_atomic
 from ecolc_eval.sweep import DEFAULT_TIMEOUT_S, default_cache_dir, run_sweep

@@ -22,7 +22,8 @@ from collections import Counter, defaultdict
 from typing import Mapping, Sequence
 
 from ecolc_common.cli import entry_point
-from ecolc_eval.analysis import mean_std, paired_change
+from ecolc_eval.analysis import paired_change
+from ecolc_eval.ci import mean_std
 from ecolc_eval.power import pairs_needed
 
 ENERGY, TRAVEL = "energy_road_load_J", "travel_time_s"

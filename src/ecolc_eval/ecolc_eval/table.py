@@ -1,9 +1,9 @@
 """Mean ± standard deviation over the seeds of each grid point, as a text table."""
 from __future__ import annotations
 
-import math
-from typing import Iterable, Sequence
+from typing import Iterable
 
+from ecolc_eval.ci import mean_std
 from ecolc_eval.outcome import RunOutcome
 from ecolc_eval.run_config import canonical_json
 
@@ -22,16 +22,6 @@ TABLE_METRICS = (
 )
 
 
-def mean_std(values: Sequence[float]) -> tuple[float, float] | None:
-    """(mean, sample standard deviation; 0 for one value), or None without values."""
-    if not values:
-        return None
-    mean = sum(values) / len(values)
-    if len(values) == 1:
-        return mean, 0.0
-    return mean, math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
-
-
 def group_by_point(outcomes: Iterable[RunOutcome]) -> dict[str, list[RunOutcome]]:
     """Outcomes grouped by grid point (configuration without the seed), in first-seen order."""
     groups: dict[str, list[RunOutcome]] = {}
@@ -43,7 +33,7 @@ def group_by_point(outcomes: Iterable[RunOutcome]) -> dict[str, list[RunOutcome]
 
 
 def point_rows(outcomes: Iterable[RunOutcome]) -> list[dict]:
-    """One row per grid point: label, run counts and (mean, std) per table metric."""
+    """One row per grid point: label, run counts and mean, std, n per table metric."""
     rows = []
     for group in group_by_point(outcomes).values():
         ok = [o for o in group if o.ok]
@@ -66,7 +56,7 @@ def format_table(outcomes: Iterable[RunOutcome]) -> str:
         cells = [row["point"], f"{row['n_ok']}/{row['n']}"]
         for metric, _, _ in TABLE_METRICS:
             stats = row[metric]
-            cells.append("-" if stats is None else f"{stats[0]:.1f} ± {stats[1]:.1f}")
+            cells.append("-" if not stats["n"] else f"{stats['mean']:.1f} ± {stats['std']:.1f}")
         body.append(cells)
     widths = [max(len(r[i]) for r in [headings] + body) for i in range(len(headings))]
     lines = ["  ".join(h.ljust(w) for h, w in zip(headings, widths)),
