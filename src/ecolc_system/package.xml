@@ -11,6 +11,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>ecolc_bag</exec_depend>
   <exec_depend>ecolc_common</exec_depend>
+  <exec_depend>ecolc_model</exec_depend>
   <exec_depend>ecolc_msgs</exec_depend>
   <exec_depend>sumo_bridge</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

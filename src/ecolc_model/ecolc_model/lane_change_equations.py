@@ -38,16 +38,13 @@ runs them step by step :mod:`ecolc_model.lane_change`.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Sequence, Tuple
+from typing import Sequence, Tuple
 
 import numpy as np
 from numba import njit
 
 from .grid import cell_index
 from .params import CellModelParams, LaneChangeParams
-
-if TYPE_CHECKING:
-    from .lane_change import LaneChangeEvent
 
 
 @njit(cache=True, inline="always")
@@ -104,7 +101,7 @@ def one_per_cell(lane: np.ndarray, cell: np.ndarray, strength: np.ndarray) -> np
     return keep
 
 
-def events_to_lane_change_density(events: Sequence[LaneChangeEvent], n_lanes: int, n_cells: int,
+def events_to_lane_change_density(events: Sequence, n_lanes: int, n_cells: int,
                                   n_steps: int, dt_s: float, *, t0_s: float = 0.0,
                                   origin_m: float = 0.0,
                                   cell_params: CellModelParams = CellModelParams(),
@@ -112,6 +109,8 @@ def events_to_lane_change_density(events: Sequence[LaneChangeEvent], n_lanes: in
                                   ) -> Tuple[np.ndarray, np.ndarray]:
     """rho_LC [veh/m] and V_LC [m/s] arrays ``(n_steps, n_lanes, n_cells)`` from events,
     eq. (rhoLCestimation): +I alpha/dx in the target lane, -I alpha/dx in the source lane.
+    ``events`` are :class:`~ecolc_model.lane_change.LaneChangeEvent` (their ``time_s``,
+    ``position_m``, ``from_lane``, ``to_lane``, ``speed_mps`` and ``probability``).
 
     An event at ``time_s`` acts from the step containing it, during
     ``max(1, ceil(lc_duration/dt))`` steps with ``alpha = dt / lc_duration`` each (the
