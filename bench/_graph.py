@@ -13,7 +13,7 @@ itself).
 * :class:`RssSampler` - psutil RSS of given processes every few seconds, with the
   simulated time, and :func:`rss_report` (start / end / max / slope per simulated hour).
 
-Domain ids come from :func:`ecolc_eval.domain_lease.lease_domain` (exclusive on this
+Domain ids come from :func:`ecolc_system.domain_lease.lease_domain` (exclusive on this
 machine), so parallel benchmark, test or sweep processes never mix DDS traffic.
 """
 from __future__ import annotations

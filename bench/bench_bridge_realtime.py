@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     ap.add_argument("--factor", type=float, default=4.0, help="realtime_factor (1.0: about 136 s wall)")
     ap.add_argument("--end-s", type=float, default=None, help="simulation.end_s override (default: the scenario's)")
     args = ap.parse_args(argv)
-    from ecolc_eval.domain_lease import lease_domain
+    from ecolc_system.domain_lease import lease_domain
 
     info = machine()
     print(f"bench_bridge_realtime: factor {args.factor}; {machine_line(info)}", flush=True)

@@ -28,7 +28,7 @@ def main() -> int:
     parser.add_argument("--starts", type=int, default=50)
     parser.add_argument("--no-save", action="store_true")
     args = parser.parse_args()
-    from ecolc_eval.domain_lease import lease_domain
+    from ecolc_system.domain_lease import lease_domain
     from helpers.clean_starts import watch_starts
 
     info = machine()

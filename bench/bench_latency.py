@@ -145,7 +145,7 @@ def main(argv=None) -> int:
     ap.add_argument("--ref-seeds", type=int, default=1, help="runs with the trivial responder")
     ap.add_argument("--keep", metavar="DIR", help="keep the run folders and node logs in DIR")
     args = ap.parse_args(argv)
-    from ecolc_eval.domain_lease import lease_domain
+    from ecolc_system.domain_lease import lease_domain
 
     info = machine()
     print(f"end-to-end latency over DDS, one process per node, lockstep; {machine_line(info)}")

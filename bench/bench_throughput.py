@@ -120,7 +120,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rss-volume", type=float, default=1300.0, help="veh/h/lane of the memory run")
     ap.add_argument("--profile", action="store_true", help="cProfile one in-process run")
     args = ap.parse_args(argv)
-    from ecolc_eval.domain_lease import lease_domain
+    from ecolc_system.domain_lease import lease_domain
     from soak import run_soak
 
     info = machine()

@@ -53,7 +53,7 @@ def main(argv=None) -> int:
 
     from ecolc_common.qos import CLOCK_QOS, DATA_QOS
     from ecolc_common.timeconv import to_time_msg
-    from ecolc_eval.domain_lease import lease_domain
+    from ecolc_system.domain_lease import lease_domain
     from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
     from sumo_bridge import conversions
 

@@ -230,7 +230,7 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", metavar="DIR", help="keep episode folders and node logs in DIR")
     ap.add_argument("--out", default=str(SOAK_JSON), help="result JSON (default results/soak.json)")
     args = ap.parse_args(argv)
-    from ecolc_eval.domain_lease import lease_domain
+    from ecolc_system.domain_lease import lease_domain
 
     info = machine()
     print(f"soak: {args.sim_hours} h simulated at {args.volume:.0f} veh/h/lane; {machine_line(info)}", flush=True)

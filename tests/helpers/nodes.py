@@ -5,7 +5,7 @@ import contextlib
 
 import rclpy
 
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 
 
 @contextlib.contextmanager

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from helpers.clean_starts import watch_starts
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 
 pytestmark = pytest.mark.dds
 

@@ -20,7 +20,7 @@ from ecolc_bag.bag_reader import BagReader
 from ecolc_bag.recorder_node import Recorder
 from ecolc_common.qos import LOSSLESS_QOS
 from ecolc_common.timeconv import to_seconds
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 from ecolc_msgs.msg import AccelCommand, TrafficPrediction
 from ecolc_system.graph import InProcessGraph, start_when_matched
 from ecolc_system.v2v_relay import add_eco_graph, vehicle_node_factory

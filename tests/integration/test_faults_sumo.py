@@ -21,7 +21,7 @@ from rclpy.serialization import deserialize_message
 
 from ecolc_bag.bag_reader import BagReader
 from ecolc_common.timeconv import to_seconds
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 from ecolc_msgs.msg import GroundTruth
 from ecolc_system.run_graph import run_scenario
 from sumo_bridge.sim import SimulationError, SumoSession

@@ -23,7 +23,7 @@ from ecolc_common.qos import CLOCK_QOS, LOSSLESS_QOS
 from ecolc_common.spat_conv import spat_intervals
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator.node import EstimatorNode
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 from ecolc_msgs.msg import AccelCommand, GroundTruth, SPaT, TrafficState, V2VArray, V2VReport, VehicleTruth
 from ecolc_system import impairments as imp
 from ecolc_system.graph import InProcessGraph, start_when_matched

@@ -7,7 +7,7 @@ import os
 import subprocess
 from pathlib import Path
 
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 from ecolc_system.run_graph import run_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

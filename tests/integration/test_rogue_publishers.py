@@ -29,7 +29,7 @@ import pytest
 from rclpy.node import Node
 
 from ecolc_common.qos import LOSSLESS_QOS
-from ecolc_eval.domain_lease import lease_domain
+from ecolc_system.domain_lease import lease_domain
 from ecolc_msgs.msg import EgoState
 from ecolc_system.graph import InProcessGraph
 from ecolc_system.v2v_relay import add_eco_graph

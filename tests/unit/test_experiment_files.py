@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from ecolc_eval.grid import load_grid
+from ecolc_eval.sweep_file import load_grid
 from ecolc_eval.run_config import canonical_json
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"

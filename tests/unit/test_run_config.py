@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from ecolc_eval import code_version as code_version_module
-from ecolc_eval.grid import GridError, expand_grid
+from ecolc_eval.sweep_file import GridError, expand_grid
 from ecolc_eval.run_config import RunConfig, canonical_json
 from sumo_bridge.scenario import default_scenario_path, load_scenario
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from typing import Mapping
 
-from ecolc_eval import paper
+from ecolc_eval import paper_values
 from ecolc_eval.analysis import find_change, find_point
 from ecolc_eval.ci import interval as ci_interval
 from ecolc_eval.ci import mean_std
@@ -33,7 +33,7 @@ ENERGY, BATTERY, TRAVEL = "energy_road_load_J", "energy_battery_consumed_J", "tr
 LC_FRONT = "lane_changes_in_front"
 
 
-def _verdict(name: str, entry: Mapping | None, value: paper.PaperValue) -> str | None:
+def _verdict(name: str, entry: Mapping | None, value: paper_values.PaperValue) -> str | None:
     interval = ci_interval(entry or {})
     if interval is None:
         return None
@@ -213,18 +213,18 @@ def verdict_lines(docs: Mapping[str, Mapping]) -> list[str]:
     if d1:
         checks.append(_verdict("(i) speed control vs Krauss", find_change(d1["comparisons"], "eco-nolc",
                                                                           "krauss"),
-                               paper.SPEED_CONTROL_VS_KRAUSS_PCT))
+                               paper_values.SPEED_CONTROL_VS_KRAUSS_PCT))
     if d3:
         checks.append(_verdict("(iii) eco-lc vs eco-nolc at 1300 veh/h/lane",
                                find_change(d3["comparisons"], "eco-lc", "eco-nolc", 1300.0),
-                               paper.VOLUME_1300_PCT))
+                               paper_values.VOLUME_1300_PCT))
     d5 = docs.get("travel_time")
     if d5:
         pooled = [c for row in d5.get("comparisons", [])
                   if (row["treatment"], row["baseline"]) == ("eco-lc", "eco-nolc")
                   for c in (row["metrics"].get(TRAVEL) or {}).get("change_pct", [])]
         checks.append(_verdict("(v) travel time, all volumes' seed pairs pooled", mean_std(pooled),
-                               paper.TRAVEL_TIME_PCT))
+                               paper_values.TRAVEL_TIME_PCT))
     return [c for c in checks if c]
 
 

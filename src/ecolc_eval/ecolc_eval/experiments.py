@@ -1,6 +1,6 @@
 """The registry of studies: every sweep file ``experiments/<name>.yaml``, and how to read it.
 
-Each file is a grid (the format of :mod:`ecolc_eval.grid`, with a ``quick:`` variant)
+Each file is a grid (the format of :mod:`ecolc_eval.sweep_file`, with a ``quick:`` variant)
 and a ``study:`` block that says what it is and what to compare::
 
     study:
@@ -38,7 +38,7 @@ from pathlib import Path
 import yaml
 
 from ecolc_common.cli import UserError
-from ecolc_eval.grid import load_grid
+from ecolc_eval.sweep_file import load_grid
 from ecolc_eval.run_config import RunConfig, canonical_json
 
 THRESHOLD_KEY = "node_params.PredictorNode.lane_change.threshold"

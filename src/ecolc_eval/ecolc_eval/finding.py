@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
-from ecolc_eval import paper
+from ecolc_eval import paper_values
 from ecolc_eval.ci import interval
 
 SHIPPED = "shipped_default_100"
@@ -77,7 +77,7 @@ def finding_section(docs: Mapping[str, Mapping]) -> str:
         f"at {fmt_ci(change_entry(shipped, 'eco-nolc', 'krauss', TRAVEL))} travel time; "
         f"runs with a safety intervention: {interventions_text(shipped)}. Lane-change prediction "
         f"(eco-lc vs eco-nolc) {verb} {fmt_ci(lc_raw)} ({fmt_ci(lc_fair)} at equal boundary "
-        f"states), where the paper reports {paper.VOLUME_1300_PCT.text}.")
+        f"states), where the paper reports {paper_values.VOLUME_1300_PCT.text}.")
     i_doc, iii_doc = docs.get("speed_control_vs_krauss"), docs.get("volume_sweep")
     i_entry = change_entry(i_doc, "eco-nolc", "krauss", RAW)
     iii_entry = change_entry(iii_doc, "eco-lc", "eco-nolc", RAW, x=1300.0)
@@ -85,6 +85,6 @@ def finding_section(docs: Mapping[str, Mapping]) -> str:
         text += (
             f" With the paper's controller and lane-change model (the paper setting), eco-nolc "
             f"vs Krauss is {fmt_ci(i_entry)} (n = {i_entry['n'] if i_entry else 0}; the paper "
-            f"{paper.SPEED_CONTROL_VS_KRAUSS_PCT.text}) and eco-lc vs eco-nolc at 1300 "
+            f"{paper_values.SPEED_CONTROL_VS_KRAUSS_PCT.text}) and eco-lc vs eco-nolc at 1300 "
             f"veh/h/lane {fmt_ci(iii_entry)} (n = {iii_entry['n'] if iii_entry else 0}).")
     return text + "\n"

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Sequence
 
-from ecolc_eval import paper
+from ecolc_eval import paper_values
 from ecolc_eval.markdown import fmt_num as _num, md_table
 from ecolc_eval.analysis import find_change, find_point, x_sort_key, x_text
 
@@ -76,7 +76,7 @@ def _changes(doc: Mapping | None, treatment: str = "eco-lc", baseline: str = "ec
 
 
 # -- main table ---------------------------------------------------------------------------
-def _row(number: str, quantity: str, paper_value: paper.PaperValue | str, ours: str,
+def _row(number: str, quantity: str, paper_value: paper_values.PaperValue | str, ours: str,
          doc: Mapping | None) -> list[str]:
     text = paper_value if isinstance(paper_value, str) else paper_value.text
     source = f"`results/{doc['experiment']}.json`" if doc else "-"
@@ -97,7 +97,7 @@ def main_rows(docs: Mapping[str, Mapping], accuracy: Mapping | None,
     rows = []
     d1 = docs.get("speed_control_vs_krauss")
     rows.append(_row("i", "energy, speed control w/o LC prediction (eco-nolc) vs Krauss, 70 % MPR",
-                     paper.SPEED_CONTROL_VS_KRAUSS_PCT,
+                     paper_values.SPEED_CONTROL_VS_KRAUSS_PCT,
                      fmt_change(find_change(d1["comparisons"], "eco-nolc", "krauss", metric=energy))
                      if d1 else MISSING, d1))
     rows.append(_row("i+", "energy, GLOSA (SUMO device) vs Krauss, 70 % MPR", "(not in the paper)",
@@ -106,33 +106,33 @@ def main_rows(docs: Mapping[str, Mapping], accuracy: Mapping | None,
     d2 = docs.get("lc_threshold_sweep")
     c2 = _changes(d2, metric=energy)
     rows.append(_row("ii", "LC threshold with the largest energy benefit (eco-lc vs eco-nolc)",
-                     paper.BEST_THRESHOLD,
+                     paper_values.BEST_THRESHOLD,
                      (lambda best: f"{_x_text(d2, best[0])} ({fmt_change(best[1])})")(
                          min(c2, key=lambda item: item[1]["mean"])) if c2 else MISSING, d2))
     low = [f"{_x_text(d2, x)}: {fmt_change(e)}" for x, e in c2 if float(x) <= 1.0]
-    rows.append(_row("ii", "energy change at thresholds 0.5 and 1", paper.LOW_THRESHOLD,
+    rows.append(_row("ii", "energy change at thresholds 0.5 and 1", paper_values.LOW_THRESHOLD,
                      "; ".join(low) if low else "not in this grid", d2))
     d3 = docs.get("volume_sweep")
     c3 = _changes(d3, metric=energy)
     at_1300 = [e for x, e in c3 if float(x) == 1300.0]
     rows.append(_row("iii", "energy, eco-lc vs eco-nolc at 1300 veh/h/lane (threshold 2.5, 70 % MPR)",
-                     paper.VOLUME_1300_PCT, fmt_change(at_1300[0]) if at_1300 else MISSING, d3))
-    rows.append(_row("iii", "volume with the largest energy benefit", paper.BEST_VOLUME_VPHPL,
+                     paper_values.VOLUME_1300_PCT, fmt_change(at_1300[0]) if at_1300 else MISSING, d3))
+    rows.append(_row("iii", "volume with the largest energy benefit", paper_values.BEST_VOLUME_VPHPL,
                      _extreme(c3, d3), d3))
     d4 = docs.get("mpr_sweep")
     c4 = _changes(d4, metric=energy)
     rows.append(_row("iv", "largest energy benefit over MPRs (eco-lc vs eco-nolc)",
-                     paper.BEST_MPR_PCT, _extreme(c4, d4), d4))
+                     paper_values.BEST_MPR_PCT, _extreme(c4, d4), d4))
     high = [(x, e) for x, e in c4 if float(x) >= 0.6 - 1e-9]
-    rows.append(_row("iv", "energy change for MPR >= 60 %", paper.MPR_AT_LEAST_60_PCT,
+    rows.append(_row("iv", "energy change for MPR >= 60 %", paper_values.MPR_AT_LEAST_60_PCT,
                      (f"{min(e['mean'] for _, e in high):+.1f} to {max(e['mean'] for _, e in high):+.1f} %"
                       f" (means over {len(high)} MPRs)") if high else MISSING, d4))
     low_mpr = [e for x, e in c4 if abs(float(x) - 0.1) < 1e-9]
-    rows.append(_row("iv", "energy change at 10 % MPR", paper.MPR_10_PCT,
+    rows.append(_row("iv", "energy change at 10 % MPR", paper_values.MPR_10_PCT,
                      fmt_change(low_mpr[0]) if low_mpr else "not in this grid", d4))
     d5 = docs.get("travel_time")
     c5 = _changes(d5, metric=TRAVEL)
-    rows.append(_row("v", "travel time, eco-lc vs eco-nolc, mean over volumes", paper.TRAVEL_TIME_PCT,
+    rows.append(_row("v", "travel time, eco-lc vs eco-nolc, mean over volumes", paper_values.TRAVEL_TIME_PCT,
                      _mean_over_x(c5, d5), d5))
     rows += _trajectory_rows(docs.get("trajectory"), energy)
     rows += _compute_rows(docs)
@@ -153,7 +153,7 @@ def _mean_over_x(changes: list[tuple[Any, Mapping]], doc: Mapping | None) -> str
 def _trajectory_rows(doc: Mapping | None, metric: str = ENERGY) -> list[list[str]]:
     if not doc:
         return [_row("vi", "trajectory example: energy change eco-lc vs eco-nolc",
-                     paper.TRAJECTORY_EXAMPLE_PCT, MISSING, None)]
+                     paper_values.TRAJECTORY_EXAMPLE_PCT, MISSING, None)]
     seed = doc.get("plot_seed", 1)
     energy = _seed_entry(find_change(doc["comparisons"], "eco-lc", "eco-nolc", metric=metric), seed)
     travel = _seed_entry(find_change(doc["comparisons"], "eco-lc", "eco-nolc", metric=TRAVEL), seed)
@@ -163,10 +163,10 @@ def _trajectory_rows(doc: Mapping | None, metric: str = ENERGY) -> list[list[str
         delta = "at the same time (travel time within 0.05 s)" if abs(diff) < 0.05 else \
             f"{abs(diff):.1f} s {'earlier' if diff < 0 else 'later'} (travel time)"
     rows = [_row("vi", f"trajectory example (seed {seed}): energy change eco-lc vs eco-nolc",
-                 paper.TRAJECTORY_EXAMPLE_PCT,
+                 paper_values.TRAJECTORY_EXAMPLE_PCT,
                  f"{energy['change_pct']:+.1f} %" if energy else MISSING, doc),
             _row("vi", "trajectory example: eco-lc arrives at the segment end",
-                 paper.TRAJECTORY_ARRIVAL_S, delta, doc)]
+                 paper_values.TRAJECTORY_ARRIVAL_S, delta, doc)]
     totals = (doc.get("cut_in_prediction") or {}).get("eco-lc")
     if totals and "true_cut_ins" in totals:
         rows.append(_row("vi+", "true cut-ins in front of the CAV anticipated by the LC prediction "
@@ -214,7 +214,7 @@ def _compute_rows(docs: Mapping[str, Mapping]) -> list[list[str]]:
     if solve:
         ours += f"; MPC solve {sum(solve) / len(solve):.3f} s per 1 s re-plan (max " \
                 f"{max(solve):.3f} s, n={len(solve)} solves in the recorded eco-lc runs)"
-    return [_row("-", "computing time per 0.5 s step", paper.COMPUTE_PER_STEP_S, ours, None)]
+    return [_row("-", "computing time per 0.5 s step", paper_values.COMPUTE_PER_STEP_S, ours, None)]
 
 
 def _energy_scale_row(doc: Mapping | None, metric: str = ENERGY) -> list[str]:
@@ -224,13 +224,13 @@ def _energy_scale_row(doc: Mapping | None, metric: str = ENERGY) -> list[str]:
             else find_point(doc["points"], "eco-nolc")
     name = point["controller"] if point else "eco-lc"
     return _row("-", f"CAV traction energy over the 700 m segment ({name}, 70 % MPR, 1300)",
-                paper.EV_SEGMENT_ENERGY_J,
+                paper_values.EV_SEGMENT_ENERGY_J,
                 fmt_stat(point["metrics"].get(metric), 1e-3, unit="kJ") if point else MISSING, doc)
 
 
 def _rmse_rows(accuracy: Mapping | None) -> list[list[str]]:
     rows = []
-    for quantity, cells, unit, base, lc in paper.RMSE_TABLE:
+    for quantity, cells, unit, base, lc in paper_values.RMSE_TABLE:
         ours = accuracy_value(accuracy, quantity, cells) if accuracy else None
         rows.append(["vii", f"RMSE {quantity}, {cells} [{unit}]: standard PW -> modified PW",
                      f"{base:g} -> {lc:g}",

@@ -11,7 +11,7 @@ tests/integration/test_loopback.py, with less CPU, docs/evaluation_runner.md).
 ``--executor events`` or ``single`` (or the environment variable
 ``ECOLC_RUN_EXECUTOR``, which reaches the workers of a sweep) runs it over DDS instead,
 spun by rclpy's ``EventsExecutor`` or the single-threaded executor of tests and demo.
-The run's DDS domain is leased for the run (:mod:`ecolc_eval.domain_lease`;
+The run's DDS domain is leased for the run (:mod:`ecolc_system.domain_lease`;
 ``--domain-id`` forces one). A recorded run always uses the single-threaded
 executor: with the recorder, which subscribes to topics from its discovery timer, a
 graph on the ``EventsExecutor`` stalled before the bridge's first step (observed with
@@ -103,7 +103,7 @@ def run(config: RunConfig, out_dir: Path, *, config_hash: str | None = None,
     lease = None
     try:
         if domain_id is None:
-            from ecolc_eval.domain_lease import lease_domain
+            from ecolc_system.domain_lease import lease_domain
 
             lease = lease_domain(domain_hint)
             domain_id = lease.domain_id

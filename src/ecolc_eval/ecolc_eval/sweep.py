@@ -4,7 +4,7 @@
                                [--quick] [--timeout-s S] [--ignore-code-changes]
                                [--output RESULTS.json] [--no-progress] [--fresh-process]
 
-``CONFIG.yaml`` describes a grid (:mod:`ecolc_eval.grid`). Every run goes to a
+``CONFIG.yaml`` describes a grid (:mod:`ecolc_eval.sweep_file`). Every run goes to a
 persistent worker process (:func:`ecolc_eval.execute.execute_run`, :mod:`ecolc_eval.worker`:
 imports once, runs one run after another; ``--fresh-process`` starts a child process
 per run instead) and writes ``CACHE/<config hash>/metrics.json``; a run whose folder already holds a successful
@@ -240,7 +240,7 @@ def run_sweep(configs: Iterable[RunConfig], cache_dir: str | Path, workers: int 
 @entry_point
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("config", type=Path, help="sweep YAML file (see ecolc_eval.grid)")
+    parser.add_argument("config", type=Path, help="sweep YAML file (see ecolc_eval.sweep_file)")
     parser.add_argument("--workers", type=int, default=None,
                         help="parallel local runs (default: CPU count)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -261,7 +261,7 @@ def main(argv=None) -> int:
                         help="a child process per run instead of persistent workers")
     args = parser.parse_args(argv)
 
-    from ecolc_eval.grid import GridError, load_grid
+    from ecolc_eval.sweep_file import GridError, load_grid
 
     try:
         configs = load_grid(args.config, quick=args.quick)
