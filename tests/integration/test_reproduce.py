@@ -118,3 +118,24 @@ def test_render_only_redraws_without_running(first_call):
 def test_unknown_experiment_is_rejected(capsys):
     assert reproduce_module.main(["--only", "nonsense"]) == 2
     assert "unknown experiment" in capsys.readouterr().err
+
+
+def test_a_table_study_named_by_only_writes_its_runs_and_table_and_keeps_the_report(first_call):
+    root, args, _ = first_call
+    grids = root / "experiments"
+    (grids / "tiny_pareto.yaml").write_text(
+        "controllers: [krauss, glosa]\nseeds: 2\nvolumes_vphpl: [400]\n" + TINY
+        + "study: {kind: pareto, command: 'by hand: python -m ecolc_eval.pareto'}\n")
+    try:
+        assert reproduce_module.main(args + ["--only", "tiny_pareto"]) == 0
+        results = root / "results"
+        runs = json.loads((results / "tiny_pareto_runs.json").read_text())
+        assert sorted(r["config"]["controller"] for r in runs) == ["glosa", "glosa", "krauss", "krauss"]
+        table = json.loads((results / "tiny_pareto.json").read_text())
+        assert {p["controller"] for p in table["points"]} == {"krauss", "glosa"}
+        assert (results / "tiny_pareto.md").is_file()
+        assert (results / "tiny_pareto.png").read_bytes().startswith(PNG_MAGIC)
+        # the reported studies not run now keep their sections (from their documents)
+        assert "### (iii)" in (results / "REPORT.md").read_text()
+    finally:
+        (grids / "tiny_pareto.yaml").unlink()

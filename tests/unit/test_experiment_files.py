@@ -107,6 +107,7 @@ def test_every_sweep_file_declares_its_study_and_the_registry_is_one_list():
     assert {e.name for e in studies} == {p.stem for p in EXPERIMENTS.glob("*.yaml")}
     assert all(e.kind in REPORT_KINDS + OTHER_KINDS for e in studies)
     assert all(e.command for e in studies if not e.reproduced)      # each says how it runs
+    assert {e.name for e in studies if not e.reproduced} == {p.stem for p in EXPERIMENTS.glob("worlds_*.yaml")}
     names = [e.name for e in reproduced()]
     assert names[:6] == ["speed_control_vs_krauss", "lc_threshold_sweep", "volume_sweep",
                          "mpr_sweep", "travel_time", "trajectory"]     # the paper's (i)-(vi)
@@ -122,7 +123,7 @@ def test_a_malformed_study_block_is_a_user_error_naming_the_file(tmp_path):
     (tmp_path / "a.yaml").write_text("name: a\ncontrollers: [krauss]\nseeds: 1\n")
     with pytest.raises(RegistryError, match="a.yaml: a 'study:' mapping is required"):
         registry(tmp_path)
-    (tmp_path / "a.yaml").write_text("study: {kind: pareto}\n")
+    (tmp_path / "a.yaml").write_text("study: {kind: pre_declared}\n")
     with pytest.raises(RegistryError, match="names its command"):
         registry(tmp_path)
     (tmp_path / "a.yaml").write_text("study: {kind: pair, comparisons: [[eco-lc, krauss]]}\n")

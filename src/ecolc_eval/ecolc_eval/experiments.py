@@ -5,8 +5,9 @@ and a ``study:`` block that says what it is and what to compare::
 
     study:
       kind: sweep                 # pair | sweep | travel_time | trajectory: make reproduce
-                                  # runs and reports it; pareto | tuning | runs |
-                                  # pre_declared: a command of its own (study.command)
+                                  # runs it and reports it in REPORT.md; pareto | tuning |
+                                  # runs: make reproduce runs it and writes its runs file
+                                  # (and Pareto table); pre_declared: fixed, not yet run
       roman: iii                  # its label in the tables
       title: "Energy benefit of LC prediction vs traffic volume, ..."
       order: 3                    # its place in REPORT.md
@@ -15,9 +16,10 @@ and a ``study:`` block that says what it is and what to compare::
         - {treatment: eco-lc, baseline: eco-nolc}               # the paper reports it
         - {treatment: glosa, baseline: krauss, paper: false}    # a peer
       plot_seed: 1                # trajectory: the seed whose runs are drawn
-      command: "python -m ..."    # the other kinds: how the study is run
+      command: "python -m ..."    # how the study runs by hand (pre_declared: required)
 
-:func:`registry` reads them all; :func:`reproduced` are the ones ``make reproduce`` runs.
+:func:`registry` reads them all; :func:`reproduced` are the ones ``make reproduce`` runs
+(every kind but ``pre_declared``).
 
 Configurations are *normalised* before they run (:func:`normalise`): parameters a
 controller does not read are dropped (Krauss and GLOSA run no vehicle nodes; eco-nolc's
@@ -70,10 +72,12 @@ class Comparison:
 #: Study kinds ``make reproduce`` runs and reports (``ecolc_eval.results``, ``figures``,
 #: ``report``): one point with per-seed bars, benefit vs x, travel time per x, recorded runs.
 REPORT_KINDS = ("pair", "sweep", "travel_time", "trajectory")
-#: Study kinds with a command of their own (the file's ``study.command``), not yet run by
-#: ``make reproduce``: a Pareto table, a tuning grid, runs kept as a runs file for
-#: other studies; ``pre_declared``: fixed before any run, not run yet.
-OTHER_KINDS = ("pareto", "tuning", "runs", "pre_declared")
+#: Study kinds ``make reproduce`` runs and writes as files of their own: a Pareto table
+#: (``ecolc_eval.pareto``) over a controller parameter, a tuning grid (the same table, on
+#: tuning seeds), runs kept as a runs file for other studies.
+TABLE_KINDS = ("pareto", "tuning", "runs")
+#: ``pre_declared``: fixed before any run and not run yet; its ``study.command`` says how.
+OTHER_KINDS = TABLE_KINDS + ("pre_declared",)
 STUDY_KEYS = ("kind", "roman", "title", "order", "x", "comparisons", "plot_seed", "command")
 X_KEYS = ("key", "label", "scale")
 
@@ -105,7 +109,12 @@ class Experiment:
 
     @property
     def reproduced(self) -> bool:
-        """``make reproduce`` runs and reports it."""
+        """``make reproduce`` runs it."""
+        return self.kind in REPORT_KINDS + TABLE_KINDS
+
+    @property
+    def reported(self) -> bool:
+        """It has a results document and a section in REPORT.md."""
         return self.kind in REPORT_KINDS
 
 
@@ -134,7 +143,7 @@ def study_from_spec(name: str, study) -> Experiment:
             raise RegistryError(f"experiments/{name}.yaml: a comparison is "
                                 f"{{treatment, baseline, paper (optional, default true)}}, got {entry!r}")
         comparisons.append(Comparison(entry["treatment"], entry["baseline"], bool(entry.get("paper", True))))
-    if kind in OTHER_KINDS and not study.get("command"):
+    if kind == "pre_declared" and not study.get("command"):
         raise RegistryError(f"experiments/{name}.yaml: a {kind} study names its command")
     return Experiment(name, str(study.get("roman", "")), str(study.get("title", name)), kind,
                       x.get("key"), str(x.get("label", "")), float(x.get("scale", 1.0)),

@@ -1,23 +1,31 @@
-"""Reproduce the paper's numerical results: every experiment, its JSON, figures and REPORT.md.
+"""Reproduce the paper's numerical results and the studies beyond it: every study of the
+registry, its JSON, figures and REPORT.md.
 
     python -m ecolc_eval.reproduce [--quick] [--workers N] [--scheduler ADDRESS]
                                    [--only NAME ...] [--cache DIR] [--results DIR]
                                    [--experiments DIR] [--timeout-s S]
                                    [--ignore-code-changes] [--no-progress] [--no-accuracy]
-                                   [--render-only]
+                                   [--render-only] [--list]
 
-The runs of all selected experiments (:mod:`ecolc_eval.experiments`, grid files in
-``experiments/``) go through one :func:`~ecolc_eval.sweep.run_sweep`: identical runs of
-several experiments run once, finished runs come from the cache (``results/cache``), a
-failed run is reported and left out. Then, into ``--results`` (default ``results/``):
+The runs of all selected studies (:mod:`ecolc_eval.experiments`, the sweep files in
+``experiments/`` and their ``study:`` blocks; ``--list`` prints them) go through one
+:func:`~ecolc_eval.sweep.run_sweep`: identical runs of several studies run once,
+finished runs come from the cache (``results/cache``), a failed run is reported and
+left out. Then, into ``--results`` (default ``results/``):
 
-* ``<experiment>.json`` — per grid point mean, std, n and per-seed values; per
-  identical-seed pair the relative change, mean ± std (:mod:`ecolc_eval.results`);
-* PNG figures (:mod:`ecolc_eval.figures`);
-* ``REPORT.md`` — the paper's numbers beside ours, the command, the wall time and, in
-  QUICK mode, the estimated wall time of the full grid (:mod:`ecolc_eval.report`).
+* per reported study (kinds pair, sweep, travel_time, trajectory) ``<name>.json`` —
+  per grid point mean, std, n and per-seed values; per identical-seed pair the relative
+  change, mean ± std (:mod:`ecolc_eval.results`) — and its PNG figures
+  (:mod:`ecolc_eval.figures`);
+* per table study (kinds pareto, tuning, runs) ``<name>_runs.json`` (its runs) and, for
+  pareto and tuning, ``<name>.json/.md/.png`` (:mod:`ecolc_eval.pareto`);
+* ``REPORT.md`` — its first paragraph, the paper's numbers beside ours, the command, the
+  wall time and, in QUICK mode, the estimated wall time of the full grid
+  (:mod:`ecolc_eval.report`); a study not run now keeps its section from its earlier
+  results document.
 
-``--quick`` uses each grid's ``quick:`` variant (3 seeds, coarse sweeps). The RMSE
+``--quick`` uses each grid's ``quick:`` variant (3 seeds, coarse sweeps) and, unless
+``--only`` names them, runs the reported studies only. The RMSE
 table (vii) comes from ``python -m ecolc_eval.accuracy [--quick]``, run after the sweep
 into ``<results>/accuracy.json`` (``--no-accuracy``: only read that file if it exists;
 the report says when it is missing). ``--render-only``
@@ -51,6 +59,7 @@ RUN_FILE = "reproduce_run.json"
 ACCURACY_MODULE = "ecolc_eval.accuracy"
 ACCURACY_TIMEOUT_S = 4 * 3600.0
 ACCURACY_FILE = "accuracy.json"
+PARETO_PARAM = "mpc.pace_weight"   # the parameter of the Pareto and tuning studies
 
 
 def default_results_dir() -> Path:
@@ -59,9 +68,11 @@ def default_results_dir() -> Path:
     return (project_root() or Path.cwd()) / "results"
 
 
-def select(names: Sequence[str] | None, directory: Path | None = None) -> list[Experiment]:
-    """The studies named (all that ``make reproduce`` runs when ``names`` is empty);
-    ValueError for an unknown one or one of a kind it does not run."""
+def select(names: Sequence[str] | None, directory: Path | None = None,
+           quick: bool = False) -> list[Experiment]:
+    """The studies named (when ``names`` is empty: all that ``make reproduce`` runs, and
+    under ``quick`` only the reported ones, the pipeline's smoke test); ValueError for an
+    unknown one or one of a kind it does not run."""
     wanted = [n for item in names or [] for n in item.split(",") if n]
     known = by_name(directory)
     runnable = [e.name for e in reproduced(directory)]
@@ -71,7 +82,9 @@ def select(names: Sequence[str] | None, directory: Path | None = None) -> list[E
     other = [f"{n} (a {known[n].kind} study: {known[n].command})" for n in wanted if n not in runnable]
     if other:
         raise ValueError(f"not run by this command: {'; '.join(other)}")
-    return [e for e in reproduced(directory) if not wanted or e.name in wanted]
+    if not wanted:
+        return [e for e in reproduced(directory) if e.reported or not quick]
+    return [e for e in reproduced(directory) if e.name in wanted]
 
 
 def registry_text(directory: Path | None = None) -> str:
@@ -224,6 +237,10 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
     by_key = {config_key(o.config): o for o in outcomes}
     docs, figures = {}, []
     for e in chosen:
+        if not e.reported:
+            figures += write_table_study(e, [by_key[config_key(c)] for c in configs[e.name]],
+                                         results_dir, quick)
+            continue
         doc = build_document(e, [by_key[config_key(c)] for c in configs[e.name]], quick)
         doc["command"] = f"python -m ecolc_eval.reproduce{' --quick' if quick else ''} --only {e.name}"
         write_json_atomic(results_dir / f"{e.name}.json", doc)
@@ -253,8 +270,44 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
         if info["accuracy_run"]["error"]:
             stream.write(f"reproduce: accuracy evaluation failed: {info['accuracy_run']['error']}\n")
     info["wall_time_s"] = time.monotonic() - start
-    write_report(docs, info, results_dir)
+    write_report(with_earlier_documents(docs, results_dir, grid_dir), info, results_dir)
     return info
+
+
+def write_table_study(e: Experiment, outcomes: Sequence, results_dir: Path, quick: bool) -> list[str]:
+    """A study of a table kind: ``<name>_runs.json`` (the runs, as ``sweep --output``
+    writes them) and, for a Pareto or tuning study, ``<name>.json/.md/.png``
+    (:mod:`ecolc_eval.pareto`); returns the figures' file names."""
+    from ecolc_eval.pareto import figure, markdown, summarise
+
+    stem = results_dir / e.name
+    runs_path = results_dir / f"{e.name}_runs.json"
+    runs_path.write_text(json.dumps([o.to_dict() for o in outcomes], indent=2, default=float) + "\n")
+    if e.kind == "runs":
+        return []
+    doc = summarise([o.to_dict() for o in outcomes], PARETO_PARAM)
+    doc["sources"] = [str(_relative(runs_path))]
+    doc["command"] = f"python -m ecolc_eval.reproduce{' --quick' if quick else ''} --only {e.name}"
+    write_json_atomic(stem.with_suffix(".json"), doc)
+    stem.with_suffix(".md").write_text(markdown(doc))
+    return [figure(doc, stem.with_suffix(".png")).name]
+
+
+def with_earlier_documents(docs: dict, results_dir: Path, grid_dir: Path | None = None) -> dict:
+    """``docs`` and, for the reported studies not run now (``--only``), their results
+    documents of an earlier run, so that REPORT.md keeps every section; in registry order."""
+    out = {}
+    for e in reproduced(grid_dir):
+        if not e.reported:
+            continue
+        if e.name in docs:
+            out[e.name] = docs[e.name]
+        elif (results_dir / f"{e.name}.json").is_file():
+            try:
+                out[e.name] = json.loads((results_dir / f"{e.name}.json").read_text())
+            except ValueError:
+                continue
+    return out
 
 
 def write_report(docs: dict, info: dict, results_dir: Path) -> None:
@@ -284,7 +337,7 @@ def render_only(experiments: Sequence[Experiment], results_dir: Path, stream=Non
     docs, figures = {}, []
     for e in experiments:
         path = results_dir / f"{e.name}.json"
-        if path.is_file():
+        if e.reported and path.is_file():
             docs[e.name] = json.loads(path.read_text())
             figures += render_figures(docs[e.name], results_dir, stream)
     try:
@@ -339,7 +392,7 @@ def main(argv=None) -> int:
         if args.list:
             print(registry_text(args.experiments))
             return 0
-        experiments = select(args.only, args.experiments)
+        experiments = select(args.only, args.experiments, quick=args.quick)
     except ValueError as exc:
         if debug_requested():
             raise
