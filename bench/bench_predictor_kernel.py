@@ -53,7 +53,7 @@ def _digest(pred) -> str:
 
 def replay(calls_file: Path, out_file: Path, passes: int) -> None:
     """(child) Replay the recorded calls ``passes`` times after one warm-up pass."""
-    from ecolc_predictor.prediction import TrafficPredictorCore
+    from ecolc_predictor.predictor_core import TrafficPredictorCore
 
     calls = pickle.loads(calls_file.read_bytes())
     cp, lp, settings, origin = calls["setup"]

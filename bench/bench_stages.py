@@ -90,7 +90,7 @@ def record_run(corridor: str, seed: int, run_dir: Path):
     """Run the eco-lc graph on ``corridor``; return the recorded stage calls."""
     from ecolc_controller.controller_core import ControllerCore
     from ecolc_estimator.estimator_core import EstimatorCore
-    from ecolc_predictor.prediction import TrafficPredictorCore
+    from ecolc_predictor.predictor_core import TrafficPredictorCore
     from ecolc_system.run_graph import run_scenario
 
     spec = CORRIDORS[corridor]
@@ -146,7 +146,7 @@ def time_estimator(calls, n_ref: int) -> dict:
 
 def time_predictor(calls) -> dict:
     """Replay the predictor cycles with the LC model and, beside, the standard PW rollout."""
-    from ecolc_predictor.prediction import TrafficPredictorCore
+    from ecolc_predictor.predictor_core import TrafficPredictorCore
 
     live = calls[0][0]
     cores = {"lc": TrafficPredictorCore(live.cell_params, live.lc_params, live.settings, live.origin_m),

@@ -15,7 +15,7 @@ from ecolc_model import grid
 from ecolc_model.ego import EgoState
 from ecolc_model.lane_change import predict_with_lane_changes
 from ecolc_model.params import CellModelParams, LaneChangeParams
-from ecolc_predictor.prediction import TrafficPredictorCore
+from ecolc_predictor.predictor_core import TrafficPredictorCore
 
 
 def main() -> None:

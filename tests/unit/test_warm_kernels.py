@@ -11,11 +11,11 @@ from ecolc_model import cell_kernel, grid, lane_change_equations, lane_change_lc
 from ecolc_model.ego import EgoState
 from ecolc_model.params import CellModelParams
 from ecolc_model.reports import VehicleReport
-from ecolc_predictor import prediction
+from ecolc_predictor import predictor_core
 
 ROOT = Path(__file__).resolve().parents[2]
 KERNELS = (cell_kernel.advance_rows, grid._weights, grid._values, lane_change_lc2013.lc2013_memory_kernel,
-           lane_change_vehicles.neighbours, lane_change_equations.safe_speeds_kernel, prediction.move_along_speed_field)
+           lane_change_vehicles.neighbours, lane_change_equations.safe_speeds_kernel, predictor_core.move_along_speed_field)
 
 
 def _signatures():
@@ -33,7 +33,7 @@ def test_a_run_needs_no_signature_the_warm_up_does_not_compile():
     rng = np.random.default_rng(2)
     rho = rng.uniform(0.0, 0.1, (2, 57))
     v = rng.uniform(0.0, 15.0, (2, 57))
-    core = prediction.TrafficPredictorCore(p)
+    core = predictor_core.TrafficPredictorCore(p)
     ego = EgoState(position_m=100.0, speed_mps=12.0, lane=1, has_leader=True, gap_m=25.0,
                    leader_speed_mps=11.0, vehicle_id="cav", time_s=3.0)
     reports = [VehicleReport("cv1", 0, 300.0, 10.0, has_leader=True, gap_m=20.0, leader_speed_mps=9.0)]

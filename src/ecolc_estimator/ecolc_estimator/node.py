@@ -7,7 +7,7 @@ speed per lane and cell with their variances).
 When a cycle runs and with which reports (the ``n × period_s`` grid, the CAV's own
 ``/ego/state`` within ``ego_tolerance_s``, the ego wait of at most ``ego_wait_s`` wall
 time, predict-only cycles after ``3 × period_s`` without ``/v2v``) is decided by
-:class:`~ecolc_estimator.cycle_trigger.CycleTrigger` (pure functions of stamps; its
+:class:`~ecolc_estimator.estimator_cycle.EstimatorCycle` (pure functions of stamps; its
 docstring has the rules). V2V only from the bound source
 (:class:`~ecolc_common.input_gate.InputGate`: ``v2v_source_node``, ``auth_key_file``);
 bad reports are dropped by :class:`~ecolc_model.report_filter.ReportFilter`. Both
@@ -28,7 +28,7 @@ from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_estimator import convert
-from ecolc_estimator.cycle_trigger import COUNT, CYCLE, CycleTrigger
+from ecolc_estimator.estimator_cycle import COUNT, CYCLE, EstimatorCycle
 from ecolc_estimator.estimator_core import EstimatorCore
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_model.cell_model import SignalTiming
@@ -47,12 +47,12 @@ LIMIT_PARAMS = ("speed_max_mps", "accel_abs_max_mps2", "max_age_s", "future_tole
 
 
 class EstimatorNode(Node):
-    """Thin rclpy adapter around :class:`CycleTrigger` (when) and :class:`EstimatorCore` (what)."""
+    """Thin rclpy adapter around :class:`EstimatorCycle` (when) and :class:`EstimatorCore` (what)."""
 
     def __init__(self, **kwargs):
         super().__init__("ecolc_estimator", **kwargs)
         self.period_s = float(self.declare_parameter("period_s", 0.5).value)
-        self.trigger = CycleTrigger(self.period_s, float(self.declare_parameter("ego_wait_s", 0.05).value),
+        self.trigger = EstimatorCycle(self.period_s, float(self.declare_parameter("ego_wait_s", 0.05).value),
                                     float(self.declare_parameter("ego_tolerance_s", 0.25).value))
         n_lanes = int(self.declare_parameter("n_lanes", 2).value)
         corridor_length_m = float(self.declare_parameter("corridor_length_m", 850.0).value)

@@ -6,7 +6,7 @@ the CAV's own report to :class:`ecolc_estimator.estimator_core.EstimatorCore` (t
 class the estimator node wraps) and records the estimate and the ground truth on
 the cell grid. Every prediction period (1 s) from ``t_first_prediction_s`` on it
 
-* runs one :class:`ecolc_predictor.prediction.TrafficPredictorCore` (the predictor
+* runs one :class:`ecolc_predictor.predictor_core.TrafficPredictorCore` (the predictor
   node's core, LC model on) per LC threshold on the estimate and collects the
   predicted lane changes, and
 * keeps the estimate, so that after the run - when the lane changes of the next
@@ -45,7 +45,7 @@ from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
-from ecolc_predictor.prediction import PredictorSettings
+from ecolc_predictor.predictor_core import PredictorSettings
 
 
 #: The signal plan is laid out this far beyond the end of the run [s].

@@ -35,7 +35,7 @@ from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
 from ecolc_model.preceding import SOURCE_PREDICTED_CUT_IN
-from ecolc_predictor.prediction import PredictorSettings
+from ecolc_predictor.predictor_core import PredictorSettings
 
 LEAD_MIN_S, TOL_S, TOL_CELLS = 2.0, 2.0, 1
 LEAD_MAX_S = LaneChangeParams().horizon_s       # a prediction reaches up to the lane-change horizon

@@ -10,7 +10,7 @@
 (:data:`SETTINGS`; into ``runs/oracle_paper`` and ``results/oracle_paper.json``).
 
 ``--oracle-mode`` says what eco-oracle's predictor does with what it is told
-(``ecolc_predictor.prediction``, ``PredictorSettings.oracle_mode``): ``full`` (default)
+(``ecolc_predictor.predictor_core``, ``PredictorSettings.oracle_mode``): ``full`` (default)
 feeds every told lane change into the modified PW cells (rho_LC) and starts a told
 entrant with the cell-position sigma, the oracle of the paper's method; ``cut_ins`` is the
 clean ceiling of cut-in foresight: only the told cut-ins in front of the CAV, the cells

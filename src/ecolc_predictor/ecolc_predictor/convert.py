@@ -16,7 +16,7 @@ from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
 from ecolc_model.grid import CellGrid
 from ecolc_predictor.predictor_cycle import EstimateInput
-from ecolc_predictor.prediction import Prediction
+from ecolc_predictor.predictor_core import Prediction
 from ecolc_predictor.predictor_inputs import V2VInput
 
 

@@ -35,7 +35,7 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_msgs.msg import EgoState, SPaT, TrafficPrediction, TrafficState, V2VArray
 from ecolc_predictor import convert
 from ecolc_predictor.predictor_cycle import STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, PredictorCycle
-from ecolc_predictor.prediction import PredictorSettings
+from ecolc_predictor.predictor_core import PredictorSettings
 from ecolc_predictor.predictor_inputs import FutureLaneChanges, merge_v2v
 
 CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s", "c0_sq_m2_per_s2",

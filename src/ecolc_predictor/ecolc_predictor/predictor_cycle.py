@@ -35,7 +35,7 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.report_filter import ReportFilter, ReportLimits
 from ecolc_model.reports import V2VReport
 from ecolc_model.ego import EgoState
-from ecolc_predictor.prediction import Prediction, PredictorSettings, TrafficPredictorCore
+from ecolc_predictor.predictor_core import Prediction, PredictorSettings, TrafficPredictorCore
 
 STATUS_OK = "ok"
 STATUS_SKIPPED = "skipped"

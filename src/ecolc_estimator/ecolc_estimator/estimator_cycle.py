@@ -1,10 +1,10 @@
 """When the estimator runs a cycle, and with which reports (no rclpy): pure functions of stamps.
 
 The estimator node hands every admitted ``/v2v`` array, every ``/ego/state`` and every
-tick of its timer to :class:`CycleTrigger` and does what it answers, in order: run a
+tick of its timer to :class:`EstimatorCycle` and does what it answers, in order: run a
 cycle at a time with given reports, count a diagnostic, log a warning. The trigger
-also says when the node must start its wall-clock ego wait (:attr:`CycleTrigger.held_s`
-is not None: a timer of ``ego_wait_s``; when it fires, :meth:`CycleTrigger.on_wait_timeout`).
+also says when the node must start its wall-clock ego wait (:attr:`EstimatorCycle.held_s`
+is not None: a timer of ``ego_wait_s``; when it fires, :meth:`EstimatorCycle.on_wait_timeout`).
 
 Rules (the node's docstring tells them for users):
 
@@ -56,7 +56,7 @@ def _count(name: str) -> Action:
     return Action(COUNT, text=name)
 
 
-class CycleTrigger:
+class EstimatorCycle:
     """The estimator's schedule, ego pairing and ego hold (module docstring)."""
 
     def __init__(self, period_s: float = 0.5, ego_wait_s: float = 0.05, ego_tolerance_s: float = 0.25):

@@ -15,7 +15,7 @@ LaneChangeParams = partial(_params.LaneChangeParams, variant="paper")
 from ecolc_model.reports import VehicleReport
 from ecolc_model.ego import EgoState
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN
-from ecolc_predictor.prediction import PredictorSettings, TrafficPredictorCore
+from ecolc_predictor.predictor_core import PredictorSettings, TrafficPredictorCore
 
 CELL = CellModelParams()
 N_CELLS = 57

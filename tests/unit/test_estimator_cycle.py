@@ -1,10 +1,10 @@
-"""ecolc_estimator.cycle_trigger: when the estimator runs a cycle and with which reports
+"""ecolc_estimator.estimator_cycle: when the estimator runs a cycle and with which reports
 (pure functions of stamps, no rclpy)."""
 from __future__ import annotations
 
 import math
 
-from ecolc_estimator.cycle_trigger import COUNT, CYCLE, WARN, CycleTrigger
+from ecolc_estimator.estimator_cycle import COUNT, CYCLE, WARN, EstimatorCycle
 from ecolc_model.reports import V2VReport
 
 
@@ -21,7 +21,7 @@ def counts(actions):
 
 
 def test_an_ego_state_received_first_joins_the_cycle_of_its_stamp_once():
-    tr = CycleTrigger(period_s=0.1, ego_tolerance_s=0.25)
+    tr = EstimatorCycle(period_s=0.1, ego_tolerance_s=0.25)
     assert tr.on_ego(rep("cav", 10.0)) == []
     assert cycles(tr.on_v2v(10.0, [rep("a", 10.0)], rx_s=10.0)) == [(10.0, ["a", "cav"])]
     assert tr.ego_used_s == 10.0 and tr.last_cycle_s == 10.0
@@ -31,7 +31,7 @@ def test_an_ego_state_received_first_joins_the_cycle_of_its_stamp_once():
 
 
 def test_an_array_before_its_ego_state_is_held_and_released_by_it():
-    tr = CycleTrigger(period_s=0.5, ego_wait_s=0.05)
+    tr = EstimatorCycle(period_s=0.5, ego_wait_s=0.05)
     tr.on_ego(rep("cav", 10.5))
     assert tr.on_v2v(11.0, [rep("a", 11.0)], rx_s=11.0) == []       # 10.5 is too old: wait for 11.0
     assert tr.held_s == 11.0 and tr.n_ego_waits == 1
@@ -42,7 +42,7 @@ def test_an_array_before_its_ego_state_is_held_and_released_by_it():
 
 
 def test_an_ego_state_within_the_tolerance_releases_and_joins():
-    tr = CycleTrigger(period_s=0.5, ego_wait_s=1.0, ego_tolerance_s=0.25)
+    tr = EstimatorCycle(period_s=0.5, ego_wait_s=1.0, ego_tolerance_s=0.25)
     tr.on_ego(rep("cav", 13.0))
     tr.on_v2v(13.5, [rep("a", 13.5)], rx_s=13.5)
     assert tr.held_s == 13.5
@@ -52,7 +52,7 @@ def test_an_ego_state_within_the_tolerance_releases_and_joins():
 
 
 def test_the_wait_times_out_into_a_cycle_without_the_ego_state():
-    tr = CycleTrigger(period_s=0.5, ego_wait_s=0.05)
+    tr = EstimatorCycle(period_s=0.5, ego_wait_s=0.05)
     tr.on_ego(rep("cav", 11.0))
     tr.on_v2v(11.5, [rep("a", 11.5)], rx_s=11.5)
     out = tr.on_wait_timeout()
@@ -67,13 +67,13 @@ def test_the_wait_times_out_into_a_cycle_without_the_ego_state():
 
 
 def test_no_wait_when_ego_wait_is_zero():
-    tr = CycleTrigger(period_s=0.5, ego_wait_s=0.0)
+    tr = EstimatorCycle(period_s=0.5, ego_wait_s=0.0)
     tr.on_ego(rep("cav", 10.5))
     assert cycles(tr.on_v2v(11.0, [rep("a", 11.0)], rx_s=11.0)) == [(11.0, ["a"])]
 
 
 def test_schedule_skips_counts_and_restarts():
-    tr = CycleTrigger(period_s=0.5)
+    tr = EstimatorCycle(period_s=0.5)
     assert counts(tr.on_v2v(-1.0, [], rx_s=0.0)) == ["v2v_arrays_negative_stamp"]
     assert cycles(tr.on_v2v(20.0, [], rx_s=20.0)) == [(20.0, [])]
     assert counts(tr.on_v2v(20.0, [], rx_s=20.0)) == ["v2v_arrays_after_cycle"]
@@ -84,7 +84,7 @@ def test_schedule_skips_counts_and_restarts():
 
 
 def test_ticks_run_predict_only_cycles_after_three_silent_periods():
-    tr = CycleTrigger(period_s=0.5)
+    tr = EstimatorCycle(period_s=0.5)
     assert tr.on_tick(0.0) == []                                     # no sim time yet
     assert tr.on_tick(5.0) == [] and tr.first_clock_s == 5.0
     assert tr.on_tick(6.0) == []
