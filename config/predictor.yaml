@@ -19,10 +19,16 @@ ecolc_predictor:
     lane_change.assertive_first_step: 1.0
     lane_change.blocked_holdoff_s: 2.0
     lane_change.cav_reaction_time_s: 1.0
+    lane_change.closed_lane_lookahead_m: 200.0
     lane_change.decel_mps2: 4.5
     lane_change.follower_reaction_time_s: 1.0
     lane_change.horizon_s: 6.0
     lane_change.leader_range_m: 100.0
+    lane_change.lookahead_left: 2.0
+    lane_change.mandatory_gap_relief: 0.0
+    lane_change.mandatory_probability: 0.5
+    lane_change.mandatory_probability_located: 0.5
+    lane_change.mandatory_strategic: 1.0
     lane_change.min_gap_m: 2.5
     lane_change.min_probability: 0.3
     lane_change.particle_motion: krauss
@@ -40,5 +46,7 @@ ecolc_predictor:
     oracle: false
     oracle_mode: full
     period_s: 1.0
+    road.lane_ends:
+    - ''
     v2v_source_node: sumo_bridge
     use_sim_time: true

@@ -5,7 +5,7 @@ which invalidates its cache). A compile inside a run would delay that node's ans
 about a second: ``tests/unit/test_warm_kernels.py`` checks that a run needs no signature
 this script does not compile. It exercises the argument types the
 cores pass: the predictor's lane-change prediction, the estimator's unclipped sigma
-points, boundary values, and the interpolation of the measurement model."""
+points, boundary values, a lane that ends, and the interpolation of the measurement model."""
 from __future__ import annotations
 
 import numpy as np
@@ -15,6 +15,7 @@ from ecolc_model import grid
 from ecolc_model.ego import EgoState
 from ecolc_model.lane_change import predict_with_lane_changes
 from ecolc_model.params import CellModelParams, LaneChangeParams
+from ecolc_model.road_layout import LaneEnd, RoadLayout
 from ecolc_predictor.predictor_core import TrafficPredictorCore
 
 
@@ -34,6 +35,8 @@ def main() -> None:
     grid.interp_weights(np.array([3.0, 40.0]), 0.0, 15.0, 20)
     grid.interp_field(v, np.array([0, 1]), np.array([3.0, 40.0]), 0.0, 15.0)
     predict_with_lane_changes(rho, v, p, LaneChangeParams(), signal=sig)
+    predict_with_lane_changes(rho, v, p, LaneChangeParams(), signal=sig,       # a lane that ends
+                              road=RoadLayout((LaneEnd(0, 150.0),)))
     ego = EgoState(position_m=40.0, speed_mps=10.0, lane=0, has_leader=True, gap_m=20.0,
                    leader_speed_mps=9.0, vehicle_id="cav", time_s=0.0)
     TrafficPredictorCore(p).predict(0.0, rho, v, np.zeros_like(v), ego=ego, signal=sig)

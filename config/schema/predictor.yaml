@@ -212,3 +212,42 @@ ecolc_predictor:
     type: string
     choices: [full, cut_ins]
     description: 'evaluation only (eco-oracle): full = every told lane change acts on the cells (rho_LC), entrants with the cell-position sigma; cut_ins = only the told cut-ins in front of the CAV, standard PW cells, entrants with the measured sigma'
+  road.lane_ends:
+    type: string_array
+    description: 'lanes that end (map data): "<lane>:<end_m>" items, e.g. ["0:350.0"]; [""]: no lane ends (the paper''s road). The evaluation runner sets them from the scenario'
+  lane_change.mandatory_strategic:
+    type: double
+    unit: '1'
+    min: 0.01
+    max: 100
+    description: LC2013 lcStrategic, the scale of the strategic lookahead distance before a lane's end
+  lane_change.lookahead_left:
+    type: double
+    unit: '1'
+    min: 0.01
+    max: 100
+    description: LC2013 lcLookaheadLeft, the lookahead of a change to the left relative to one to the right
+  lane_change.mandatory_gap_relief:
+    type: double
+    unit: '1'
+    min: 0
+    max: 100
+    description: 'secure gaps of a mandatory change divided by assertive (1 + relief * urgency) (lc2013)'
+  lane_change.closed_lane_lookahead_m:
+    type: double
+    unit: m
+    min: 0
+    max: 10000
+    description: no change into a lane that ends less than this far ahead (LC2013 TURN_LANE_DIST)
+  lane_change.mandatory_probability:
+    type: double
+    unit: '1'
+    min: 0
+    max: 1
+    description: probability of a predicted mandatory change of a CV (lc2013)
+  lane_change.mandatory_probability_located:
+    type: double
+    unit: '1'
+    min: 0
+    max: 1
+    description: probability of a predicted mandatory change of a located (non-CV) vehicle (lc2013)

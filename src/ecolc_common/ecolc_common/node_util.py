@@ -22,6 +22,19 @@ def declare_dataclass_params(node, prefix: str, cls, names) -> dict:
             for name in names}
 
 
+def declare_road_layout(node):
+    """Declare ``road.lane_ends`` (items ``"<lane>:<end_m>"``; the default ``[""]``: no lane
+    ends, the paper's road) and return it as a :class:`ecolc_model.road_layout.RoadLayout`;
+    a malformed item raises :class:`ParameterError` naming it (the node does not start)."""
+    from ecolc_model.road_layout import RoadLayout
+
+    items = node.declare_parameter("road.lane_ends", [""]).value
+    try:
+        return RoadLayout.from_items(items)
+    except ValueError as exc:
+        raise ParameterError(problems=[f"{node.get_name()}: {exc}"]) from None
+
+
 def check_ros_args(args=None) -> None:
     """Before ``rclpy.init``: the ``--ros-args`` parameter arguments rcl would stop on
     with a traceback (a missing or misshapen params file, ``-p x:=`` without a value)

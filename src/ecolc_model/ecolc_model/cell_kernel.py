@@ -20,8 +20,10 @@ Per cell ``j`` of a row, one sub-step of length ``h`` (``k = h / dx``), in this 
 * red: ``V_stop = 0``; upstream ghost ``(rho_in, V_in)`` (given, or cell 0's);
 * eq. (eqmodifyrho): ``f_j = rho_j V_j``, inflow ``f_{j-1}`` (``rho_in V_in`` at j = 0),
   with the receiving limit ``min(inflow_j, (rho_jam - rho_j) / k)`` which is also the
-  sending cell's outflow; ``rho_j' = rho_j + k (in_j - out_j) [+ k q_LC,j]``;
-* eq. (eqVe): ``V_e = max(0, min(v0, c rho_jam / max(rho, rho_c) - c))``, capped while red;
+  sending cell's outflow (0 into a cell past its lane's end); ``rho_j' = rho_j + k (in_j - out_j)
+  [+ k q_LC,j]``;
+* eq. (eqVe): ``V_e = max(0, min(v0, c rho_jam / max(rho, rho_c) - c))``, capped while red
+  and before a lane's end;
 * eq. (eqmodifyv): ``V_j' = V_e h/tau + V_j (1 - h/tau) - k V_j (V_j - V_{j-1})
   - k c0^2 (rho_{j+1} - rho_j) / (rho_j + eps) [+ k q_LC (V_LC - V_j) / (rho_j + eps)]``,
   the convective difference zero just beyond a red stop line;
@@ -66,7 +68,8 @@ def equilibrium_speeds(rho, out, v0_mps, rho_c, c_rho_jam, c_mps):
 @njit(cache=True)
 def advance_rows(rho, v, h_s, n_substeps, red_at_substep, red_cell, speed_cap,
                  q_lc, v_lc, has_lc, inflow_rho, inflow_v, has_inflow_rho, has_inflow_v,
-                 outflow_rho, has_outflow, clip, flux_limiter, constants):
+                 outflow_rho, has_outflow, clip, flux_limiter, constants,
+                 closed, end_cap, has_closed):
     """``n_substeps`` sub-steps of ``h_s`` on ``rho``, ``v`` (rows x cells, in place).
 
     The inputs are first made valid: NaN -> 0, speeds into [0, v0], densities into
@@ -76,6 +79,10 @@ def advance_rows(rho, v, h_s, n_substeps, red_at_substep, red_cell, speed_cap,
     ``q_lc`` = rho_LC V_LC and ``v_lc`` per row and cell (used when ``has_lc``); the
     boundary values are per row (used when their ``has_`` flag is set). ``constants``:
     (dx, v0, rho_jam, rho_c, c rho_jam, c, tau, c0^2, eps) of the model's parameters.
+    With ``has_closed``, ``closed[r, j]`` marks a cell past its lane's end (its receiving
+    capacity is 0: no inflow, so the sending cell keeps its vehicles) and ``end_cap[r, j]``
+    caps V_e before the lane's end (per row and cell); where it is 0 (the lane's last open
+    cell) the speed is 0, as in a red stop-line cell.
     """
     dx_m, v0_mps, rho_jam, rho_c, c_rho_jam = constants[0], constants[1], constants[2], constants[3], constants[4]
     c_mps, tau_s, c0_sq, eps = constants[5], constants[6], constants[7], constants[8]
@@ -124,10 +131,16 @@ def advance_rows(rho, v, h_s, n_substeps, red_at_substep, red_cell, speed_cap,
                         room = _maximum(room, 0.0)
                     room *= inv_k
                     inflow = _minimum(inflow, room)
+                if has_closed and closed[r, j]:
+                    inflow = 0.0
                 rho_new[j] = inflow
             if flux_limiter:
                 for j in range(n_cells - 1):
                     flux[j] = rho_new[j + 1]
+            elif has_closed:
+                for j in range(n_cells - 1):
+                    if closed[r, j + 1]:
+                        flux[j] = 0.0
             for j in range(n_cells):
                 net = (rho_new[j] - flux[j]) * k + rho[r, j]
                 if has_lc:
@@ -140,6 +153,8 @@ def advance_rows(rho, v, h_s, n_substeps, red_at_substep, red_cell, speed_cap,
                 ve = equilibrium_speed(rj, v0_mps, rho_c, c_rho_jam, c_mps)
                 if red:
                     ve = _minimum(ve, speed_cap[j])
+                if has_closed:
+                    ve = _minimum(ve, end_cap[r, j])
                 vj = vv[j]
                 v_new = ve * relax + vj * keep
                 if j == 0:
@@ -156,6 +171,8 @@ def advance_rows(rho, v, h_s, n_substeps, red_at_substep, red_cell, speed_cap,
                 v_new += drho * inv_rho * neg_k_c0
                 if has_lc:
                     v_new += k * q_lc[r, j] * (v_lc[r, j] - vj) * inv_rho
+                if has_closed and end_cap[r, j] <= 0.0:
+                    v_new = 0.0                # a lane's last open cell: stopped, as at a red stop line
                 v[r, j] = _minimum(_maximum(v_new, 0.0), v0_mps)
             for j in range(n_cells):
                 if clip:

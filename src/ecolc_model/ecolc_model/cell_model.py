@@ -185,7 +185,8 @@ def _broadcast_boundary(value, like: np.ndarray) -> np.ndarray:
 _NO_CAP = np.zeros(1)
 _NO_ROW = np.zeros(1)
 _NO_FIELD = np.zeros((1, 1))
-for _a in (_NO_CAP, _NO_ROW, _NO_FIELD):
+_NO_CLOSED = np.zeros((1, 1), dtype=np.bool_)
+for _a in (_NO_CAP, _NO_ROW, _NO_FIELD, _NO_CLOSED):
     _a.setflags(write=False)
 
 
@@ -216,7 +217,7 @@ def _kernel_constants(p: CellModelParams) -> np.ndarray:
 def _advance(rho: np.ndarray, v: np.ndarray, h_s: float, n: int, red: np.ndarray, red_cell: int,
              cap: np.ndarray, q_lc: Optional[np.ndarray], v_lc: Optional[np.ndarray],
              inflow_rho, inflow_v, outflow_rho, clip: bool,
-             p: CellModelParams) -> Tuple[np.ndarray, np.ndarray]:
+             p: CellModelParams, lane_end: Optional["LaneEndCells"] = None) -> Tuple[np.ndarray, np.ndarray]:
     """``n`` sub-steps of ``h_s`` by the compiled kernel (:mod:`ecolc_model.cell_kernel`,
     eqs. eqmodifyrho, eqmodifyv, eqVe) on fresh arrays ``rho``, ``v`` (they are overwritten)."""
     shape = rho.shape
@@ -231,10 +232,55 @@ def _advance(rho: np.ndarray, v: np.ndarray, h_s: float, n: int, red: np.ndarray
     rin = _NO_ROW if inflow_rho is None else _rows(inflow_rho, rho)
     vin = _NO_ROW if inflow_v is None else _rows(inflow_v, rho)
     rout = _NO_ROW if outflow_rho is None else _rows(outflow_rho, rho)
+    if lane_end is not None:      # (lanes, cells) per row: repeated over any batch dimension
+        n_rep = rho2.shape[0] // lane_end.closed.shape[0]
+        closed2 = _read_only_mask(np.tile(lane_end.closed, (n_rep, 1)))
+        ecap2 = _read_only(np.tile(lane_end.speed_cap_mps, (n_rep, 1)))
+    else:
+        closed2, ecap2 = _NO_CLOSED, _NO_FIELD
     advance_rows(rho2, v2, float(h_s), int(n), red, int(red_cell), cap, q2, vl2, q_lc is not None,
                  rin, vin, inflow_rho is not None, inflow_v is not None, rout, outflow_rho is not None,
-                 bool(clip), bool(p.flux_limiter), _kernel_constants(p))
+                 bool(clip), bool(p.flux_limiter), _kernel_constants(p), closed2, ecap2, lane_end is not None)
     return rho2.reshape(shape), v2.reshape(shape)
+
+
+def _read_only_mask(a: np.ndarray) -> np.ndarray:
+    """A C-contiguous bool read-only array with the values of ``a``."""
+    a = np.ascontiguousarray(a, dtype=np.bool_)
+    if a.flags.writeable:
+        a = a.view()
+        a.setflags(write=False)
+    return a
+
+
+class LaneEndCells(NamedTuple):
+    """Lanes that end, as the cell model sees them (``ecolc_model.road_layout``): ``closed``
+    ``(n_lanes, n_cells)`` bool, the cells past a lane's end (receiving capacity 0 in eq.
+    eqmodifyrho, never holding vehicles), and ``speed_cap_mps`` ``(n_lanes, n_cells)``,
+    the cap on V_e (eq. eqVe) before each end, the red-light ramp of a stop line that is
+    always red."""
+
+    closed: np.ndarray
+    speed_cap_mps: np.ndarray
+
+    @staticmethod
+    def of(layout, n_lanes: int, n_cells: int, origin_m: float,
+           params: CellModelParams) -> Optional["LaneEndCells"]:
+        """The cells of ``layout`` (a :class:`~ecolc_model.road_layout.RoadLayout`) on a grid;
+        None when no lane ends on it (the model is then the paper's, bit for bit)."""
+        if layout is None or layout.empty:
+            return None
+        closed = layout.closed_cells(n_lanes, n_cells, origin_m, params.cell_length_m)
+        if not closed.any():
+            return None
+        cap = layout.end_speed_cap_mps(n_lanes, n_cells, origin_m, params.cell_length_m, params.v0_mps,
+                                       params.red_light_cells)
+        return LaneEndCells(closed, cap)
+
+    def clear(self, rho: np.ndarray) -> np.ndarray:
+        """``rho`` with the closed cells emptied (an estimate's residue past a lane's end:
+        nobody drives there)."""
+        return np.where(self.closed, 0.0, rho)
 
 
 def _clamp(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -258,7 +304,8 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
          *, rho_lc: Optional[np.ndarray] = None, v_lc: Optional[np.ndarray] = None,
          signal: Optional[SignalTiming] = None, t_s: float = 0.0,
          inflow_rho=None, inflow_v=None, outflow_rho=None,
-         n_substeps: Optional[int] = None, clip: bool = True) -> Tuple[np.ndarray, np.ndarray]:
+         n_substeps: Optional[int] = None, clip: bool = True,
+         lane_end: Optional[LaneEndCells] = None) -> Tuple[np.ndarray, np.ndarray]:
     """Advance the cell states by ``dt_s`` seconds (eqs. eqmodifyrho, eqmodifyv).
 
     Parameters
@@ -284,6 +331,8 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
         UKF sigma points, which are quadrature nodes rather than states: clipping
         them biases the propagated mean (E[max(rho, 0)] > max(E[rho], 0) creates
         vehicles in empty cells).
+    lane_end: lanes that end (:class:`LaneEndCells`): nothing flows into a cell past its
+        lane's end, V_e is capped before it; None: every cell is open (the paper).
 
     Returns
     -------
@@ -315,7 +364,7 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
         red[:] = [signal.is_red(t_s + i * h) for i in range(n)]
     cap = red_speed_cap_mps(n_cells, red_cell, p) if red.any() else _NO_CAP
     rho, v = _advance(rho, v, h, n, red, red_cell, cap, q_lc, v_lc, inflow_rho, inflow_v,
-                      outflow_rho, clip, p)
+                      outflow_rho, clip, p, lane_end)
     if signal is not None and signal.is_red(t_s + dt_s) and 0 <= signal.stop_line_cell < n_cells:
         v[..., signal.stop_line_cell] = 0.0
     return rho, v
@@ -325,18 +374,22 @@ def rollout(rho: np.ndarray, v: np.ndarray, params: CellModelParams = CellModelP
             horizon_s: float = 10.0, dt_s: float = 1.0, t0_s: float = 0.0,
             rho_lc_steps: Optional[np.ndarray] = None, v_lc_steps: Optional[np.ndarray] = None,
             signal: Optional[SignalTiming] = None,
-            inflow_rho=None, inflow_v=None, outflow_rho=None) -> Rollout:
+            inflow_rho=None, inflow_v=None, outflow_rho=None,
+            lane_end: Optional[LaneEndCells] = None) -> Rollout:
     """Predict ``horizon_s`` seconds ahead with output every ``dt_s`` (default 10 x 1 s).
 
     ``rho_lc_steps`` / ``v_lc_steps`` have shape ``(K, ..., n_lanes, n_cells)`` (or
     broadcast to it): entry ``k`` is applied during the step from ``t0 + k dt`` to
     ``t0 + (k+1) dt``. Returns a :class:`Rollout` with ``K = round(horizon/dt)``
     states at ``t0 + dt, ..., t0 + K dt`` (the initial state is not repeated).
+    ``lane_end``: lanes that end (:class:`LaneEndCells`; their closed cells start empty).
     """
     n_steps = int(round(horizon_s / dt_s))
     if n_steps < 1:
         raise ValueError("horizon_s must be at least one dt_s")
     rho, v = clip_state(rho, v, params)
+    if lane_end is not None:
+        rho = lane_end.clear(rho)
     out_rho = np.empty((n_steps,) + rho.shape)
     out_v = np.empty((n_steps,) + rho.shape)
     n_sub = substeps_for(dt_s, params)
@@ -345,7 +398,7 @@ def rollout(rho: np.ndarray, v: np.ndarray, params: CellModelParams = CellModelP
         vl = None if v_lc_steps is None else v_lc_steps[k]
         rho, v = step(rho, v, dt_s, params, rho_lc=rl, v_lc=vl, signal=signal,
                       t_s=t0_s + k * dt_s, inflow_rho=inflow_rho, inflow_v=inflow_v,
-                      outflow_rho=outflow_rho, n_substeps=n_sub)
+                      outflow_rho=outflow_rho, n_substeps=n_sub, lane_end=lane_end)
         out_rho[k] = rho
         out_v[k] = v
     times = t0_s + dt_s * np.arange(1, n_steps + 1)
@@ -372,6 +425,6 @@ def boundary_flows_veh(rho: np.ndarray, v: np.ndarray, dt_s: float,
 
 
 __all__: Sequence[str] = (
-    "SignalTiming", "Rollout", "stop_line_cell_index", "substeps_for", "red_speed_cap_mps", "clip_state",
+    "SignalTiming", "Rollout", "LaneEndCells", "stop_line_cell_index", "substeps_for", "red_speed_cap_mps", "clip_state",
     "equilibrium_speed_mps", "step", "rollout", "vehicle_count", "boundary_flows_veh",
 )

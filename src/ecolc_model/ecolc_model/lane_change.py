@@ -34,10 +34,12 @@ from .grid import cell_index, interp_field
 from .lane_change_equations import (events_to_lane_change_density, lane_change_benefit, one_per_cell,
                                     safe_speed_mps, update_benefit_memory)
 from .lane_change_lc2013 import lc2013_decide
-from .lane_change_vehicles import (DIRECTIONS, StepDecision, Vehicles, advance, follow_speeds, locate_vehicles,
-                                   match_nearest, neighbours)
+from .lane_change_mandatory import MANDATORY_STRENGTH, MandatoryState, mandatory_state
+from .lane_change_vehicles import (DIRECTIONS, KEY_STRIDE_M, StepDecision, Vehicles, advance, follow_speeds,
+                                   locate_vehicles, match_nearest, neighbours)
 from .params import CellModelParams, LaneChangeParams
 from .reports import VehicleReport
+from .road_layout import RoadLayout
 
 
 @dataclass(frozen=True)
@@ -50,8 +52,10 @@ class LaneChangeEvent:
     speed_mps: speed of the changing vehicle [m/s] (V_LC).
     vehicle_id: id when known from V2V, '' when located from cell occupancy.
     probability: the predictor's probability in [0, 1] that this change happens as
-        predicted (``LaneChangeParams.event_probability`` of its lead time; 1.0 for
-        true or given lane changes).
+        predicted (``LaneChangeParams.event_probability`` of its lead time, or
+        ``mandatory_event_probability``; 1.0 for true or given lane changes).
+    mandatory: a mandatory change out of a lane that ends
+        (:mod:`ecolc_model.lane_change_mandatory`), not a speed-gain one.
     """
 
     time_s: float
@@ -61,6 +65,7 @@ class LaneChangeEvent:
     speed_mps: float
     vehicle_id: str = ""
     probability: float = 1.0
+    mandatory: bool = False
 
 
 class LaneChangeRollout(NamedTuple):
@@ -84,7 +89,8 @@ def _v_max(cell_params: CellModelParams, lc: LaneChangeParams) -> float:
 def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
                      lc: LaneChangeParams, frozen: Optional[np.ndarray] = None,
                      allow_change: bool = True, origin_m: float = 0.0, *, dt_s: float = 1.0,
-                     t_s: float = 0.0, first_step: bool = False) -> StepDecision:
+                     t_s: float = 0.0, first_step: bool = False,
+                     road: Optional[RoadLayout] = None) -> StepDecision:
     """Update ``veh.memory`` in place with this step's benefits and decide who changes.
 
     ``veh`` must be sorted by (lane, position). For every vehicle: v_safe in its
@@ -100,6 +106,13 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     With ``lc.variant == "lc2013"`` the memory update, thresholds and gap test are
     LC2013's (:mod:`ecolc_model.lane_change_lc2013`) over a step of
     ``dt_s``; vehicles with ``hold_until_s > t_s`` do not change.
+
+    ``road`` with lanes that end (:mod:`ecolc_model.lane_change_mandatory`): a neighbour
+    lane that ends within the lookahead is no target (no benefit, no memory towards it),
+    and a vehicle whose lane ends within its lookahead wants the open neighbour lane
+    (mandatory, before any speed-gain wish); its change passes the same gap test
+    (LC2013's secure gaps relieved by its urgency). ``road`` None or without ends: the
+    model above unchanged.
     """
     n = len(veh)
     empty = StepDecision(np.zeros(0, np.int64), np.zeros(0, np.int64))
@@ -114,9 +127,14 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
         np.ascontiguousarray(veh.speed_mps, dtype=float), int(n_lanes), float(L), float(lc.leader_range_m),
         lc.reaction_time_s * lc.decel_mps2, 2.0 * lc.decel_mps2, float(v_max))
     lsafe = np.maximum(leader, 0)
+    mand: Optional[MandatoryState] = None
+    if road is not None and not road.empty:
+        mand = mandatory_state(lane, pos, veh.speed_mps, veh.keys(), int(n_lanes), road, KEY_STRIDE_M, lc)
+        valid[1] &= ~mand.closed[:, 0]          # rows 1, 2 = columns 0, 1 (right, left)
+        valid[2] &= ~mand.closed[:, 1]
     if lc.variant == "lc2013":
         return lc2013_decide(veh, lc, v_safe, valid, leader, follower, gap, frozen, allow_change,
-                              dt_s, t_s, cell_params, origin_m, first_step)
+                              dt_s, t_s, cell_params, origin_m, first_step, mand)
     ben = lane_change_benefit(v_safe[1:], v_safe[0][None, :], v_max)   # eq. (eqbenefit), (2, N)
     ben = np.where(valid[1:], ben, 0.0).T
     mem = veh.memory
@@ -124,6 +142,12 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     if not allow_change:
         return empty
     want = (valid[1:].T) & (mem > lc.threshold)
+    is_mand = np.zeros(n, bool)
+    if mand is not None:
+        is_mand = mand.wanted
+        want[is_mand] = False                                    # strategic before speed gain
+        idx = np.nonzero(is_mand)[0]
+        want[idx, (mand.target[idx] > lane[idx]).astype(np.int64)] = True
     if frozen is not None:
         want &= ~frozen[:, None]
     if not want.any():
@@ -149,9 +173,13 @@ def lane_change_step(veh: Vehicles, n_lanes: int, cell_params: CellModelParams,
     col = np.argmax(np.where(ok_dir[cand], mem[cand], -np.inf), axis=1)
     to_lane = lane[cand] + np.asarray(DIRECTIONS)[col]
     strength = mem[cand, col]
+    if mand is not None:
+        col = np.where(is_mand[cand], np.argmax(ok_dir[cand], axis=1), col)
+        to_lane = lane[cand] + np.asarray(DIRECTIONS)[col]
+        strength = np.where(is_mand[cand], MANDATORY_STRENGTH + mand.urgency[cand], strength)
     cell = cell_index(pos[cand], origin_m, cell_params.cell_length_m)
     keep = one_per_cell(to_lane, cell, strength) & one_per_cell(lane[cand], cell, strength)
-    return StepDecision(cand[keep], to_lane[keep])
+    return StepDecision(cand[keep], to_lane[keep], is_mand[cand[keep]] if mand is not None else None)
 
 
 def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
@@ -162,7 +190,8 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
                               signal: Optional[cm.SignalTiming] = None,
                               vehicles: Optional[Vehicles] = None,
                               frozen_ids: Collection[str] = (),
-                              inflow_rho=None, inflow_v=None, outflow_rho=None) -> LaneChangeRollout:
+                              inflow_rho=None, inflow_v=None, outflow_rho=None,
+                              road: Optional[RoadLayout] = None) -> LaneChangeRollout:
     """Modified-PW prediction with lane changes predicted on the way.
 
     At each step k (time ``t0 + k dt``) with ``k dt <= lc_params.horizon_s`` the LC
@@ -173,11 +202,22 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
     memory carried over by :class:`LaneChangePredictor`) replaces the located ones.
     ``frozen_ids`` never change lanes (the controlled CAV). The LC step is the
     prediction step ``dt_s``: the threshold counts memory per step of that length.
+
+    ``road`` with lanes that end: their cells past the end start empty and receive
+    nothing (eq. eqmodifyrho, :class:`ecolc_model.cell_model.LaneEndCells`), the vehicles
+    in them change lanes mandatorily before the end (:func:`lane_change_step`) or stop
+    at it, and nobody changes into them near their end.
     """
     rho, v = cm.clip_state(rho, v, cell_params)
     n_lanes, n_cells = rho.shape
     if n_lanes < 2:
         raise ValueError("the lane-change model needs at least two lanes")
+    if road is not None and road.empty:
+        road = None
+    lane_end = cm.LaneEndCells.of(road, n_lanes, n_cells, origin_m, cell_params) if road is not None else None
+    lane_end_m = road.lane_end_m(n_lanes) if road is not None else None
+    if lane_end is not None:
+        rho = lane_end.clear(rho)
     n_steps = int(round(horizon_s / dt_s))
     if vehicles is None:
         vehicles = locate_vehicles(rho, v, cell_params, lc_params, reports=reports, origin_m=origin_m)
@@ -205,7 +245,7 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
             else:
                 frozen = np.fromiter((i in frozen_set for i in veh.vehicle_id), bool, len(veh))
             dec = lane_change_step(veh, n_lanes, cell_params, lc_params, frozen, origin_m=origin_m,
-                                   dt_s=dt_s, t_s=t_k, first_step=k == 0)
+                                   dt_s=dt_s, t_s=t_k, first_step=k == 0, road=road)
             if k == 0:
                 mem0 = veh.memory.copy()
                 hold0 = veh.hold_until_s.copy()
@@ -218,18 +258,23 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
                 # own lane array: the changes applied below must not move the t0 vehicles
                 vehicles_t0 = replace(veh, lane=veh.lane.copy(), memory=mem0, hold_until_s=hold0)
             if dec.changer.size:
+                mandatory = (dec.mandatory if dec.mandatory is not None
+                             else np.zeros(dec.changer.size, bool))
                 new_events = [LaneChangeEvent(t_k, float(veh.position_m[i]), int(veh.lane[i]),
                                               int(tl), float(veh.speed_mps[i]), str(veh.vehicle_id[i]),
-                                              float(lc_params.event_probability(t_k - t0_s,
-                                                                                bool(veh.vehicle_id[i]))))
-                              for i, tl in zip(dec.changer, dec.to_lane)]
+                                              float(lc_params.mandatory_event_probability(bool(veh.vehicle_id[i]))
+                                                    if m else
+                                                    lc_params.event_probability(t_k - t0_s,
+                                                                                bool(veh.vehicle_id[i]))),
+                                              bool(m))
+                              for i, tl, m in zip(dec.changer, dec.to_lane, mandatory)]
                 if lc_params.min_probability > 0.0:
                     # decision threshold: a change this unlikely is not predicted (the
                     # vehicle stays in its lane in the model)
                     keep_ev = [ev.probability >= lc_params.min_probability for ev in new_events]
                     new_events = [ev for ev, k_ in zip(new_events, keep_ev) if k_]
                     dec = StepDecision(dec.changer[np.asarray(keep_ev, bool)],
-                                        dec.to_lane[np.asarray(keep_ev, bool)])
+                                        dec.to_lane[np.asarray(keep_ev, bool)])   # lanes only from here
                 events.extend(new_events)
                 rl, vl = events_to_lane_change_density(
                     new_events, n_lanes, n_cells, min(n_active, n_steps - k), dt_s, t0_s=t_k,
@@ -247,17 +292,18 @@ def predict_with_lane_changes(rho: np.ndarray, v: np.ndarray,
         rho_lc_k = rho_lc_all[k] if np.any(rho_lc_all[k]) else None
         rho_n, v_n = cm.step(rho, v, dt_s, cell_params, rho_lc=rho_lc_k, v_lc=v_lc_all[k],
                              signal=signal, t_s=t_k, inflow_rho=inflow_rho, inflow_v=inflow_v,
-                             outflow_rho=outflow_rho, n_substeps=n_sub)
+                             outflow_rho=outflow_rho, n_substeps=n_sub, lane_end=lane_end)
         if k + 1 < n_lc_steps and len(veh):
             if lc_params.particle_motion == "krauss" and lc_params.variant == "lc2013":
                 stop_m = None
                 if signal is not None and (signal.is_red(t_k) or signal.is_red(t_k + dt_s)):
                     stop_m = origin_m + (signal.stop_line_cell + 1) * cell_params.cell_length_m
-                v_next = follow_speeds(veh, dt_s, lc_params, _v_max(cell_params, lc_params), stop_m)
+                v_next = follow_speeds(veh, dt_s, lc_params, _v_max(cell_params, lc_params), stop_m,
+                                       lane_end_m)
                 veh = advance(replace(veh, speed_mps=0.5 * (veh.speed_mps + v_next)), dt_s, lc_params,
-                               end_m, next_speed_mps=v_next)
+                               end_m, next_speed_mps=v_next, lane_end_m=lane_end_m)
             else:
-                veh = advance(veh, dt_s, lc_params, end_m)
+                veh = advance(veh, dt_s, lc_params, end_m, lane_end_m=lane_end_m)
                 if len(veh):
                     veh.speed_mps = interp_field(v_n, veh.lane, veh.position_m, origin_m,
                                                  cell_params.cell_length_m)
@@ -283,10 +329,12 @@ class LaneChangePredictor:
     """
 
     def __init__(self, cell_params: CellModelParams = CellModelParams(),
-                 lc_params: LaneChangeParams = LaneChangeParams(), origin_m: float = 0.0) -> None:
+                 lc_params: LaneChangeParams = LaneChangeParams(), origin_m: float = 0.0,
+                 road: RoadLayout = RoadLayout()) -> None:
         self.cell_params = cell_params
         self.lc_params = lc_params
         self.origin_m = origin_m
+        self.road = road
         self._prev: Optional[Vehicles] = None
         self._prev_t: Optional[float] = None
 
@@ -330,7 +378,12 @@ class LaneChangePredictor:
                 reports: Sequence[VehicleReport] = (), signal: Optional[cm.SignalTiming] = None,
                 frozen_ids: Collection[str] = (), horizon_s: float = 10.0, dt_s: float = 1.0,
                 inflow_rho=None, inflow_v=None, outflow_rho=None) -> LaneChangeRollout:
-        """Locate vehicles, inherit their memory, and run :func:`predict_with_lane_changes`."""
+        """Locate vehicles, inherit their memory, and run :func:`predict_with_lane_changes`
+        (on ``self.road``: nobody is located in the cells past a lane's end)."""
+        if not self.road.empty:
+            lane_end = cm.LaneEndCells.of(self.road, rho.shape[0], rho.shape[1], self.origin_m, self.cell_params)
+            if lane_end is not None:
+                rho = lane_end.clear(cm.clip_state(rho, v, self.cell_params)[0])
         veh = locate_vehicles(rho, v, self.cell_params, self.lc_params, reports=reports,
                               origin_m=self.origin_m)
         veh = self._carry_memory(veh, t_s)
@@ -338,7 +391,8 @@ class LaneChangePredictor:
                                         horizon_s=horizon_s, dt_s=dt_s, t0_s=t_s,
                                         origin_m=self.origin_m, signal=signal, vehicles=veh,
                                         frozen_ids=frozen_ids, inflow_rho=inflow_rho,
-                                        inflow_v=inflow_v, outflow_rho=outflow_rho)
+                                        inflow_v=inflow_v, outflow_rho=outflow_rho,
+                                        road=None if self.road.empty else self.road)
         self._prev = out.vehicles_t0
         self._prev_t = t_s
         return out

@@ -13,6 +13,7 @@ from numba import njit
 
 from .grid import cell_index
 from .lane_change_equations import one_per_cell
+from .lane_change_mandatory import MANDATORY_STRENGTH
 from .lane_change_vehicles import DIRECTIONS, StepDecision, Vehicles
 from .params import CellModelParams, LaneChangeParams
 
@@ -90,9 +91,15 @@ def secure_gap_m(v_follower_mps, v_leader_mps, reaction_time_s, decel_mps2: floa
 
 def lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, follower, gap,
                    frozen, allow_change: bool, dt_s: float, t_s: float,
-                   cell_params: CellModelParams, origin_m: float, first_step: bool = False) -> StepDecision:
+                   cell_params: CellModelParams, origin_m: float, first_step: bool = False,
+                   mand=None) -> StepDecision:
     """The "lc2013" variant of :func:`ecolc_model.lane_change.lane_change_step` (rows of
-    :func:`~ecolc_model.lane_change_vehicles.neighbours`: 0 own, 1 right, 2 left)."""
+    :func:`~ecolc_model.lane_change_vehicles.neighbours`: 0 own, 1 right, 2 left).
+
+    ``mand`` (:class:`~ecolc_model.lane_change_mandatory.MandatoryState`, None: no lane
+    ends): a vehicle with urgency u > 0 wants only its open target lane (LC2013's urgent
+    strategic request), and its secure gaps are divided by ``assertive (1 +
+    mandatory_gap_relief u)``; it wins the one-change-per-cell rule over speed gain."""
     empty = StepDecision(np.zeros(0, np.int64), np.zeros(0, np.int64))
     mem = veh.memory
     p, _rel_r, rel_l = lc2013_memory_update(mem[:, 1], v_safe[0], v_safe[1], v_safe[2],
@@ -103,6 +110,12 @@ def lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, fo
         return empty
     want = np.stack((valid[1] & (p < -lc.right_threshold_s),
                      valid[2] & (p > lc.left_threshold_s) & (rel_l > 1e-12)), axis=1)
+    is_mand = None
+    if mand is not None:
+        is_mand = mand.wanted
+        want[is_mand] = False                      # strategic before speed gain
+        idx = np.nonzero(is_mand)[0]
+        want[idx, (mand.target[idx] > veh.lane[idx]).astype(np.int64)] = True
     want &= (veh.hold_until_s <= t_s + 1e-9)[:, None]
     if frozen is not None:
         want &= ~frozen[:, None]
@@ -116,6 +129,8 @@ def lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, fo
     # the gaps of the first step are the estimate's own (CVs and the CAV's sensor measured
     # them); later steps are predicted: their own (fitted) assertiveness
     assertive = lc.assertive_first_step if first_step else lc.assertive
+    if is_mand is not None and is_mand.any():
+        assertive = np.where(is_mand, assertive * (1.0 + lc.mandatory_gap_relief * mand.urgency), assertive)[None, :]
     need_lead = secure_gap_m(spd[None, :], spd[lsafe], lc.reaction_time_s, b, assertive)
     lead_ok = (leader[1:] < 0) | ((lead_gap >= need_lead) & (lead_gap >= 0.0))
     foll_gap = pos[None, :] - L - pos[fsafe] - g_min
@@ -132,9 +147,11 @@ def lc2013_decide(veh: Vehicles, lc: LaneChangeParams, v_safe, valid, leader, fo
     col = np.argmax(ok_dir[cand], axis=1)          # one direction can be wanted at a time
     to_lane = veh.lane[cand] + np.asarray(DIRECTIONS)[col]
     strength = np.abs(p[cand])
+    if is_mand is not None:
+        strength = np.where(is_mand[cand], MANDATORY_STRENGTH + mand.urgency[cand], strength)
     cell = cell_index(pos[cand], origin_m, cell_params.cell_length_m)
     keep = one_per_cell(to_lane, cell, strength) & one_per_cell(veh.lane[cand], cell, strength)
-    return StepDecision(cand[keep], to_lane[keep])
+    return StepDecision(cand[keep], to_lane[keep], is_mand[cand[keep]] if is_mand is not None else None)
 
 
 __all__ = ("lc2013_memory_update", "lc2013_memory_kernel", "secure_gap_m", "lc2013_decide")

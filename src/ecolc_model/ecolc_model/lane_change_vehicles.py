@@ -84,6 +84,7 @@ class Vehicles:
 class StepDecision:
     changer: np.ndarray     # indices (into the sorted vehicles) that change lanes now
     to_lane: np.ndarray
+    mandatory: Optional[np.ndarray] = None   # bool per changer: a mandatory change (None: none is)
 
 
 def match_nearest(keys_sorted: np.ndarray, lanes_sorted: np.ndarray, q_lane: np.ndarray,
@@ -220,11 +221,15 @@ def neighbours(lane, pos, keys, speed, n_lanes, length_m, leader_range_m, tb, tw
 
 
 def advance(veh: Vehicles, dt_s: float, lc: LaneChangeParams, end_m: float,
-             next_speed_mps: Optional[np.ndarray] = None) -> Vehicles:
+             next_speed_mps: Optional[np.ndarray] = None,
+             lane_end_m: Optional[np.ndarray] = None) -> Vehicles:
     """Move vehicles by speed * dt; keep order and >= L spacing within a lane; drop
     vehicles that left the corridor. ``next_speed_mps`` (one per vehicle) becomes their
-    speed after the move."""
+    speed after the move. ``lane_end_m`` (per lane, +inf: no end): nobody moves past the
+    end of its lane (it waits there)."""
     pos = veh.position_m + veh.speed_mps * dt_s
+    if lane_end_m is not None and len(veh):
+        pos = np.minimum(pos, np.maximum(lane_end_m[veh.lane], veh.position_m))
     n = len(veh)
     if n:
         # within a lane: x_i <= x_{i+1} - L, i.e. u_i = x_i - i L non-decreasing
@@ -243,13 +248,14 @@ def advance(veh: Vehicles, dt_s: float, lc: LaneChangeParams, end_m: float,
 
 
 def follow_speeds(veh: Vehicles, dt_s: float, lc: LaneChangeParams, v_max: float,
-                   stop_m: Optional[float] = None) -> np.ndarray:
+                   stop_m: Optional[float] = None, lane_end_m: Optional[np.ndarray] = None) -> np.ndarray:
     """Next speeds of the particles with ``lc.particle_motion == "krauss"``: each keeps
     its own speed, accelerates by at most ``lc.accel_mps2 dt`` up to v_max, and never
     exceeds its safe speed behind the next particle of its lane (eq. eqsafespeed with
     that leader's speed and gap) - the car following of SUMO's Krauss drivers without
     their random dawdling. ``stop_m`` (a red signal's stop line) acts as a stopped
-    leader for the vehicles before it. ``veh`` is sorted by (lane, position)."""
+    leader for the vehicles before it, and so does the end of a vehicle's lane
+    (``lane_end_m`` per lane, +inf: no end). ``veh`` is sorted by (lane, position)."""
     n = len(veh)
     spd = np.minimum(veh.speed_mps + lc.accel_mps2 * dt_s, v_max)
     if n > 1:
@@ -260,6 +266,12 @@ def follow_speeds(veh: Vehicles, dt_s: float, lc: LaneChangeParams, v_max: float
     if stop_m is not None:
         before = veh.position_m < stop_m
         spd = np.where(before, np.minimum(spd, safe_speed_mps(0.0, stop_m - veh.position_m, lc, v_max)), spd)
+    if lane_end_m is not None and n:
+        end = lane_end_m[veh.lane]
+        ending = np.isfinite(end)
+        if ending.any():
+            gap = np.where(ending, np.maximum(end - veh.position_m, 0.0), 0.0)
+            spd = np.where(ending, np.minimum(spd, safe_speed_mps(0.0, gap, lc, v_max)), spd)
     return np.maximum(spd, 0.0)
 
 

@@ -250,6 +250,22 @@ class LaneChangeParams:
         eqmodifyv) shrink with the prediction's probability. False: every event counts
         fully (the paper). No effect on events with probability 1.0 (the "paper"
         variant, given/true lane changes).
+    mandatory_strategic, lookahead_left:
+        Where a lane ends (``ecolc_model.road_layout``; no effect without one): LC2013's
+        lcStrategic (the scale of the strategic lookahead distance, SUMO default 1; -1 in
+        SUMO switches strategic changes off, here any value > 0) and lcLookaheadLeft (2.0,
+        the lookahead of a change to the left relative to one to the right), see
+        :mod:`ecolc_model.lane_change_mandatory`.
+    mandatory_gap_relief:
+        "lc2013" only: the secure gaps of a mandatory change are divided by ``assertive (1 +
+        mandatory_gap_relief u)`` at urgency u (the target lane's followers make room for a
+        merger at the end of its lane); 0 = the speed-gain changes' gaps.
+    closed_lane_lookahead_m:
+        No change into a lane that ends less than this far ahead (nor less than half the
+        strategic lookahead); LC2013's TURN_LANE_DIST, 200 m.
+    mandatory_probability, mandatory_probability_located:
+        "lc2013" only: ``LaneChangeEvent.probability`` of a predicted mandatory change of a
+        CV and of a vehicle located from cell occupancy (the paper variant: 1.0).
     """
 
     threshold: float = 2.5
@@ -284,6 +300,12 @@ class LaneChangeParams:
     probability_located_factor: float = 0.521
     min_probability: float = 0.3
     accel_mps2: float = 2.6
+    mandatory_strategic: float = 1.0
+    lookahead_left: float = 2.0
+    mandatory_gap_relief: float = 0.0
+    closed_lane_lookahead_m: float = 200.0
+    mandatory_probability: float = 0.5
+    mandatory_probability_located: float = 0.5
 
     def __post_init__(self) -> None:
         if self.variant not in ("paper", "lc2013"):
@@ -315,6 +337,13 @@ class LaneChangeParams:
             raise ValueError("LaneChangeParams.transfer must be 'paper' or 'one_vehicle'")
         if self.gap_check not in ("paper", "safe_speed"):
             raise ValueError("LaneChangeParams.gap_check must be 'paper' or 'safe_speed'")
+        if not (self.mandatory_strategic > 0.0 and self.lookahead_left > 0.0):
+            raise ValueError("LaneChangeParams: mandatory_strategic and lookahead_left must be > 0")
+        if self.mandatory_gap_relief < 0.0 or self.closed_lane_lookahead_m < 0.0:
+            raise ValueError("LaneChangeParams: mandatory_gap_relief and closed_lane_lookahead_m must be >= 0")
+        for name in ("mandatory_probability", "mandatory_probability_located"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"LaneChangeParams.{name} must be in [0, 1]")
 
     @property
     def left_threshold_s(self) -> float:
@@ -335,6 +364,13 @@ class LaneChangeParams:
         f = min(max(lead_s / self.horizon_s, 0.0), 1.0) if self.horizon_s > 0 else 0.0
         p = self.probability_near + f * (self.probability_far - self.probability_near)
         return p if measured else min(1.0, p * self.probability_located_factor)
+
+    def mandatory_event_probability(self, measured: bool = True) -> float:
+        """Probability of a predicted mandatory change of a CV (``measured``) or a located
+        vehicle; 1.0 for the "paper" variant."""
+        if self.variant == "paper":
+            return 1.0
+        return self.mandatory_probability if measured else self.mandatory_probability_located
 
     @property
     def required_space_m(self) -> float:

@@ -6,11 +6,11 @@ lane changes, the preceding vehicle's trajectory with sigma and a predicted cut-
 
 A cycle runs on the estimate stamped ``n × period_s`` (the first estimate too), so in
 lockstep the controller knows which prediction to wait for. The prediction's stamp is the
-estimate's. Parameter ``lane_change_model`` false gives the paper's baseline
-(standard PW, no lane changes); ``lane_change.variant`` selects the LC model
-(``paper`` or ``lc2013``, see ``LaneChangeParams``). Malformed estimates (wrong array
-sizes, NaN) are dropped and counted on ``/diagnostics``; V2V reports are validated as in
-the estimator. Scheduling, validation, clipping, freshness and the report filter are
+estimate's. Parameter ``lane_change_model`` false gives the paper's baseline (standard PW,
+no lane changes); ``lane_change.variant`` selects the LC model (``paper`` or ``lc2013``, see
+``LaneChangeParams``); ``road.lane_ends``: the lanes that end (map data). Malformed estimates
+(wrong array sizes, NaN) are dropped and counted on ``/diagnostics``; V2V reports are validated
+as in the estimator. Scheduling, validation, clipping, freshness and the report filter are
 :class:`ecolc_predictor.predictor_cycle.PredictorCycle` (shared with the evaluation); the V2V merge
 and the oracle's lane changes are :mod:`ecolc_predictor.predictor_inputs`; this node only
 converts messages (:mod:`ecolc_predictor.convert`).
@@ -28,7 +28,7 @@ from rclpy.node import Node
 from ecolc_common import msg_auth
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.input_gate import InputGate
-from ecolc_common.node_util import declare_dataclass_params, spin_node
+from ecolc_common.node_util import declare_dataclass_params, declare_road_layout, spin_node
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_model.params import CellModelParams, LaneChangeParams
@@ -40,11 +40,12 @@ from ecolc_predictor.predictor_inputs import FutureLaneChanges, merge_v2v
 
 CELL_PARAMS = ("cell_length_m", "v0_mps", "rho_jam_veh_per_m", "c_mps", "tau_s", "c0_sq_m2_per_s2",
                "epsilon_veh_per_m", "red_light_cells")
-LC_PARAMS = ("variant", "threshold", "reaction_time_s", "decel_mps2", "vehicle_length_m", "min_gap_m",
-             "horizon_s", "leader_range_m", "speed_gain", "speed_gain_right", "follower_reaction_time_s",
-             "cav_reaction_time_s", "assertive", "blocked_holdoff_s", "probability_near", "probability_far",
-             "probability_gating", "particle_motion", "accel_mps2", "assertive_first_step",
-             "probability_located_factor", "min_probability")
+LC_PARAMS = ("variant", "threshold", "reaction_time_s", "decel_mps2", "vehicle_length_m", "min_gap_m", "horizon_s",
+             "leader_range_m", "speed_gain", "speed_gain_right", "follower_reaction_time_s", "cav_reaction_time_s",
+             "assertive", "blocked_holdoff_s", "probability_near", "probability_far", "probability_gating",
+             "particle_motion", "accel_mps2", "assertive_first_step", "probability_located_factor", "min_probability",
+             "mandatory_strategic", "lookahead_left", "mandatory_gap_relief", "closed_lane_lookahead_m",
+             "mandatory_probability", "mandatory_probability_located")
 
 
 class PredictorNode(Node):
@@ -64,7 +65,7 @@ class PredictorNode(Node):
                                      oracle_mode=str(self.declare_parameter("oracle_mode", "full").value))
         self.cell = CellModelParams(**declare_dataclass_params(self, "cell", CellModelParams, CELL_PARAMS))
         self.lc = LaneChangeParams(**declare_dataclass_params(self, "lane_change", LaneChangeParams, LC_PARAMS))
-        self.cycle = PredictorCycle(self.cell, self.lc, settings, self.period_s)
+        self.cycle = PredictorCycle(self.cell, self.lc, settings, self.period_s, declare_road_layout(self))
         self._ego, self._v2v, self._spat = None, None, None   # core types of the latest inputs
 
         group = MutuallyExclusiveCallbackGroup()

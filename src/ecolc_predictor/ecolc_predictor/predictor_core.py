@@ -25,6 +25,13 @@ One call of :meth:`TrafficPredictorCore.predict` (every 1 s, docs/method.md):
 The CAV itself never changes lanes in the model (``frozen_ids``), and its future
 position, needed to tell "in front of ego", is taken at constant speed.
 
+Lanes that end (``road``, :class:`ecolc_model.road_layout.RoadLayout`; map data, the
+node's ``road.lane_ends``): every rollout (with or without the lane-change model, told
+lane changes too) treats the cells past a lane's end as closed (empty, receiving nothing
+in eq. eqmodifyrho), and the lane-change model predicts the mandatory changes out of an
+ending lane and no change into a lane near its end (:mod:`ecolc_model.lane_change_mandatory`).
+Without lane ends (the default) every prediction is the paper's, bit for bit.
+
 Told lane changes (evaluation only, the oracle; ``PredictorSettings.oracle_mode``):
 
 * ``full`` -- every told lane change acts on the modified PW model through eq.
@@ -54,6 +61,7 @@ from ecolc_model.lane_change_equations import events_to_lane_change_density
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
 from ecolc_model.reports import VehicleReport
+from ecolc_model.road_layout import RoadLayout
 
 #: How told lane changes are used (module docstring).
 ORACLE_MODES = ("full", "cut_ins")
@@ -114,12 +122,20 @@ class TrafficPredictorCore:
 
     def __init__(self, cell_params: CellModelParams = CellModelParams(),
                  lc_params: LaneChangeParams = LaneChangeParams(),
-                 settings: PredictorSettings = PredictorSettings(), origin_m: float = 0.0):
+                 settings: PredictorSettings = PredictorSettings(), origin_m: float = 0.0,
+                 road: RoadLayout = RoadLayout()):
         self.cell_params = cell_params
         self.lc_params = lc_params
         self.settings = settings
         self.origin_m = origin_m
-        self._lc = LaneChangePredictor(cell_params, lc_params, origin_m)
+        self.road = road
+        self._lc = LaneChangePredictor(cell_params, lc_params, origin_m, road)
+
+    def _lane_end(self, rho: np.ndarray) -> Optional[cm.LaneEndCells]:
+        """The closed cells of ``self.road`` on the estimate's grid (None: no lane ends)."""
+        if self.road.empty:
+            return None
+        return cm.LaneEndCells.of(self.road, rho.shape[0], rho.shape[1], self.origin_m, self.cell_params)
 
     def reset(self) -> None:
         self._lc.reset()
@@ -136,20 +152,22 @@ class TrafficPredictorCore:
         s = self.settings
         frozen = (ego.vehicle_id,) if ego is not None and ego.vehicle_id else ()
         told_only_cut_ins = lane_change_override is not None and s.oracle_mode == "cut_ins"
+        lane_end = self._lane_end(rho)
         if told_only_cut_ins:
             out = cm.rollout(rho, v, self.cell_params, horizon_s=s.horizon_s, dt_s=s.dt_s,
-                             t0_s=t0_s, signal=signal)
+                             t0_s=t0_s, signal=signal, lane_end=lane_end)
             times, rho_k, v_k = out.times_s, out.rho, out.v
             events = self._told_in_window(t0_s, lane_change_override)
         elif lane_change_override is not None:
-            times, rho_k, v_k, events = self._given_lane_changes(t0_s, rho, v, signal, lane_change_override)
+            times, rho_k, v_k, events = self._given_lane_changes(t0_s, rho, v, signal, lane_change_override,
+                                                                 lane_end)
         elif s.lane_change_model:
             out = self._lc.predict(rho, v, t0_s, reports=reports, signal=signal, frozen_ids=frozen,
                                    horizon_s=s.horizon_s, dt_s=s.dt_s)
             times, rho_k, v_k, events = out.times_s, out.rho, out.v, list(out.events)
         else:
             out = cm.rollout(rho, v, self.cell_params, horizon_s=s.horizon_s, dt_s=s.dt_s,
-                             t0_s=t0_s, signal=signal)
+                             t0_s=t0_s, signal=signal, lane_end=lane_end)
             times, rho_k, v_k, events = out.times_s, out.rho, out.v, []
         pred = Prediction(t0_s, times, rho_k, v_k, events)
         if ego is not None:
@@ -168,7 +186,7 @@ class TrafficPredictorCore:
         t_hi = t0_s + self.lc_params.horizon_s + 1e-9
         return sorted((ev for ev in given if t0_s - 1e-9 <= ev.time_s <= t_hi), key=lambda e: e.time_s)
 
-    def _given_lane_changes(self, t0_s, rho, v, signal, given):
+    def _given_lane_changes(self, t0_s, rho, v, signal, given, lane_end=None):
         s = self.settings
         n_lanes, n_cells = rho.shape
         k_steps = int(round(s.horizon_s / s.dt_s))
@@ -177,7 +195,7 @@ class TrafficPredictorCore:
                                                      origin_m=self.origin_m, cell_params=self.cell_params,
                                                      lc_params=self.lc_params)
         out = cm.rollout(rho, v, self.cell_params, horizon_s=s.horizon_s, dt_s=s.dt_s, t0_s=t0_s,
-                         rho_lc_steps=rho_lc, v_lc_steps=v_lc, signal=signal)
+                         rho_lc_steps=rho_lc, v_lc_steps=v_lc, signal=signal, lane_end=lane_end)
         return out.times_s, out.rho, out.v, list(events)
 
     # -- preceding vehicle ------------------------------------------------------------

@@ -34,6 +34,7 @@ from ecolc_model.lane_change import LaneChangeEvent
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.report_filter import ReportFilter, ReportLimits
 from ecolc_model.reports import V2VReport
+from ecolc_model.road_layout import RoadLayout
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_core import Prediction, PredictorSettings, TrafficPredictorCore
 
@@ -67,10 +68,12 @@ class PredictorCycle:
 
     def __init__(self, cell_params: CellModelParams = CellModelParams(),
                  lc_params: LaneChangeParams = LaneChangeParams(),
-                 settings: PredictorSettings = PredictorSettings(), period_s: float = 1.0) -> None:
+                 settings: PredictorSettings = PredictorSettings(), period_s: float = 1.0,
+                 road: RoadLayout = RoadLayout()) -> None:
         self.cell = cell_params
         self.lc = lc_params
         self.settings = settings
+        self.road = road
         self.period_s = float(period_s)
         self.core: Optional[TrafficPredictorCore] = None
         self._origin: Optional[float] = None
@@ -106,7 +109,8 @@ class PredictorCycle:
         grid = est.grid
         if self.core is None or self._origin != grid.origin_m or (self.last_t_s is not None and t_s < self.last_t_s):
             self._origin = grid.origin_m
-            self.core = TrafficPredictorCore(self.cell, self.lc, self.settings, origin_m=grid.origin_m)
+            self.core = TrafficPredictorCore(self.cell, self.lc, self.settings, origin_m=grid.origin_m,
+                                             road=self.road)
             self._filter = ReportFilter(ReportLimits(corridor_length_m=grid.end_m, n_lanes=grid.n_lanes))
         shape = (grid.n_lanes, grid.n_cells)
         # physical bounds (a corrupt density of 1e3 veh/m would make the lane-change model

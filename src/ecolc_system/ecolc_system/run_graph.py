@@ -104,14 +104,15 @@ def graph_nodes(controller: str, run_dir: Path, *, scenario: str | Path | None =
                 bag_path: Path | None = None, key_file: Path | str | None = None) -> list[GraphNode]:
     """The nodes of an in-process lockstep run of ``controller`` (launch-file order), from
     ``launch/ecolc.launch.yaml``: the launch's parameters with the run's arguments, the
-    eco-oracle extras, then ``node_params`` (node class name -> ROS parameters; they
-    win). The bridge gets the scenario ``overrides`` and is paused (``start_paused``:
+    scenario's road layout (:func:`road_node_params`), the eco-oracle extras, then
+    ``node_params`` (node class name -> ROS parameters; they win). The bridge gets the scenario ``overrides`` and is paused (``start_paused``:
     :func:`~ecolc_system.graph.start_when_matched` starts it); ``key_file``: the launch's
     authentication key (None: off). :func:`run_scenario` and
     :func:`ecolc_system.v2v_relay.add_eco_graph` build their graphs from this."""
     node_params = node_params or {}
     eco = controller in ECO_CONTROLLERS
     stop_line_m = map_stop_line_m(scenario, overrides) if eco else math.nan
+    road = road_node_params(scenario, overrides) if eco else {}
     launch = load_launch(args=launch_args(
         controller, record=record, bag=str(bag_path or ""), map_stop_line_m=stop_line_m,
         scenario=str(scenario) if scenario else "", run_dir=str(run_dir), start_delay_s=0.0,
@@ -120,7 +121,8 @@ def graph_nodes(controller: str, run_dir: Path, *, scenario: str | Path | None =
     out = []
     for spec in launch.nodes:
         cls = node_class(spec)
-        params = {**resolved_params(spec), **extra.get(cls.__name__, {}), **node_params.get(cls.__name__, {})}
+        params = {**resolved_params(spec), **road.get(cls.__name__, {}), **extra.get(cls.__name__, {}),
+                  **node_params.get(cls.__name__, {})}
         remaps = [a for src, dst in spec.remaps for a in ("-r", f"{src}:={dst}")]
         out.append(GraphNode(spec.name, spec.exec, cls, params, ["--ros-args", *remaps] if remaps else None))
     check_horizon([(n.name, n.params["horizon_s"]) for n in out if "horizon_s" in n.params], str(launch.path))
@@ -176,6 +178,30 @@ def map_stop_line_m(scenario, overrides: dict | None = None) -> float:
         return float(load_scenario(scenario or None, overrides).geometry.signal_m)
     except (ScenarioError, OSError):
         return math.nan
+
+
+def scenario_road_layout(scenario, overrides: dict | None = None):
+    """The lanes that end in the scenario, as the vehicle side's map gives them
+    (:class:`ecolc_model.road_layout.RoadLayout`): a lane drop's lane from its ``end_m``.
+    An on-ramp adds none: it joins lane 0 through a junction, so no lane of the corridor's
+    cells ends (its vehicles appear in lane 0 at the merge). Empty when the scenario has
+    neither or does not load (the bridge then reports why)."""
+    from ecolc_model.road_layout import LaneEnd, RoadLayout
+    from sumo_bridge.scenario import ScenarioError, load_scenario
+
+    try:
+        s = load_scenario(scenario or None, overrides)
+    except (ScenarioError, OSError):
+        return RoadLayout()
+    drop = s.lane_drop
+    return RoadLayout((LaneEnd(int(drop.lane), float(drop.end_m)),) if drop is not None else ())
+
+
+def road_node_params(scenario, overrides: dict | None = None) -> dict:
+    """Node class name -> ``road.lane_ends`` of the scenario's road layout (the predictor;
+    nothing when no lane ends, so the paper's world runs the nodes' defaults)."""
+    road = scenario_road_layout(scenario, overrides)
+    return {} if road.empty else {"PredictorNode": {"road.lane_ends": road.items()}}
 
 
 #: Name of the key file a launch writes into its run folder (removed after the run).
