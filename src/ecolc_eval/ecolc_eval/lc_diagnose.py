@@ -184,7 +184,7 @@ def replay_with_meta(run, lc):
     # a second pass for the metadata (same deterministic cycle)
     cycle = PredictorCycle(lc_params=lc)
     meta: List[dict] = []
-    t_ego = [c.ego.stamp_s for c in run.cycles if c.ego is not None]
+    t_ego = [c.ego.time_s for c in run.cycles if c.ego is not None]
     t_start = (min(t_ego) - 10.0) if t_ego else math.inf
     for c in run.cycles:
         if c.est.t_s < t_start - 1e-9:

@@ -36,6 +36,7 @@ from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
 from ecolc_model.preceding import SOURCE_PREDICTED_CUT_IN
 from ecolc_predictor.predictor_core import PredictorSettings
+from ecolc_model.road_layout import RoadLayout
 
 LEAD_MIN_S, TOL_S, TOL_CELLS = 2.0, 2.0, 1
 LEAD_MAX_S = LaneChangeParams().horizon_s       # a prediction reaches up to the lane-change horizon
@@ -65,10 +66,11 @@ class RecordedRun:
 @dataclass
 class Predicted:
     """What one replay produced: per cycle the in-front events and the planned cut-in."""
-    in_front: List[tuple]            # (stamp, predicted time, position, probability)
+    in_front: List[tuple]            # (stamp, predicted time, position, probability, by a CV, mandatory)
     n_cycles: int = 0
     n_events: int = 0
     cut_in_cycles: int = 0
+    into_lane_past_end: int = 0      # predicted changes into a lane at or past its end (the world's)
 
 
 def _stamp(header) -> float:
@@ -130,14 +132,18 @@ WARMUP_S = 10.0
 
 def replay(run: RecordedRun, lc: LaneChangeParams, cell: CellModelParams = CellModelParams(),
            settings: PredictorSettings = PredictorSettings(), period_s: float = 1.0,
-           warmup_s: Optional[float] = WARMUP_S) -> Predicted:
+           warmup_s: Optional[float] = WARMUP_S, road: RoadLayout = RoadLayout(),
+           world_road: Optional[RoadLayout] = None) -> Predicted:
     """Re-run the predictor node's cycle over the recorded inputs (from ``warmup_s``
-    before the CAV's first state; None: from the first estimate, as the node did)."""
-    cycle = PredictorCycle(cell, lc, settings, period_s)
+    before the CAV's first state; None: from the first estimate, as the node did), the
+    predictor told the lanes that end ``road``; ``world_road`` (default ``road``): the
+    world's own, against which ``into_lane_past_end`` is counted."""
+    cycle = PredictorCycle(cell, lc, settings, period_s, road)
+    world_road = road if world_road is None else world_road
     out = Predicted([])
     t_start = -math.inf
     if warmup_s is not None:
-        t_ego = [c.ego.stamp_s for c in run.cycles if c.ego is not None]
+        t_ego = [c.ego.time_s for c in run.cycles if c.ego is not None]
         t_start = (min(t_ego) - warmup_s) if t_ego else math.inf
     for c in run.cycles:
         if c.est.t_s < t_start - 1e-9:
@@ -148,8 +154,10 @@ def replay(run: RecordedRun, lc: LaneChangeParams, cell: CellModelParams = CellM
             continue
         out.n_cycles += 1
         out.n_events += len(pred.events)
-        out.in_front += [(pred.t0_s, ev.time_s, ev.position_m, ev.probability, bool(ev.vehicle_id))
-                         for ev, f in zip(pred.events, pred.in_front_of_ego) if f]
+        out.in_front += [(pred.t0_s, ev.time_s, ev.position_m, ev.probability, bool(ev.vehicle_id),
+                          bool(ev.mandatory)) for ev, f in zip(pred.events, pred.in_front_of_ego) if f]
+        if not world_road.empty:
+            out.into_lane_past_end += sum(ev.position_m >= world_road.end_m(ev.to_lane) for ev in pred.events)
         cut_in = getattr(pred, "cut_in", None)
         if ((pred.preceding is not None and (pred.preceding.source == SOURCE_PREDICTED_CUT_IN).any())
                 or (cut_in is not None and (cut_in.source == SOURCE_PREDICTED_CUT_IN).any())):
@@ -174,11 +182,16 @@ class Counts:
     near_cv: List[int] = field(default_factory=lambda: [0, 0])
     far_cv: List[int] = field(default_factory=lambda: [0, 0])
     located: List[int] = field(default_factory=lambda: [0, 0])
+    # predicted / confirmed in-front mandatory changes of CVs and of located vehicles
+    mandatory_cv: List[int] = field(default_factory=lambda: [0, 0])
+    mandatory_located: List[int] = field(default_factory=lambda: [0, 0])
+    into_lane_past_end: int = 0
 
     def add(self, other: "Counts") -> None:
-        for name in ("near", "far", "near_cv", "far_cv", "located"):
+        for name in ("near", "far", "near_cv", "far_cv", "located", "mandatory_cv", "mandatory_located"):
             setattr(self, name, [a + b for a, b in zip(getattr(self, name), getattr(other, name))])
-        for name in ("true", "anticipated", "predicted", "confirmed", "runs", "cut_in_cycles", "cycles"):
+        for name in ("true", "anticipated", "predicted", "confirmed", "runs", "cut_in_cycles", "cycles",
+                     "into_lane_past_end"):
             setattr(self, name, getattr(self, name) + getattr(other, name))
         self.leads_s += other.leads_s
 
@@ -197,7 +210,11 @@ class Counts:
                 "precision_cv_lead_below_3s": self.near_cv[1] / self.near_cv[0] if self.near_cv[0] else None,
                 "precision_cv_lead_3s_plus": self.far_cv[1] / self.far_cv[0] if self.far_cv[0] else None,
                 "precision_located": self.located[1] / self.located[0] if self.located[0] else None,
-                "predicted_located": self.located[0]}
+                "predicted_located": self.located[0],
+                "predicted_mandatory_cv": self.mandatory_cv[0], "confirmed_mandatory_cv": self.mandatory_cv[1],
+                "predicted_mandatory_located": self.mandatory_located[0],
+                "confirmed_mandatory_located": self.mandatory_located[1],
+                "predicted_into_lane_past_end": self.into_lane_past_end}
 
 
 def _near(t_pred: float, x_pred: float, t_true: float, x_true: float, dx: float, tol_s: float,
@@ -229,18 +246,24 @@ def in_front_scores(in_front: Sequence[tuple], cut_ins: Sequence[dict], dx: floa
         c.confirmed += hit
         near = p[1] - p[0] < NEAR_S
         measured = p[4] if len(p) > 4 else True
-        for bucket in (c.near if near else c.far,
-                       (c.near_cv if near else c.far_cv) if measured else c.located):
+        buckets = [c.near if near else c.far, (c.near_cv if near else c.far_cv) if measured else c.located]
+        if len(p) > 5 and p[5]:
+            buckets.append(c.mandatory_cv if measured else c.mandatory_located)
+        for bucket in buckets:
             bucket[0] += 1
             bucket[1] += hit
     return c
 
 
-def score_runs(runs: Sequence[RecordedRun], lc: LaneChangeParams, **kw) -> Counts:
+def score_runs(runs: Sequence[RecordedRun], lc: LaneChangeParams, *, road: RoadLayout = RoadLayout(),
+               world_road: Optional[RoadLayout] = None, **kw) -> Counts:
+    """Replay every run (the predictor told the lanes that end ``road``; ``world_road``:
+    the world's, for ``into_lane_past_end``) and add up its in-front counts."""
     total = Counts()
     for run in runs:
-        pred = replay(run, lc)
+        pred = replay(run, lc, road=road, world_road=world_road)
         c = in_front_scores(pred.in_front, run.cut_ins, run.cell_length_m, **kw)
         c.cut_in_cycles, c.cycles = pred.cut_in_cycles, pred.n_cycles
+        c.into_lane_past_end = pred.into_lane_past_end
         total.add(c)
     return total

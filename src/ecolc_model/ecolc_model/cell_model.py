@@ -38,6 +38,13 @@ Boundaries: the upstream ghost cell (index -1) has density/speed ``inflow_rho`` 
 (index n_cells) has density ``outflow_rho`` (default: copy of the last cell) and
 the last cell discharges freely (its flux rho V leaves the corridor).
 
+Lanes that end (``lane_end``, :class:`LaneEndCells` of an
+:class:`ecolc_model.road_layout.RoadLayout`; docs/method.md "Lanes that end"): the
+receiving capacity of a cell past its lane's end is 0, so nothing flows into it (the
+sending cell keeps its vehicles), and the lane's last open cell is a stop line that is
+always red (speed 0, the red-light cap of V_e before it). Without lane ends the update is
+the one above, bit for bit.
+
 Stability: every step of length dt is split into ``n`` equal sub-steps with
 ``(v0 + c0) h / dx <= cfl_max``, ``h <= max_substep_s`` and ``h <= tau``
 (:func:`substeps_for`). Speeds are clipped to [0, v0], so the CFL number
