@@ -26,6 +26,7 @@ ecolc_predictor:
     lane_change.leader_range_m: 100.0
     lane_change.lookahead_left: 2.0
     lane_change.mandatory_gap_relief: 0.0
+    lane_change.mandatory_min_lookahead_speed_mps: 0.0
     lane_change.mandatory_probability: 0.5
     lane_change.mandatory_probability_located: 0.5
     lane_change.mandatory_strategic: 1.0

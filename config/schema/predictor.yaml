@@ -251,3 +251,9 @@ ecolc_predictor:
     min: 0
     max: 1
     description: probability of a predicted mandatory change of a located (non-CV) vehicle (lc2013)
+  lane_change.mandatory_min_lookahead_speed_mps:
+    type: double
+    unit: m/s
+    min: 0
+    max: 70
+    description: the strategic lookahead's speed is at least this (SUMO remembers a vehicle's lookahead speed)

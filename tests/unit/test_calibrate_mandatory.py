@@ -59,7 +59,7 @@ def test_lane_drop_before_and_after_on_hand_made_runs():
     before, after = doc["before"]["fit"], doc["after"]["fit"]
     assert before["predicted_into_lane_past_end"] > 0          # the predictor that knew no lane end
     assert after["predicted_into_lane_past_end"] == 0
-    assert len(doc["search_trace"]) == 6
+    assert len(doc["search_trace"]) == 12
     f = doc["fitted"]
     assert f["mandatory_strategic"] in cal.SEARCH["mandatory_strategic"]
     assert 0.0 <= f["mandatory_probability"] <= 1.0

@@ -16,7 +16,7 @@ Per world (``scenarios/<world>.yaml``, its own demand, 70 % MPR):
 
    * *before*: the shipped predictor without lane ends (what the vehicle side knew before);
    * the fit (``FIT_SEEDS``, 601-630): a grid over :data:`SEARCH` (lcStrategic, the urgency's
-     gap relief) with the mandatory changes' probabilities at 1, best in-front F1; then
+     gap relief, the lookahead speed's floor) with the mandatory changes' probabilities at 1, best in-front F1; then
      their probabilities = the measured precision of the CVs' and the located vehicles'
      mandatory in-front predictions;
    * *after*: the fitted model with the world's lane ends, on the fit seeds and on the
@@ -31,6 +31,7 @@ Per world (``scenarios/<world>.yaml``, its own demand, 70 % MPR):
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -45,7 +46,8 @@ WORLD_STUDY_SEEDS = tuple(range(401, 501))
 WORLDS = ("lane_drop", "on_ramp")
 MPR = 0.7
 #: the grid of the fit (CPU: a replay of one run costs ~1-2 s here)
-SEARCH = {"mandatory_strategic": (0.5, 1.0, 2.0), "mandatory_gap_relief": (0.0, 2.0)}
+SEARCH = {"mandatory_strategic": (0.5, 1.0, 2.0), "mandatory_gap_relief": (0.0, 2.0),
+          "mandatory_min_lookahead_speed_mps": (0.0, 8.0)}
 SCORE_KEYS = ("in_front_precision", "in_front_recall", "in_front_f1", "true_cut_ins", "anticipated",
               "predicted_in_front", "confirmed", "runs", "predicted_mandatory_cv", "confirmed_mandatory_cv",
               "predicted_mandatory_located", "confirmed_mandatory_located", "predicted_into_lane_past_end",
@@ -119,20 +121,20 @@ def calibrate_world(world: str, runs: list) -> dict:
     trace = []
     best, best_f1 = None, -1.0
     certain = replace(base, mandatory_probability=1.0, mandatory_probability_located=1.0)
-    for strategic in SEARCH["mandatory_strategic"]:
-        for relief in SEARCH["mandatory_gap_relief"]:
-            cand = replace(certain, mandatory_strategic=strategic, mandatory_gap_relief=relief)
-            sc = _score(runs, cand, world_road, world_road, fit_seeds)
-            trace.append({"mandatory_strategic": strategic, "mandatory_gap_relief": relief, **sc})
-            if sc["in_front_f1"] > best_f1 + 1e-12:
-                best, best_f1, best_sc = cand, sc["in_front_f1"], sc
+    for values in itertools.product(*SEARCH.values()):
+        point = dict(zip(SEARCH, values))
+        cand = replace(certain, **point)
+        sc = _score(runs, cand, world_road, world_road, fit_seeds)
+        trace.append({**point, **sc})
+        if sc["in_front_f1"] > best_f1 + 1e-12:
+            best, best_f1, best_sc = cand, sc["in_front_f1"], sc
     fitted = replace(best,
                      mandatory_probability=_precision(best_sc["predicted_mandatory_cv"],
                                                       best_sc["confirmed_mandatory_cv"], 1.0),
                      mandatory_probability_located=_precision(best_sc["predicted_mandatory_located"],
                                                               best_sc["confirmed_mandatory_located"], 1.0))
-    doc["fitted"] = {k: getattr(fitted, k) for k in ("mandatory_strategic", "mandatory_gap_relief",
-                                                      "mandatory_probability", "mandatory_probability_located")}
+    doc["fitted"] = {k: getattr(fitted, k) for k in (*SEARCH, "mandatory_probability",
+                                                      "mandatory_probability_located")}
     doc["after"] = {split: _score(runs, fitted, world_road, world_road, seeds)
                     for split, seeds in (("fit", fit_seeds), ("heldout", held_seeds))}
     doc["search_trace"] = trace

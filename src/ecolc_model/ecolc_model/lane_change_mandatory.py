@@ -11,7 +11,8 @@ formulation, docs/method.md "Lanes that end"):
 
       d_la = v * T_la * s * (lookahead_left if the change is to the left else 1) + 2 (L + g_min)
 
-  with v the vehicle's speed, ``T_la`` = 10 s (LC2013's LOOK_FORWARD), ``s`` the strategic
+  with v the vehicle's speed (at least ``mandatory_min_lookahead_speed_mps``: SUMO's
+  lookahead speed is a slowly decaying memory), ``T_la`` = 10 s (LC2013's LOOK_FORWARD), ``s`` the strategic
   eagerness (lcStrategic, ``LaneChangeParams.mandatory_strategic``), ``lookahead_left`` 2.0
   (lcLookaheadLeft) and L + g_min the vehicle's length with its minimum gap;
 * usable distance: ``d_use = (x_end - x) - occupation``, the distance to the lane's end
@@ -52,7 +53,7 @@ MANDATORY_STRENGTH = 1.0e6
 def lookahead_distance_m(speed_mps, to_left, lc: LaneChangeParams = LaneChangeParams()) -> np.ndarray:
     """Strategic lookahead distance d_la [m] (module docstring) of a change at ``speed_mps``
     to the left (``to_left`` True) or to the right."""
-    v = np.maximum(np.asarray(speed_mps, float), 0.0)
+    v = np.maximum(np.asarray(speed_mps, float), lc.mandatory_min_lookahead_speed_mps)
     side = np.where(np.asarray(to_left, bool), lc.lookahead_left, 1.0)
     return v * LOOK_FORWARD_S * lc.mandatory_strategic * side + 2.0 * (lc.vehicle_length_m + lc.min_gap_m)
 

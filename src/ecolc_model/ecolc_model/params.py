@@ -256,6 +256,11 @@ class LaneChangeParams:
         SUMO switches strategic changes off, here any value > 0) and lcLookaheadLeft (2.0,
         the lookahead of a change to the left relative to one to the right), see
         :mod:`ecolc_model.lane_change_mandatory`.
+    mandatory_min_lookahead_speed_mps:
+        The strategic lookahead's speed is at least this [m/s]: SUMO remembers a vehicle's
+        lookahead speed (it decays by 10 % per second), so a vehicle that slowed down or
+        stopped in a queue before its lane's end stays urgent; the particles carry only
+        their current speed (0 = SUMO's LOOK_AHEAD_MIN_SPEED).
     mandatory_gap_relief:
         "lc2013" only: the secure gaps of a mandatory change are divided by ``assertive (1 +
         mandatory_gap_relief u)`` at urgency u (the target lane's followers make room for a
@@ -303,6 +308,7 @@ class LaneChangeParams:
     mandatory_strategic: float = 1.0
     lookahead_left: float = 2.0
     mandatory_gap_relief: float = 0.0
+    mandatory_min_lookahead_speed_mps: float = 0.0
     closed_lane_lookahead_m: float = 200.0
     mandatory_probability: float = 0.5
     mandatory_probability_located: float = 0.5
@@ -339,8 +345,9 @@ class LaneChangeParams:
             raise ValueError("LaneChangeParams.gap_check must be 'paper' or 'safe_speed'")
         if not (self.mandatory_strategic > 0.0 and self.lookahead_left > 0.0):
             raise ValueError("LaneChangeParams: mandatory_strategic and lookahead_left must be > 0")
-        if self.mandatory_gap_relief < 0.0 or self.closed_lane_lookahead_m < 0.0:
-            raise ValueError("LaneChangeParams: mandatory_gap_relief and closed_lane_lookahead_m must be >= 0")
+        if min(self.mandatory_gap_relief, self.closed_lane_lookahead_m, self.mandatory_min_lookahead_speed_mps) < 0.0:
+            raise ValueError("LaneChangeParams: mandatory_gap_relief, closed_lane_lookahead_m and "
+                             "mandatory_min_lookahead_speed_mps must be >= 0")
         for name in ("mandatory_probability", "mandatory_probability_located"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"LaneChangeParams.{name} must be in [0, 1]")

@@ -45,7 +45,7 @@ LC_PARAMS = ("variant", "threshold", "reaction_time_s", "decel_mps2", "vehicle_l
              "assertive", "blocked_holdoff_s", "probability_near", "probability_far", "probability_gating",
              "particle_motion", "accel_mps2", "assertive_first_step", "probability_located_factor", "min_probability",
              "mandatory_strategic", "lookahead_left", "mandatory_gap_relief", "closed_lane_lookahead_m",
-             "mandatory_probability", "mandatory_probability_located")
+             "mandatory_probability", "mandatory_probability_located", "mandatory_min_lookahead_speed_mps")
 
 
 class PredictorNode(Node):
