@@ -124,3 +124,8 @@ def test_dry_run_lines_paste_into_bash(tmp_path):
     # bash gives the node the argument rcl needs (an empty YAML string), not an empty value
     echoed = run(["bash", "-c", "printf '%s\\n' " + bridge_line.split(" ", 1)[1]], tmp_path).stdout.splitlines()
     assert 'auth_key_file:=""' in echoed
+
+
+def test_a_malformed_lane_end_item(tmp_path):
+    one_error(run([RUN, "ecolc_predictor", "predictor", "--ros-args", "-p", "road.lane_ends:=['0-350']"], tmp_path),
+              "ecolc_predictor: road.lane_ends: '0-350' is not '<lane>:<end_m>' (e.g. '0:350.0')")

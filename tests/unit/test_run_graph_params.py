@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ecolc_system.run_graph import LOCKSTEP_NODE_PARAMS, graph_nodes, map_stop_line_m
+from ecolc_system.run_graph import LOCKSTEP_NODE_PARAMS, graph_nodes, map_stop_line_m, road_node_params
 from sumo_bridge.scenario import load_scenario
 
 
@@ -13,6 +13,20 @@ def test_map_stop_line_is_the_scenarios_signal_position():
     assert map_stop_line_m(None, {"geometry.before_signal_m": 500.0}) == g.approach_m + 500.0
     assert math.isnan(map_stop_line_m(None, {"geometry.before_signal_m": -1.0}))   # invalid: the bridge says why
     assert math.isnan(map_stop_line_m("/no/such/scenario.yaml"))
+
+
+def test_the_predictor_gets_the_scenarios_lane_ends_and_the_paper_world_none():
+    drop = "scenarios/lane_drop.yaml"
+    assert road_node_params(drop) == {"PredictorNode": {"road.lane_ends": ["0:350.0"]}}
+    assert road_node_params(drop, {"lane_drop.end_m": 300.0})["PredictorNode"] == {"road.lane_ends": ["0:300.0"]}
+    assert road_node_params(None) == {} and road_node_params("scenarios/on_ramp.yaml") == {}
+    assert road_node_params("/no/such/scenario.yaml") == {}          # the bridge says why
+    p = params_by_class("eco-lc", scenario=drop)
+    assert p["PredictorNode"]["road.lane_ends"] == ["0:350.0"]
+    assert "road.lane_ends" not in p["EstimatorNode"]
+    assert params_by_class("eco-lc")["PredictorNode"]["road.lane_ends"] == [""]    # its parameter file's: none
+    mine = params_by_class("eco-lc", scenario=drop, node_params={"PredictorNode": {"road.lane_ends": [""]}})
+    assert mine["PredictorNode"]["road.lane_ends"] == [""]             # the caller wins
 
 
 def params_by_class(controller, **kwargs) -> dict:
