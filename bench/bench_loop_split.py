@@ -67,7 +67,7 @@ def instrument() -> dict:
 
     from ecolc_common import msg_auth
     from ecolc_system import graph as graph_module
-    from sumo_bridge import conversions, sim
+    from sumo_bridge import command_input, conversions, sim
     from sumo_bridge import node as bridge_node
 
     nodes = {"ecolc_estimator.node": ("EstimatorNode", ("_on_v2v", "_on_ego", "_on_spat", "_on_timer")),
@@ -77,9 +77,9 @@ def instrument() -> dict:
         cls = getattr(importlib.import_module(module_name), cls_name)
         for m in methods:
             wrap(cls, m, f"node {cls_name}.{m}")
-    for m in ("_on_command", "_on_estimate", "_on_prediction", "_tick"):
+    for m in ("_on_command", "_on_estimate", "_on_prediction", "poll"):
         wrap(bridge_node.SumoBridge, m, f"node SumoBridge.{m}")
-    wrap(bridge_node.SumoBridge, "_check_publishers", "bridge graph detection (/ego/accel_cmd)")
+    wrap(command_input.CommandInput, "check_publishers", "bridge graph detection (/ego/accel_cmd)")
     wrap(sim.SumoSession, "step", "SUMO step (SumoSession.step)")
     for module_name, cls_name, method, label in (
             ("ecolc_estimator.estimator_core", "EstimatorCore", "cycle", "core estimator cycle"),

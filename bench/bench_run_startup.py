@@ -141,7 +141,7 @@ def instrument() -> float:
 
     def advance(self):
         now = time.perf_counter()
-        steps = self._stats["steps"]
+        steps = self.counts.steps
         if steps == 1:
             CLOCK.marks["second_step"] = now
         original_advance(self)

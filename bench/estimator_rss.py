@@ -29,15 +29,17 @@ from _graph import NodeProcesses, vehicle_params  # noqa: E402
 
 
 def record_steps(seed: int):
+    """The steps of a Krauss run of the default scenario, and its signal's intersection id."""
     from sumo_bridge.scenario import load_scenario
     from sumo_bridge.sim import SumoSession
 
     steps = []
+    scenario = load_scenario(None, {"seed": seed})
     with tempfile.TemporaryDirectory(prefix="estimator-rss-") as tmp:
-        with SumoSession(load_scenario(None, {"seed": seed}), Path(tmp), cav_mode="krauss") as session:
+        with SumoSession(scenario, Path(tmp), cav_mode="krauss") as session:
             while not session.done:
                 steps.append(session.step())
-    return steps
+    return steps, scenario.signal.intersection_id
 
 
 def main(argv=None) -> int:
@@ -57,7 +59,7 @@ def main(argv=None) -> int:
     from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
     from sumo_bridge import conversions
 
-    steps = record_steps(args.seed)
+    steps, intersection_id = record_steps(args.seed)
     episode_s = steps[-1].time_s
     step_s = steps[1].time_s - steps[0].time_s
     with lease_domain(hint=13) as lease, tempfile.TemporaryDirectory(prefix="estimator-rss-") as tmp, \
@@ -86,7 +88,7 @@ def main(argv=None) -> int:
             t = r.time_s + (k // len(steps)) * episode_s if args.clock == "continuous" else r.time_s
             pubs["clock"].publish(Clock(clock=to_time_msg(t)))
             if r.spat is not None:
-                pubs["spat"].publish(conversions.spat_msg(r.spat, t))
+                pubs["spat"].publish(conversions.spat_msg(r, intersection_id, t))
             if r.ego is not None:
                 pubs["ego"].publish(conversions.ego_state_msg(r.ego, "cav", t))
             v2v = conversions.v2v_array_msg(r.v2v, t)

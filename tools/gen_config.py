@@ -1,17 +1,20 @@
-"""Write config/<node>.yaml for the vehicle-side nodes from their declared parameters.
+"""Write config/<node>.yaml for the nodes from their declared parameters.
 
-The defaults live in the code (the paper's values, in the core dataclasses); this
-script writes them out as ROS 2 parameter files, so that `--params-file` users see
-every tunable with its current default. The nodes and their parameter files come
-from launch/ecolc.launch.yaml; a file that does not start with the generated header
-(config/bridge.yaml, written by hand with a comment per parameter) is left alone.
-Rerun after changing a default:
+The defaults live in the code (the paper's values, in the nodes' parameter
+dataclasses); this script writes them out as ROS 2 parameter files, so that
+`--params-file` users see every tunable with its current default (what each one means,
+its unit and range: config/schema/<node>.yaml). The nodes and their parameter files
+come from launch/ecolc.launch.yaml; a file that does not start with the generated
+header is left alone. Every node but the clock's source (the bridge, which publishes
+/clock) follows /clock: `use_sim_time: true`. Rerun after changing a default:
 
     source tools/env.sh && python tools/gen_config.py [--check]
 
 `--check` writes nothing and exits 1 when a file differs from what it would write.
 """
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import rclpy
@@ -28,7 +31,8 @@ MARKER = "defaults are the code's"
 def generated_text(node, exe: str, path: Path) -> str:
     """The parameter file of one (already built) node."""
     params = {name: node.get_parameter(name).value for name in sorted(node._parameters) if name not in SKIP}
-    params["use_sim_time"] = True
+    if not any(pub.topic_name == "/clock" for pub in node.publishers):
+        params["use_sim_time"] = True
     name = node.get_name()
     rel = path.relative_to(ROOT)
     header = (f"# Parameters of the {name} node; {MARKER} (the paper's values).\n"
@@ -39,6 +43,9 @@ def generated_text(node, exe: str, path: Path) -> str:
 
 def main(argv=None) -> int:
     check = "--check" in (sys.argv[1:] if argv is None else argv)
+    # a bridge makes its run folder when it is built: a throw-away one here
+    runs = tempfile.TemporaryDirectory(prefix="gen_config-")
+    os.environ["ECOLC_RUNS"] = runs.name
     ctx = Context()
     rclpy.init(context=ctx, domain_id=101)
     stale = []
@@ -58,6 +65,7 @@ def main(argv=None) -> int:
                 print(f"wrote {path.relative_to(ROOT)}")
     finally:
         ctx.try_shutdown()
+        runs.cleanup()
     if stale:
         print("out of date (run python tools/gen_config.py): " + ", ".join(stale), file=sys.stderr)
     return 1 if stale else 0

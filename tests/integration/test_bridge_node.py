@@ -208,7 +208,7 @@ def test_executable_exits_cleanly_on_sigterm_and_writes_summary(tmp_path, ros_gr
     sim_s = summary["bridge"]["sim_time_s"]
     assert sim_s >= clocks[-1], "the summary counts every step that was published"
     # real time never runs ahead of the wall clock (it may lag under load; it catches
-    # up at most 1 s, see SumoBridge._tick): an upper bound that no load can break
+    # up at most 1 s, see sumo_bridge.lockstep.RealtimePacer): an upper bound that no load can break
     assert sim_s <= wall_s + 1.0 + STEP_S, (sim_s, wall_s)
 
 

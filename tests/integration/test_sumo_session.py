@@ -192,7 +192,7 @@ def test_spat_event_states_are_sumos_own_letters(krauss):
     for k, r in enumerate(krauss.steps):
         if r.spat is None:
             continue
-        (movement,) = conversions.spat_msg(r.spat, r.time_s).movements
+        (movement,) = conversions.spat_msg(r, "tls").movements
         link = movement.signal_group - 1
         assert link == krauss.link_of_lane[r.ego.lane]
         # the state from now on is what SUMO applies during the next step
@@ -248,6 +248,8 @@ def test_v2v_leader_gap_and_speed_match_ground_truth(krauss):
 
 
 def test_ego_and_spat(krauss):
+    from sumo_bridge import conversions
+
     spat_steps = 0
     for k, r in enumerate(krauss.steps):
         if r.ego is None:
@@ -260,17 +262,21 @@ def test_ego_and_spat(krauss):
         dist = STOP_LINE_M - r.ego.position_m
         if 0.0 <= dist <= 350.0:
             s = r.spat
-            assert s is not None and s.intersection_id == "tls" and s.signal_group == 2
+            assert s is not None and r.spat_signal_group == 2 and s.stamp_s == r.time_s
             assert s.stop_line_m == STOP_LINE_M
-            assert s.distance_to_stop_line_m == pytest.approx(dist)
+            msg = conversions.spat_msg(r, "tls")
+            (movement,) = msg.movements
+            assert msg.intersection_id == "tls" and movement.signal_group == 2
+            assert msg.distance_to_stop_line_m == pytest.approx(dist)
             # SPaT gives the state from now on; SUMO's switch at "now" happens in the next step
-            nxt = krauss.signal[k + 1][1] if k + 1 < len(krauss.signal) else s.state
-            assert s.state == (krauss.signal[k][1] if s.upcoming[0].start_s < r.time_s else nxt)
-            assert s.min_end_s == s.max_end_s == s.likely_end_s == s.upcoming[0].end_s
-            assert s.upcoming[0].start_s <= r.time_s < s.likely_end_s
-            assert s.upcoming[-1].end_s >= r.time_s + 60.0
+            nxt = krauss.signal[k + 1][1] if k + 1 < len(krauss.signal) else s.phases[0].state
+            assert s.phases[0].state == (krauss.signal[k][1] if s.phases[0].start_s < r.time_s else nxt)
+            assert (movement.min_end_time_s == movement.max_end_time_s == movement.likely_end_time_s
+                    == s.phases[0].end_s)
+            assert s.phases[0].start_s <= r.time_s < s.phases[0].end_s
+            assert s.phases[-1].end_s >= r.time_s + 60.0
             assert all(a.end_s == b.start_s and a.state != b.state
-                       for a, b in zip(s.upcoming, s.upcoming[1:]))
+                       for a, b in zip(s.phases, s.phases[1:]))
             spat_steps += 1
         else:
             assert r.spat is None

@@ -308,9 +308,9 @@ def check_bridge(node, clock, fuzzed, start):
     t = clock.after(fuzzed)
     node._t_s = t                 # the bridge's time: the good command answers this step
     cb["/ego/accel_cmd"][1](stamped(AccelCommand(accel_mps2=-1.25), t))
-    assert node.gate.last_accel_mps2 == -1.25 and node.gate.last_stamp_s == pytest.approx(t)
+    assert node.commands.gate.last_accel_mps2 == -1.25 and node.commands.gate.last_stamp_s == pytest.approx(t)
     if isinstance(fuzzed, AccelCommand) and not math.isfinite(fuzzed.accel_mps2):
-        assert node._stats["commands_rejected"] > 0
+        assert node.counts.commands_rejected > 0
 
 
 def check_relay(node, clock, fuzzed, start):

@@ -44,7 +44,7 @@ def importing_files() -> list[Path]:
 def test_no_module_imports_a_name_through_a_module_that_only_imported_it():
     modules = project_modules()
     imported = {m: imported_names(p, m) for m, p in modules.items()}
-    assert imported["sumo_bridge.records"]["PhaseInterval"] == "ecolc_model.signal"
+    assert imported["sumo_bridge.records"]["SpatInfo"] == "ecolc_model.signal"
     offenders = []
     for path in importing_files():
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):

@@ -1,8 +1,10 @@
 """Small rclpy helpers shared by the nodes: parameters from dataclass defaults, the
-start-up check of every parameter, the standard ``main()`` spin loop, and the
-signal-stopped loop of the bag executables."""
+start-up check of every parameter, the standard ``main()`` spin loop, the loop of a
+node that ends its run itself (the bridge), and the signal-stopped loop of the bag
+executables."""
 from __future__ import annotations
 
+import dataclasses
 import signal
 import sys
 import threading
@@ -14,12 +16,17 @@ from ecolc_common.cli import debug_requested, print_user_error, user_error_lines
 from ecolc_common.param_check import ParameterError, node_problems, ros_args_problems
 
 
-def declare_dataclass_params(node, prefix: str, cls, names) -> dict:
-    """Declare ROS parameters ``<prefix>.<name>`` with the dataclass ``cls`` defaults
-    (the paper's values) and return ``{name: value}`` for constructing ``cls``."""
+def declare_dataclass_params(node, prefix: str, cls, names=None) -> dict:
+    """Declare ROS parameters ``<prefix>.<name>`` (``prefix`` "": ``<name>``) with the
+    dataclass ``cls`` defaults (the paper's values; a ``default_factory`` is called) and
+    return ``{name: value}`` for constructing ``cls``; ``names`` None: every field."""
     fields = cls.__dataclass_fields__
-    return {name: node.declare_parameter(f"{prefix}.{name}", fields[name].default).value
-            for name in names}
+    values = {}
+    for name in fields if names is None else names:
+        f = fields[name]
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        values[name] = node.declare_parameter(f"{prefix}.{name}" if prefix else name, default).value
+    return values
 
 
 def check_ros_args(args=None) -> None:
@@ -77,6 +84,47 @@ def spin_node(node_class, args=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def spin_until_finished(node_class, args=None) -> int:
+    """The ``main()`` of a node that ends its run itself: ``rclpy.init`` without rclpy's
+    signal handlers, build the node (its parameters checked), spin it until
+    ``node.finished``; SIGINT/SIGTERM make it log the signal and call
+    ``node.interrupt()`` (which must finish the run). Returns ``node.exit_code``.
+
+    A user error (a bad ``--ros-args`` parameter argument, a ``ValueError`` while the
+    node is built: an invalid parameter or scenario) is printed as ``error: ...`` lines
+    and gives exit code 2 (``--debug`` or ``ECOLC_DEBUG=1``: raised)."""
+    try:
+        check_ros_args(args)
+    except ValueError as exc:
+        if debug_requested():
+            raise
+        return print_user_error(exc)
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = {"signal": None}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda got, _frame: stop.__setitem__("signal", got))
+    try:
+        node = build_checked(node_class)
+    except ValueError as exc:
+        rclpy.try_shutdown()
+        if debug_requested():
+            raise
+        return print_user_error(exc)
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not node.finished:
+            if stop["signal"] is not None:
+                node.get_logger().info(f"signal {stop['signal']}: shutting down")
+                node.interrupt()
+                break
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return node.exit_code
 
 
 def run_until_signal(prog: str, argv: Sequence[str], make_node: Callable[[], object],

@@ -250,7 +250,7 @@ class AccuracyRun:
     @staticmethod
     def _spat_disagrees(spat, signal: cm.SignalTiming, plan_end_s: float) -> bool:
         """True if a SPaT interval within the plan contradicts it (checked at its middle)."""
-        for iv in spat.upcoming:
+        for iv in spat.phases:
             mid = 0.5 * (iv.start_s + iv.end_s)
             if iv.end_s <= plan_end_s and (iv.state != "green") != signal.is_red(mid):
                 return True

@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 
 from ecolc_common.timeconv import to_time_msg
-from ecolc_msgs.msg import (EgoState, GroundTruth, MovementState, PhaseInterval, SPaT,
-                            V2VArray, V2VReport, VehicleTruth)
+from ecolc_msgs.msg import (EgoState, GroundTruth, LaneChangeEvent, MovementState, PhaseInterval, SPaT,
+                            TrafficPrediction, V2VArray, V2VReport, VehicleTruth)
 
 #: SUMO-side signal state names -> J2735 event states.
 J2735_STATE = {
@@ -61,21 +61,27 @@ def ego_state_msg(ego, vehicle_id: str, t_s: float) -> EgoState:
     return msg
 
 
-def spat_msg(spat, t_s: float) -> SPaT:
+def spat_msg(step, intersection_id: str, t_s: float | None = None) -> SPaT:
+    """The SPaT of a :class:`~sumo_bridge.records.StepResult` with ``spat`` (and so the
+    CAV) present, stamped ``t_s`` (None: the step's time). One movement, the CAV's: its
+    state and end times are those of the first interval (min = max = likely end: a
+    fixed-time plan), its distance is the CAV's to the stop line."""
+    spat = step.spat
+    current = spat.phases[0]
     msg = SPaT()
-    msg.header.stamp = to_time_msg(t_s)
+    msg.header.stamp = to_time_msg(step.time_s if t_s is None else t_s)
     msg.header.frame_id = "corridor"
-    msg.intersection_id = str(spat.intersection_id)
+    msg.intersection_id = str(intersection_id)
     msg.stop_line_position_m = float(spat.stop_line_m)
-    msg.distance_to_stop_line_m = float(spat.distance_to_stop_line_m)
+    msg.distance_to_stop_line_m = float(spat.stop_line_m - step.ego.position_m)
     movement = MovementState(
-        signal_group=int(spat.signal_group), event_state=J2735_STATE[spat.state],
-        min_end_time_s=float(spat.min_end_s), max_end_time_s=float(spat.max_end_s),
-        likely_end_time_s=float(spat.likely_end_s))
+        signal_group=int(step.spat_signal_group), event_state=J2735_STATE[current.state],
+        min_end_time_s=float(current.end_s), max_end_time_s=float(current.end_s),
+        likely_end_time_s=float(current.end_s))
     movement.upcoming = [
         PhaseInterval(event_state=J2735_STATE[p.state], start_time_s=float(p.start_s),
                       end_time_s=float(p.end_s))
-        for p in spat.upcoming
+        for p in spat.phases
     ]
     msg.movements = [movement]
     return msg
@@ -91,4 +97,18 @@ def ground_truth_msg(truth, t_s: float) -> GroundTruth:
                      accel_mps2=float(v.accel_mps2))
         for v in truth
     ]
+    return msg
+
+
+def future_lane_changes_msg(events, t_s: float) -> TrafficPrediction:
+    """Evaluation only (eco-oracle): the true lane changes ``events`` (records of
+    :attr:`sumo_bridge.sim.SumoSession.lane_changes`) as a TrafficPrediction that carries
+    only ``lane_changes``, each with probability 1."""
+    msg = TrafficPrediction()
+    msg.header.stamp = to_time_msg(t_s)
+    msg.lane_change_model_enabled = True
+    msg.lane_changes = [LaneChangeEvent(time_s=float(e["time_s"]), position_m=float(e["position_m"]),
+                                        from_lane=int(e["from_lane"]), to_lane=int(e["to_lane"]),
+                                        speed_mps=float(e["speed_mps"]), vehicle_id=str(e["vehicle_id"]),
+                                        probability=1.0) for e in events]
     return msg

@@ -11,35 +11,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
-from ecolc_model.ego import EgoState   # the one ego type
-from ecolc_model.reports import V2VReport   # what one connected vehicle broadcasts (one type)
-from ecolc_model.signal import PhaseInterval   # one interval of the signal plan (one type)
+from ecolc_model.ego import EgoState
+from ecolc_model.reports import V2VReport
+from ecolc_model.signal import SpatInfo
 
-__all__ = ["Spat", "VehicleTruth", "StepResult", "CAV_WAITING", "CAV_DRIVING", "CAV_DONE"]
+__all__ = ["VehicleTruth", "StepResult", "CAV_WAITING", "CAV_DRIVING", "CAV_DONE"]
 
 CAV_WAITING = "waiting"
 CAV_DRIVING = "driving"
 CAV_DONE = "done"
-
-
-@dataclass(frozen=True)
-class Spat:
-    """Signal phase and timing for the CAV's movement (SAE J2735-like).
-
-    ``min_end_s``, ``max_end_s`` and ``likely_end_s`` are absolute simulation times of
-    the end of the current state (equal for a fixed-time plan).  ``upcoming`` starts
-    with the current interval (``start_s <= now``) and covers at least 60 s ahead.
-    """
-
-    intersection_id: str
-    signal_group: int  # 1-based: SUMO link index of the CAV's lane + 1
-    stop_line_m: float
-    distance_to_stop_line_m: float
-    state: str  # 'green' | 'yellow' | 'red'
-    min_end_s: float
-    max_end_s: float
-    likely_end_s: float
-    upcoming: Tuple[PhaseInterval, ...]
 
 
 @dataclass(frozen=True)
@@ -61,6 +41,10 @@ class StepResult:
     time_s: float
     v2v: Tuple[V2VReport, ...]
     ego: Optional[EgoState]
-    spat: Optional[Spat]
+    # SPaT of the CAV's movement (within V2I range, else None): the stop line and the
+    # intervals from the current one (``start_s <= time_s``) to at least 60 s ahead,
+    # stamped ``time_s``; the first interval's state is the one in effect from now on
+    spat: Optional[SpatInfo]
     truth: Tuple[VehicleTruth, ...]
     cav_state: str  # 'waiting' | 'driving' | 'done'
+    spat_signal_group: int = 0  # the SPaT's signal group: SUMO link index of the CAV's lane + 1

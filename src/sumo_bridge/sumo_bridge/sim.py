@@ -40,9 +40,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from ecolc_model.ego import EgoState
 from ecolc_model.reports import V2VReport
+from ecolc_model.signal import SpatInfo
 
 from .metrics import CavMetrics, SegmentEnergy, road_load_model, road_load_params
-from .records import CAV_DONE, CAV_DRIVING, CAV_WAITING, Spat, StepResult, VehicleTruth
+from .records import CAV_DONE, CAV_DRIVING, CAV_WAITING, StepResult, VehicleTruth
 from .run_files import RunFiles, find_sumo_binary, generate_run_files
 from .scenario import Scenario, load_scenario
 from .spat import classify_signal, phase_intervals
@@ -397,7 +398,7 @@ class SumoSession:
 
         cav = by_id.get(self._cav_id)
         ego = None
-        spat = None
+        spat, signal_group = None, 0
         if cav is not None and self.cav_state == CAV_WAITING:
             self.cav_state = CAV_DRIVING
             if not self.scenario.controlled_cav.allow_lane_change:
@@ -419,7 +420,7 @@ class SumoSession:
                     self.cav_state = CAV_DONE
                     ego = None
                 else:
-                    spat = self._spat(cav)
+                    spat, signal_group = self._spat(cav)
         m = self._metrics
         self._segment_energy.observe(
             t, ((tr.vehicle_id, tr.position_m, tr.speed_mps, tr.accel_mps2) for tr in truth),
@@ -427,7 +428,7 @@ class SumoSession:
         self._last_lane = lanes_now
         self._last_ego = ego
         v2v = self._v2v(truth, t, cav if self.cav_state == CAV_DRIVING else None)
-        return StepResult(t, v2v, ego, spat, tuple(truth), self.cav_state)
+        return StepResult(t, v2v, ego, spat, tuple(truth), self.cav_state, signal_group)
 
     def _lane_change(self, t: float, tr: VehicleTruth, from_lane: int) -> Dict[str, Any]:
         """One lane change seen after the step that ended at ``t`` (dated to the step's middle)."""
@@ -505,10 +506,11 @@ class SumoSession:
         state = self._sumo.trafficlight.getRedYellowGreenState(self.scenario.signal.intersection_id)
         return classify_signal(state[self._link_of_lane[lane]])
 
-    def _spat(self, cav: VehicleTruth) -> Optional[Spat]:
+    def _spat(self, cav: VehicleTruth) -> Tuple[Optional[SpatInfo], int]:
+        """The SPaT of the CAV's movement and its signal group (None, 0 out of V2I range)."""
         dist = self.stop_line_m - cav.position_m
         if dist < 0.0 or dist > self.scenario.v2i.range_m:
-            return None
+            return None, 0
         tl = self._sumo.trafficlight
         tls = self.scenario.signal.intersection_id
         link = self._link_of_lane.get(cav.lane, 0)
@@ -518,9 +520,7 @@ class SumoSession:
         # Intervals are half-open [start, end); the state is the one in effect from now on.
         now = self.time_s
         intervals = [iv for iv in intervals if iv.end_s > now + 1e-9]
-        current = intervals[0]
-        return Spat(tls, link + 1, self.stop_line_m, dist, current.state, current.end_s,
-                    current.end_s, current.end_s, tuple(intervals))
+        return SpatInfo(self.stop_line_m, tuple(intervals), now), link + 1
 
     def _count_override(self, commanded: Optional[float], realised_mps: float) -> None:
         if commanded is None:
