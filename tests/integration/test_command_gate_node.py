@@ -47,7 +47,7 @@ def test_silent_controller_gets_the_safe_deceleration_and_recovers(tmp_path):
             "lockstep_timeout_s": 0.1, "start_paused": True,
             "overrides": ["simulation.end_s=45.0", "demand.window_s=10.0"]}.items()])
         assert graph.spin_until(lambda: cmdr.pub.get_subscription_count() >= 1
-                                and bridge.pub_ego.get_subscription_count() >= 1, 30.0)
+                                and bridge.outputs.ego.get_subscription_count() >= 1, 30.0)
         bridge.start()
         assert graph.spin_until(lambda: bridge.summary is not None, 120.0, poll_s=0.05)
         assert graph.spin_until(lambda: len(cmdr.states) == bridge.summary["bridge"]["ego_states"], 10.0)

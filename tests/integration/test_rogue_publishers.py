@@ -88,8 +88,8 @@ class RogueProcess:
 def matched(nodes, col) -> bool:
     """Every publisher of the loop has matched its subscribers (the bridge starts after)."""
     b, est, pred, ctl = nodes["bridge"], nodes["estimator"], nodes["predictor"], nodes["controller"]
-    return (b.pub_ego.get_subscription_count() >= 4 and b.pub_v2v.get_subscription_count() >= 2
-            and b.pub_spat.get_subscription_count() >= 3 and est.pub.get_subscription_count() >= 2
+    return (b.outputs.ego.get_subscription_count() >= 4 and b.outputs.v2v.get_subscription_count() >= 2
+            and b.outputs.spat.get_subscription_count() >= 3 and est.pub.get_subscription_count() >= 2
             and pred.pub.get_subscription_count() >= 2 and ctl.pub.get_subscription_count() >= 1)
 
 
