@@ -2,7 +2,7 @@
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ecolc_bag import qos_yaml
-from ecolc_bag.recorder_node import string_list, topic_selected
+from ecolc_bag.node_args import string_list, topic_selected
 from ecolc_bag.ros_types import (import_message_type, offer_qos_for_recorded,
                                  profile_to_dict, request_qos_for_offers)
 

@@ -12,7 +12,12 @@ MAX_NODE_LINES = 250
 
 #: Modules allowed more lines, each with its limit and why; an exemption whose module
 #: shrank below MAX_NODE_LINES (or went away) fails, so that it is removed.
-EXEMPT: dict[str, tuple[int, str]] = {}
+EXEMPT: dict[str, tuple[int, str]] = {
+    "src/ecolc_bag/ecolc_bag/replay_node.py": (
+        360, "the playback thread's control (start delay, the wait for subscribers, pause and resume, "
+             "the acknowledgement of the tail) and the replay command line, with the user documentation "
+             "of both; when each message is due is the rclpy-free ecolc_bag.playback"),
+}
 
 
 def node_classes(tree: ast.Module) -> list[str]:

@@ -37,7 +37,6 @@ Behaviour:
 from __future__ import annotations
 
 import argparse
-import fnmatch
 import sys
 import threading
 from functools import partial
@@ -46,55 +45,15 @@ from typing import Sequence
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
 from ecolc_common.cli import entry_point
 from ecolc_common.node_util import run_until_signal
 
 from .bag_writer import BagWriter, resolve_output
+from .node_args import absolute_name, init_node, string_list, topic_selected
 from .msgdefs import DefinitionNotFoundError
 from .ros_types import import_message_type, profile_to_dict, request_qos_for_offers
-
-
-def _absolute(name: str) -> str:
-    name = name.strip()
-    return name if name.startswith("/") else "/" + name
-
-
-def init_node(node: Node, node_name: str, given: dict, node_kwargs: dict) -> None:
-    """``Node.__init__`` of ``node`` with the ``given`` values that are not None as
-    parameter overrides (replacing those of the same name in
-    ``node_kwargs["parameter_overrides"]``), then ``node._setup()``; if that fails, the
-    half-built node is destroyed and the error raised."""
-    overrides = list(node_kwargs.pop("parameter_overrides", None) or [])
-    for name, value in given.items():
-        if value is not None:
-            overrides = [p for p in overrides if p.name != name]
-            overrides.append(Parameter(name, value=value))
-    Node.__init__(node, node_name, parameter_overrides=overrides, **node_kwargs)
-    try:
-        node._setup()
-    except BaseException:
-        Node.destroy_node(node)  # e.g. bad parameters: leave no half node
-        raise
-
-
-def topic_selected(name: str, include: Sequence[str], exclude: Sequence[str]) -> bool:
-    """Whether ``name`` passes the include list (empty = all) and not the exclude list."""
-    def matches(patterns: Sequence[str]) -> bool:
-        return any(fnmatch.fnmatchcase(name, _absolute(p)) for p in patterns)
-
-    return (not include or matches(include)) and not matches(exclude)
-
-
-def string_list(value) -> list[str]:
-    """A string-array parameter's value as a list ([] for unset/empty byte arrays)."""
-    if not value:
-        return []
-    if isinstance(value, str):
-        return [value]
-    return [str(v) for v in value if str(v).strip()]
 
 
 class Recorder(Node):
@@ -125,8 +84,8 @@ class Recorder(Node):
         self.declare_parameter("compression", "zstd")
         self.declare_parameter("qos_depth", 1000)
         param = self.get_parameter
-        self._include = [_absolute(t) for t in string_list(param("topics").value)]
-        self._exclude = [_absolute(t) for t in string_list(param("exclude").value)]
+        self._include = [absolute_name(t) for t in string_list(param("topics").value)]
+        self._exclude = [absolute_name(t) for t in string_list(param("exclude").value)]
         self._include_hidden = bool(param("include_hidden").value)
         self._qos_depth = int(param("qos_depth").value)
         self.bag = BagWriter(

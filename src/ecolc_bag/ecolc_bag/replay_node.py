@@ -45,7 +45,6 @@ Behaviour:
 from __future__ import annotations
 
 import argparse
-import fnmatch
 import sys
 import threading
 import time
@@ -60,9 +59,10 @@ from ecolc_common.cli import entry_point
 from ecolc_common.node_util import run_until_signal
 
 from .bag_reader import BagReader
-from .recorder_node import _absolute, init_node, string_list
+from .node_args import absolute_name, init_node, string_list, topic_selected
+from .playback import PlaybackSchedule
 from .ros_types import import_message_type, offer_qos_for_recorded
-from .sim_time import CLOCK_TOPIC, SimTimeline
+from .sim_time import CLOCK_TOPIC
 
 
 class Replay(Node):
@@ -112,12 +112,12 @@ class Replay(Node):
         self.bag_info = info
         #: the bag records /clock (a run's simulation time): pace and --clock by it
         self.sim_clock = CLOCK_TOPIC in info.topics
-        selected = [_absolute(t) for t in string_list(param("topics").value)]
+        selected = [absolute_name(t) for t in string_list(param("topics").value)]
         depth = int(param("qos_depth").value)
         self._topic_publishers: dict[str, object] = {}
         self.skipped_topics: dict[str, str] = {}
         for name, topic in sorted(info.topics.items()):
-            if selected and not any(fnmatch.fnmatchcase(name, p) for p in selected):
+            if not topic_selected(name, selected, []):
                 continue
             if self.publish_clock and name == CLOCK_TOPIC:
                 self.skipped_topics[name] = "replaced by the published clock"
@@ -253,50 +253,33 @@ class Replay(Node):
 
     def _play_once(self) -> None:
         wanted = set(self._topic_publishers)
-        # a recorded /clock is the simulation time: it paces the replay even when it is
-        # not replayed itself (replaced by the published clock, or not selected)
-        timeline = SimTimeline() if self.sim_clock else None
-        read = wanted | ({CLOCK_TOPIC} if timeline is not None else set())
-        start_wall_s = None
-        first_log_ns = None
-        last_clock_wall_s = 0.0
-        for msg in self.reader.messages(topics=read):
+        clock = self._clock_publisher is not None
+        schedule = PlaybackSchedule(self.rate, self.sim_clock, self.clock_period_s)
+        for msg in self.reader.messages(topics=schedule.topics_to_read(wanted, self.sim_clock)):
             if self._stop.is_set():
                 return
-            moved = timeline.advance(msg.topic, msg.data) if timeline is not None else False
+            moved = schedule.arrive(msg.topic, msg.data)
             paused_s = self._wait_running()
-            if start_wall_s is None:
-                start_wall_s, first_log_ns = time.monotonic(), msg.log_time_ns
-            else:
-                start_wall_s += paused_s
-            if self.rate > 0.0:
-                elapsed_s = (timeline.elapsed_s() if timeline is not None
-                             else (msg.log_time_ns - first_log_ns) * 1e-9)
-                due_s = start_wall_s + elapsed_s / self.rate
-                while not self._stop.is_set():
-                    now_s = time.monotonic()
-                    if now_s >= due_s:
-                        break
-                    if self._clock_publisher is not None and timeline is None and \
-                            now_s - last_clock_wall_s >= self.clock_period_s:
-                        bag_ns = first_log_ns + int((now_s - start_wall_s) * self.rate * 1e9)
-                        self._send_clock(min(bag_ns, msg.log_time_ns))
-                        last_clock_wall_s = now_s
-                    wait_s = due_s - now_s
-                    if self._clock_publisher is not None and timeline is None:
-                        wait_s = min(wait_s, self.clock_period_s)
-                    self._stop.wait(wait_s)
-                    paused_s = self._wait_running()
-                    start_wall_s += paused_s
-                    due_s += paused_s
+            schedule.begin(msg.log_time_ns, time.monotonic(), paused_s)
+            due_s = schedule.due_s(msg.log_time_ns)
+            while due_s is not None and not self._stop.is_set():
+                now_s = time.monotonic()
+                if now_s >= due_s:
+                    break
+                stamp_ns = schedule.log_clock_due(now_s, msg.log_time_ns) if clock else None
+                if stamp_ns is not None:
+                    self._send_clock(stamp_ns)
+                self._stop.wait(schedule.wait_s(due_s, now_s, clock))
+                paused_s = self._wait_running()
+                schedule.paused(paused_s)
+                due_s += paused_s
             if self._stop.is_set():
                 return
-            if self._clock_publisher is not None:
-                if timeline is None:
-                    self._send_clock(msg.log_time_ns)
-                    last_clock_wall_s = time.monotonic()
-                elif moved:
-                    self._send_clock(timeline.sim_ns)   # the recorded simulation time
+            stamp_ns = schedule.clock_for_message(msg.log_time_ns, moved) if clock else None
+            if stamp_ns is not None:
+                self._send_clock(stamp_ns)
+                if not self.sim_clock:
+                    schedule.log_clock_sent(time.monotonic())
             if msg.topic not in wanted:
                 continue
             self._topic_publishers[msg.topic].publish(msg.data)

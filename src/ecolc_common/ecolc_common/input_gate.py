@@ -6,7 +6,8 @@ publisher is an ERROR log line naming it and ``<prefix>_foreign_publisher_alarms
 ``/diagnostics``; a rejected message is counted as ``<prefix>_rejected_<reason>`` and
 logged once per reason. A key mismatch (the bound source's messages fail
 authentication: it has another key or none) is a configuration error, one ERROR line
-that says so; its messages are rejected like any other failure.
+that says so; its messages are rejected like any other failure. The bridge's command
+input reports its foreign publishers with the same :func:`check_publishers`.
 """
 from __future__ import annotations
 
@@ -28,19 +29,9 @@ class InputGate:
         self._logged: set[str] = set()
 
     def check_publishers(self) -> None:
-        infos = self._node.get_publishers_info_by_topic(self.gate.topic)
-        appeared, gone = self.gate.set_publishers((i.node_name, i.node_namespace) for i in infos)
-        log = self._node.get_logger()
-        for name in appeared:
-            self._diagnostics.count(f"{self._prefix}_foreign_publisher_alarms")
-            action = ("its messages fail authentication and are dropped" if self.gate.authenticated
-                      else "no authentication: every message is rejected until it is gone")
-            log.error(f"ALARM: node {name} publishes {self.gate.topic} but is not the bound source "
-                      f"'{self.gate.bound_node}': {action}")
-        for name in gone:
-            log.warning(f"foreign publisher {name} of {self.gate.topic} is gone")
-        if appeared or gone:
-            self._diagnostics.set(f"{self._prefix}_foreign_publishers", ",".join(self.gate.foreign))
+        check_publishers(self._node, self._diagnostics, self.gate, f"{self._prefix}_", "source",
+                         "its messages fail authentication and are dropped",
+                         "no authentication: every message is rejected until it is gone")
 
     def admit(self, msg) -> bool:
         """True if ``msg`` is from the bound source; else counted (and logged once per reason)."""
@@ -63,3 +54,22 @@ class InputGate:
                 f"rejected {self.gate.topic} message ({reason}): {why}; only '{self.gate.bound_node}' "
                 f"is trusted (logged once; counted on /diagnostics)")
         return False
+
+
+def check_publishers(node, diagnostics, gate: SourceGate, prefix: str, role: str, authenticated_action: str,
+                     unauthenticated_action: str) -> None:
+    """Graph detection for ``gate``'s topic: the publishers ``node`` sees now. Each one
+    that appeared and is not the bound ``role`` (source, controller) is an ERROR line
+    naming it and what happens to its messages, and ``<prefix>foreign_publisher_alarms``;
+    one that is gone a warning; ``<prefix>foreign_publishers`` lists those left."""
+    infos = node.get_publishers_info_by_topic(gate.topic)
+    appeared, gone = gate.set_publishers((i.node_name, i.node_namespace) for i in infos)
+    log = node.get_logger()
+    for name in appeared:
+        diagnostics.count(f"{prefix}foreign_publisher_alarms")
+        action = authenticated_action if gate.authenticated else unauthenticated_action
+        log.error(f"ALARM: node {name} publishes {gate.topic} but is not the bound {role} '{gate.bound_node}': {action}")
+    for name in gone:
+        log.warning(f"foreign publisher {name} of {gate.topic} is gone")
+    if appeared or gone:
+        diagnostics.set(f"{prefix}foreign_publishers", ",".join(gate.foreign))

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from ecolc_common import msg_auth
 from ecolc_common.diagnostics import OK, WARN
+from ecolc_common.input_gate import check_publishers
 from ecolc_common.node_util import declare_dataclass_params
 from ecolc_common.source_gate import FOREIGN_PUBLISHER, KEY_MISMATCH, SourceGate
 from sumo_bridge.command_gate import Applied, CommandGate, GateParams, Verdict
@@ -49,19 +50,9 @@ class CommandInput:
 
     def check_publishers(self) -> None:
         """Graph detection: publishers of /ego/accel_cmd other than the bound controller."""
-        infos = self._node.get_publishers_info_by_topic(TOPIC)
-        appeared, gone = self.source.set_publishers((i.node_name, i.node_namespace) for i in infos)
-        log = self._node.get_logger()
-        for name in appeared:
-            self._diagnostics.count("foreign_publisher_alarms")
-            action = ("its commands fail authentication and are dropped" if self.source.authenticated
-                      else "no authentication: applying the safe action until it is gone")
-            log.error(f"ALARM: node {name} publishes {TOPIC} but is not the bound "
-                      f"controller '{self.source.bound_node}': {action}")
-        for name in gone:
-            log.warning(f"foreign publisher {name} of {TOPIC} is gone")
-        if appeared or gone:
-            self._diagnostics.set("foreign_publishers", ",".join(self.source.foreign))
+        check_publishers(self._node, self._diagnostics, self.source, "", "controller",
+                         "its commands fail authentication and are dropped",
+                         "no authentication: applying the safe action until it is gone")
 
     def offer(self, msg, t_s: float) -> Verdict:
         """Put one command through both checks at the bridge's time ``t_s``."""

@@ -101,9 +101,9 @@ def ground_truth_msg(truth, t_s: float) -> GroundTruth:
 
 
 def future_lane_changes_msg(events, t_s: float) -> TrafficPrediction:
-    """Evaluation only (eco-oracle): the true lane changes ``events`` (records of
-    :attr:`sumo_bridge.sim.SumoSession.lane_changes`) as a TrafficPrediction that carries
-    only ``lane_changes``, each with probability 1."""
+    """Evaluation only (eco-oracle): the true lane changes ``events`` (the records a
+    :class:`~sumo_bridge.sim.SumoSession` keeps in ``lane_changes``) as a TrafficPrediction
+    that carries only ``lane_changes``, each with probability 1."""
     msg = TrafficPrediction()
     msg.header.stamp = to_time_msg(t_s)
     msg.lane_change_model_enabled = True
