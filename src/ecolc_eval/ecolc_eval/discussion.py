@@ -23,26 +23,18 @@ from __future__ import annotations
 import math
 from typing import Mapping
 
-from ecolc_eval import paper
-from ecolc_eval.analysis import find_change, find_point, mean_std
+from ecolc_eval import paper_values
+from ecolc_eval.analysis import find_change, find_point
+from ecolc_eval.ci import interval as ci_interval
+from ecolc_eval.ci import mean_std
 
 NEGLIGIBLE_PCT = 0.5
 ENERGY, BATTERY, TRAVEL = "energy_road_load_J", "energy_battery_consumed_J", "travel_time_s"
 LC_FRONT = "lane_changes_in_front"
 
 
-def confidence_interval(entry: Mapping, level: float = 0.95) -> tuple[float, float] | None:
-    """Two-sided Student-t interval of the mean of a change entry (None for n < 2)."""
-    if not entry or (entry.get("n") or 0) < 2 or entry.get("mean") is None:
-        return None
-    from scipy.stats import t
-
-    half = t.ppf(0.5 + level / 2, entry["n"] - 1) * entry["std"] / math.sqrt(entry["n"])
-    return entry["mean"] - half, entry["mean"] + half
-
-
-def _verdict(name: str, entry: Mapping | None, value: paper.PaperValue) -> str | None:
-    interval = confidence_interval(entry or {})
+def _verdict(name: str, entry: Mapping | None, value: paper_values.PaperValue) -> str | None:
+    interval = ci_interval(entry or {})
     if interval is None:
         return None
     lo, hi = interval
@@ -221,18 +213,18 @@ def verdict_lines(docs: Mapping[str, Mapping]) -> list[str]:
     if d1:
         checks.append(_verdict("(i) speed control vs Krauss", find_change(d1["comparisons"], "eco-nolc",
                                                                           "krauss"),
-                               paper.SPEED_CONTROL_VS_KRAUSS_PCT))
+                               paper_values.SPEED_CONTROL_VS_KRAUSS_PCT))
     if d3:
         checks.append(_verdict("(iii) eco-lc vs eco-nolc at 1300 veh/h/lane",
                                find_change(d3["comparisons"], "eco-lc", "eco-nolc", 1300.0),
-                               paper.VOLUME_1300_PCT))
+                               paper_values.VOLUME_1300_PCT))
     d5 = docs.get("travel_time")
     if d5:
         pooled = [c for row in d5.get("comparisons", [])
                   if (row["treatment"], row["baseline"]) == ("eco-lc", "eco-nolc")
                   for c in (row["metrics"].get(TRAVEL) or {}).get("change_pct", [])]
         checks.append(_verdict("(v) travel time, all volumes' seed pairs pooled", mean_std(pooled),
-                               paper.TRAVEL_TIME_PCT))
+                               paper_values.TRAVEL_TIME_PCT))
     return [c for c in checks if c]
 
 
