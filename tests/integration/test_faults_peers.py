@@ -33,7 +33,15 @@ OUTAGES = {"estimator": (20.0, 24.0), "predictor": (30.0, 34.0)}   # (kill at, r
 #: on the prediction after 1 s, the bridge on a step's answers a little later. While
 #: every peer runs, the lockstep waits of ``run_graph.LOCKSTEP_NODE_PARAMS`` (10 s, 60 s)
 #: hold, so that a prediction late on a loaded machine is waited for, not a fallback.
-DOWN_WAITS = {"controller": ("prediction_wait_s", 1.0), "bridge": ("lockstep_timeout_s", 1.2)}
+DOWN_WAITS = {"controller": ("prediction_wait_s", 1.0), "bridge": ("clock.lockstep.timeout_s", 1.2)}
+
+
+def wait_attribute(node, path: str):
+    """The object and attribute name that a dotted ``path`` of DOWN_WAITS names on ``node``."""
+    *parents, name = path.split(".")
+    for parent in parents:
+        node = getattr(node, parent)
+    return node, name
 RECORDED = ["/clock", "/ego/accel_cmd", "/traffic/prediction", "/diagnostics"]
 
 
@@ -54,12 +62,12 @@ def outage_run(tmp_path_factory):
         nodes = add_eco_graph(g, tmp / "run", overrides={"simulation.end_s": 40.0, "demand.window_s": 10.0})
         col = g.add(Commands)
         bridge = nodes["bridge"]
-        long_waits = {role: getattr(nodes[role], name) for role, (name, _) in DOWN_WAITS.items()}
+        long_waits = {role: getattr(*wait_attribute(nodes[role], name)) for role, (name, _) in DOWN_WAITS.items()}
         assert not start_when_matched(g, bridge, recorder), "recorder and collector see every step"
         for role, (t_kill, t_back) in OUTAGES.items():
             assert g.spin_until(lambda: bridge._t_s >= t_kill, 300.0)
             for peer, (name, value) in DOWN_WAITS.items():
-                setattr(nodes[peer], name, value)
+                setattr(*wait_attribute(nodes[peer], name), value)
             events[f"{role}_killed"] = bridge._t_s
             g.remove(nodes[role])
             recorded_at_kill = sum(recorder.counts.values())
@@ -72,7 +80,7 @@ def outage_run(tmp_path_factory):
             # the lockstep waits again once the new peer has answered its first step
             assert g.spin_until(lambda: nodes[role].n_cycles >= 1, 300.0)
             for peer, name in ((p, n) for p, (n, _) in DOWN_WAITS.items()):
-                setattr(nodes[peer], name, long_waits[peer])
+                setattr(*wait_attribute(nodes[peer], name), long_waits[peer])
         assert g.spin_until(lambda: bridge.summary is not None, 300.0, poll_s=0.05)
         # the controller answers the last ego state too: wait for that answer in both
         # the collector and the recorder before the bag is closed

@@ -183,8 +183,8 @@ class LoopbackGraph:
         bridge's own lockstep timeout) is due now, and the time skipped to it counts for
         every other wait (``_WallSkips``), so waits end in the order they would on a
         wall clock and a periodic wall-clock timer fires a bounded number of times."""
-        if bridge.params.clock_mode != "lockstep":
-            raise LoopbackError(f"the loopback runs lockstep graphs only, not clock_mode '{bridge.params.clock_mode}'")
+        if bridge.clock_mode != "lockstep":
+            raise LoopbackError(f"the loopback runs lockstep graphs only, not clock_mode '{bridge.clock_mode}'")
         deadline = time.monotonic() + timeout_s
         skips = _WallSkips()
         bridge.start()

@@ -46,6 +46,7 @@ class SumoBridge(Node):
     def __init__(self, **kwargs):
         super().__init__("sumo_bridge", **kwargs)
         self.params = p = BridgeParams(**declare_dataclass_params(self, "", BridgeParams))
+        self.clock_mode = p.clock_mode   # what a driver of the bridge checks (ecolc_system.loopback)
         self._created, self._start_requested = time.monotonic(), not p.start_paused
         self.scenario = load_scenario(p.scenario or str(default_scenario_path()),
                                       overrides=parse_override_items(p.overrides))
@@ -145,7 +146,7 @@ class SumoBridge(Node):
             self.counts.lockstep_timeouts += 1
             self.diagnostics.count("lockstep_timeouts")
             self.get_logger().warning(
-                f"no {' and '.join(tick.timed_out)} for t={self._t_s:.1f} s within {self.params.lockstep_timeout_s} "
+                f"no {' and '.join(tick.timed_out)} for t={self._t_s:.1f} s within {self.clock.lockstep.timeout_s} "
                 "s: advancing (the last command holds)", throttle_duration_sec=5.0)
         if tick.advance:
             self._advance()
@@ -206,11 +207,10 @@ class SumoBridge(Node):
 
     def _publish_diagnostics(self, stamp) -> None:
         self._last_diag_t = self._t_s
-        for key, value in self.counts.as_dict().items():
+        for key, value in dict(self.counts.as_dict(), sim_time_s=f"{self._t_s:.1f}",
+                               sumo_overrides=self._session.overrides,
+                               command_timeouts=self.commands.gate.timeouts).items():
             self.diagnostics.set(key, value)
-        self.diagnostics.set("sim_time_s", f"{self._t_s:.1f}")
-        self.diagnostics.set("sumo_overrides", self._session.overrides)
-        self.diagnostics.set("command_timeouts", self.commands.gate.timeouts)
         self.diagnostics.set_level(*self.commands.status(self.counts.lockstep_timeouts))
         self.diagnostics.publish(stamp)
 
