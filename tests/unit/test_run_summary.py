@@ -8,6 +8,7 @@ import math
 import pytest
 
 from ecolc_model.ego import EgoState
+from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.signal import PhaseInterval, SpatInfo
 from ecolc_msgs.msg import MovementState
 from sumo_bridge import conversions
@@ -17,8 +18,7 @@ from sumo_bridge.records import CAV_DRIVING, StepResult
 from sumo_bridge.run_summary import (BridgeCounts, bridge_section, close_session, oracle_events, run_summary,
                                      write_summary)
 
-LANE_CHANGE = {"time_s": 12.5, "position_m": 310.0, "from_lane": 0, "to_lane": 1, "speed_mps": 8.25,
-               "vehicle_id": "hv.7"}
+LANE_CHANGE = TrueLaneChange(time_s=12.5, position_m=310.0, from_lane=0, to_lane=1, speed_mps=8.25, vehicle_id="hv.7")
 
 
 class FakeSession:
@@ -42,7 +42,8 @@ def test_closing_writes_the_lane_changes_and_survives_failures(tmp_path):
     session = FakeSession()
     assert close_session(session, tmp_path, warnings.append) == {"energy_road_load_J": 1234.5, "travel_time_s": 60.0}
     assert session.closed and warnings == []
-    assert json.loads((tmp_path / "lane_changes.json").read_text()) == [LANE_CHANGE]
+    assert json.loads((tmp_path / "lane_changes.json").read_text()) == [
+        {"time_s": 12.5, "vehicle_id": "hv.7", "from_lane": 0, "to_lane": 1, "speed_mps": 8.25, "position_m": 310.0}]
     broken = FakeSession(fail_summary=True, fail_close=True)
     assert close_session(broken, tmp_path / "missing", warnings.append) == {"summary_error": "no metrics"}
     assert broken.closed                                   # closed although the file failed
@@ -77,7 +78,7 @@ def test_oracle_events_come_from_a_previous_runs_file(tmp_path):
     assert oracle_events(0.0, "") is None
     with pytest.raises(ValueError, match="oracle_horizon_s > 0 needs oracle_events_file"):
         oracle_events(6.0, "")
-    (tmp_path / "lane_changes.json").write_text(json.dumps([LANE_CHANGE]))
+    (tmp_path / "lane_changes.json").write_text(json.dumps([LANE_CHANGE.to_dict()]))
     assert oracle_events(6.0, str(tmp_path / "lane_changes.json")) == [LANE_CHANGE]
     (tmp_path / "bad.json").write_text("{not json")
     with pytest.raises(ValueError):

@@ -6,13 +6,13 @@ the CAV's own report to :class:`ecolc_estimator.estimator_core.EstimatorCore` (t
 class the estimator node wraps) and records the estimate and the ground truth on
 the cell grid. Every prediction period (1 s) from ``t_first_prediction_s`` on it
 
-* runs one :class:`ecolc_predictor.prediction.TrafficPredictorCore` (the predictor
+* runs one :class:`ecolc_predictor.predictor_core.TrafficPredictorCore` (the predictor
   node's core, LC model on) per LC threshold on the estimate and collects the
   predicted lane changes, and
 * keeps the estimate, so that after the run - when the lane changes of the next
   10 s are known - the standard PW rollout (what the predictor core runs with the
   LC model off) and the modified PW rollout with the true lane changes as rho_LC
-  (:func:`ecolc_model.lane_change.events_to_lane_change_density`, eq.
+  (:func:`ecolc_model.lane_change_equations.events_to_lane_change_density`, eq.
   rhoLCestimation) can be compared with the truth (paper, "Traffic prediction
   accuracy evaluation": "the LC density ... is given for cells").
 
@@ -31,18 +31,21 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ecolc_estimator.estimator_core import EstimatorCore, GridSpec
+from ecolc_estimator.estimator_core import EstimatorCore
 from ecolc_estimator.ukf_core import UKFParams
 from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchResult, MatchTolerance,
-                                         PredictedLaneChange, SquaredError, TrueLaneChange,
-                                         lane_change_cells, match_lane_changes,
-                                         signal_red_intervals, truth_on_cells)
+                                         PredictedLaneChange, SquaredError, lane_change_cells,
+                                         match_lane_changes, signal_red_intervals, truth_on_cells)
 from ecolc_model import cell_model as cm
-from ecolc_model.lane_change import LaneChangeEvent, events_to_lane_change_density
+from ecolc_model.grid import CellGrid
+from ecolc_model.lane_change import LaneChangeEvent
+from ecolc_model.lane_change_equations import events_to_lane_change_density
+from ecolc_model.report_filter import ReportLimits
+from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.ego import EgoState
 from ecolc_predictor.predictor_cycle import EstimateInput, PredictorCycle
-from ecolc_predictor.prediction import PredictorSettings
+from ecolc_predictor.predictor_core import PredictorSettings
 
 
 #: The signal plan is laid out this far beyond the end of the run [s].
@@ -110,11 +113,10 @@ class RunResult:
     sim_steps: int = 0
 
 
-def estimate_input(t_s: float, est, cell_length_m: float) -> EstimateInput:
-    """The estimator core's output as the predictor receives it (``/traffic/estimate``)."""
-    n_lanes, n_cells = est.rho_veh_per_m.shape
-    return EstimateInput(t_s, n_lanes, n_cells, cell_length_m, 0.0, est.rho_veh_per_m.ravel().tolist(),
-                         est.v_mps.ravel().tolist(), est.v_var.ravel().tolist())
+def estimate_input(t_s: float, est, grid: CellGrid) -> EstimateInput:
+    """The estimator core's output on ``grid`` as the predictor receives it (``/traffic/estimate``)."""
+    return EstimateInput(t_s, grid, est.rho_veh_per_m.ravel().tolist(), est.v_mps.ravel().tolist(),
+                         est.v_var.ravel().tolist())
 
 
 def ego_input(ego: Optional[EgoState], t_s: float, vehicle_id: str) -> Optional[EgoState]:
@@ -157,10 +159,11 @@ class AccuracyRun:
 
         spec = self.spec
         scenario = load_scenario(spec.scenario, overrides=spec.overrides())
-        grid = GridSpec(n_lanes=scenario.geometry.lanes,
-                        corridor_length_m=scenario.geometry.approach_m + scenario.geometry.before_signal_m
-                        + scenario.geometry.after_signal_m)
-        core = EstimatorCore(grid, self.cell, self.ukf_params, period_s=scenario.simulation.step_s)
+        corridor_m = scenario.geometry.approach_m + scenario.geometry.before_signal_m + scenario.geometry.after_signal_m
+        grid = CellGrid.covering(scenario.geometry.lanes, corridor_m, self.cell.cell_length_m)
+        # reports up to the corridor's end, as the estimator node limits them
+        limits = ReportLimits(corridor_length_m=corridor_m, n_lanes=grid.n_lanes)
+        core = EstimatorCore(grid, self.cell, self.ukf_params, limits, period_s=scenario.simulation.step_s)
         n_lanes, n_cells, dx = grid.n_lanes, core.n_cells, self.cell.cell_length_m
         sig = scenario.signal
         plan_end_s = spec.end_s + PLAN_MARGIN_S       # beyond every horizon and SPaT's 90 s
@@ -222,7 +225,7 @@ class AccuracyRun:
                            and abs(t / spec.prediction_dt_s - round(t / spec.prediction_dt_s)) < 1e-6)
                     if due:
                         snapshots.append(_Snapshot(t, est.rho_veh_per_m.copy(), est.v_mps.copy()))
-                        est_in = estimate_input(t, est, dx)
+                        est_in = estimate_input(t, est, grid)
                         ego = ego_input(step.ego, t, cav_id)
                         if self.record is not None:
                             self.record.append((est_in, v2v, ego))

@@ -101,14 +101,13 @@ def ground_truth_msg(truth, t_s: float) -> GroundTruth:
 
 
 def future_lane_changes_msg(events, t_s: float) -> TrafficPrediction:
-    """Evaluation only (eco-oracle): the true lane changes ``events`` (the records a
-    :class:`~sumo_bridge.sim.SumoSession` keeps in ``lane_changes``) as a TrafficPrediction
-    that carries only ``lane_changes``, each with probability 1."""
+    """Evaluation only (eco-oracle): the true lane changes ``events``
+    (:class:`~ecolc_model.lane_change_truth.TrueLaneChange`) as a TrafficPrediction that
+    carries only ``lane_changes``, each with probability 1."""
     msg = TrafficPrediction()
     msg.header.stamp = to_time_msg(t_s)
     msg.lane_change_model_enabled = True
-    msg.lane_changes = [LaneChangeEvent(time_s=float(e["time_s"]), position_m=float(e["position_m"]),
-                                        from_lane=int(e["from_lane"]), to_lane=int(e["to_lane"]),
-                                        speed_mps=float(e["speed_mps"]), vehicle_id=str(e["vehicle_id"]),
+    msg.lane_changes = [LaneChangeEvent(time_s=e.time_s, position_m=e.position_m, from_lane=e.from_lane,
+                                        to_lane=e.to_lane, speed_mps=e.speed_mps, vehicle_id=e.vehicle_id,
                                         probability=1.0) for e in events]
     return msg

@@ -25,8 +25,9 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, List, Optional
 
+from ecolc_model.lane_change_truth import TrueLaneChange, lane_changes_from_json, lane_changes_to_json
 from sumo_bridge.interventions import InterventionLog
 
 
@@ -58,7 +59,7 @@ def close_session(session, run_dir: Path, warn: Callable[[str], None]) -> dict:
     except Exception as exc:  # noqa: BLE001 - the summary must still be written
         summary = {"summary_error": str(exc)}
     try:
-        (run_dir / "lane_changes.json").write_text(json.dumps(session.lane_changes) + "\n")
+        (run_dir / "lane_changes.json").write_text(lane_changes_to_json(session.lane_changes))
     except OSError as exc:   # the summary must still be written and SUMO closed
         warn(f"could not write lane_changes.json: {exc}")
     try:
@@ -68,17 +69,17 @@ def close_session(session, run_dir: Path, warn: Callable[[str], None]) -> dict:
     return summary
 
 
-def oracle_events(horizon_s: float, events_file: str) -> Optional[list]:
+def oracle_events(horizon_s: float, events_file: str) -> Optional[List[TrueLaneChange]]:
     """The true lane changes an oracle bridge (``horizon_s`` > 0) answers from: those of
     ``events_file``, a previous lockstep run's ``lane_changes.json``; None without an
-    oracle. ValueError: an oracle without a file, or a file that is not JSON; OSError:
-    one that cannot be read."""
+    oracle. ValueError: an oracle without a file, or a file that is not such a list;
+    OSError: one that cannot be read."""
     if horizon_s <= 0.0:
         return None
     if not events_file:
         raise ValueError("oracle_horizon_s > 0 needs oracle_events_file (a previous run's "
                          "lane_changes.json; python -m ecolc_eval.oracle_replay makes them)")
-    return json.loads(Path(events_file).read_text())
+    return lane_changes_from_json(Path(events_file).read_text())
 
 
 def bridge_section(counts: BridgeCounts, params, wall_s: float, sim_time_s: float) -> dict:
