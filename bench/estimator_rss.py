@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     from ecolc_common.timeconv import to_time_msg
     from ecolc_system.domain_lease import lease_domain
     from ecolc_msgs.msg import EgoState, SPaT, TrafficState, V2VArray
-    from sumo_bridge import conversions
+    from sumo_bridge import convert
 
     steps, intersection_id = record_steps(args.seed)
     episode_s = steps[-1].time_s
@@ -88,10 +88,10 @@ def main(argv=None) -> int:
             t = r.time_s + (k // len(steps)) * episode_s if args.clock == "continuous" else r.time_s
             pubs["clock"].publish(Clock(clock=to_time_msg(t)))
             if r.spat is not None:
-                pubs["spat"].publish(conversions.spat_msg(r, intersection_id, t))
+                pubs["spat"].publish(convert.spat_msg(r, intersection_id, t))
             if r.ego is not None:
-                pubs["ego"].publish(conversions.ego_state_msg(r.ego, "cav", t))
-            v2v = conversions.v2v_array_msg(r.v2v, t)
+                pubs["ego"].publish(convert.ego_state_msg(r.ego, "cav", t))
+            v2v = convert.v2v_array_msg(r.v2v, t)
             for rep in v2v.reports:
                 rep.stamp = to_time_msg(t)
             pubs["v2v"].publish(v2v)

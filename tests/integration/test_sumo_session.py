@@ -172,7 +172,7 @@ def test_vehicles_stop_at_red_and_cross_only_on_green_or_yellow(krauss):
 
 
 #: SAE J2735 MovementPhaseState for SUMO's link state letters (SUMO's "signal state
-#: definitions"; written out here, independently of sumo_bridge.conversions): the
+#: definitions"; written out here, independently of sumo_bridge.convert): the
 #: letters the default scenario's plan uses. A letter outside this table fails the
 #: test below, so that its meaning is decided, not defaulted.
 J2735_OF_SUMO_LETTER = {"G": 6,   # green, priority: protected-Movement-Allowed
@@ -184,7 +184,7 @@ def test_spat_event_states_are_sumos_own_letters(krauss):
     """Every state of every /spat message (current and upcoming) against the letter SUMO
     applied for the CAV's link during the steps it covers: a red/green swap in the
     SUMO -> J2735 map, or a shifted interval, fails here."""
-    from sumo_bridge import conversions
+    from sumo_bridge import convert
 
     assert set("".join(krauss.letters)) <= set(J2735_OF_SUMO_LETTER), set("".join(krauss.letters))
     times = [r.time_s for r in krauss.steps]
@@ -192,7 +192,7 @@ def test_spat_event_states_are_sumos_own_letters(krauss):
     for k, r in enumerate(krauss.steps):
         if r.spat is None:
             continue
-        (movement,) = conversions.spat_msg(r, "tls").movements
+        (movement,) = convert.spat_msg(r, "tls").movements
         link = movement.signal_group - 1
         assert link == krauss.link_of_lane[r.ego.lane]
         # the state from now on is what SUMO applies during the next step
@@ -248,7 +248,7 @@ def test_v2v_leader_gap_and_speed_match_ground_truth(krauss):
 
 
 def test_ego_and_spat(krauss):
-    from sumo_bridge import conversions
+    from sumo_bridge import convert
 
     spat_steps = 0
     for k, r in enumerate(krauss.steps):
@@ -264,7 +264,7 @@ def test_ego_and_spat(krauss):
             s = r.spat
             assert s is not None and r.spat_signal_group == 2 and s.stamp_s == r.time_s
             assert s.stop_line_m == STOP_LINE_M
-            msg = conversions.spat_msg(r, "tls")
+            msg = convert.spat_msg(r, "tls")
             (movement,) = msg.movements
             assert msg.intersection_id == "tls" and movement.signal_group == 2
             assert msg.distance_to_stop_line_m == pytest.approx(dist)

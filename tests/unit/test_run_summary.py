@@ -11,7 +11,7 @@ from ecolc_model.ego import EgoState
 from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_model.signal import PhaseInterval, SpatInfo
 from ecolc_msgs.msg import MovementState
-from sumo_bridge import conversions
+from sumo_bridge import convert
 from sumo_bridge.bridge_params import BridgeParams
 from sumo_bridge.interventions import InterventionLog
 from sumo_bridge.records import CAV_DRIVING, StepResult
@@ -101,7 +101,7 @@ def test_spat_message_of_a_step():
     ego = EgoState(position_m=412.25, speed_mps=9.0, accel_mps2=0.0, lane=1, has_leader=False,
                    gap_m=math.inf, leader_speed_mps=math.nan)
     step = StepResult(35.5, (), ego, SpatInfo(500.0, phases, 35.5), (), CAV_DRIVING, spat_signal_group=2)
-    msg = conversions.spat_msg(step, "tls")
+    msg = convert.spat_msg(step, "tls")
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (35, 500_000_000)
     assert msg.intersection_id == "tls" and msg.stop_line_position_m == 500.0
     assert msg.distance_to_stop_line_m == 87.75
@@ -111,13 +111,13 @@ def test_spat_message_of_a_step():
     assert [(p.event_state, p.start_time_s, p.end_time_s) for p in movement.upcoming] == [
         (MovementState.STOP_AND_REMAIN, 30.0, 40.5), (MovementState.PROTECTED_MOVEMENT_ALLOWED, 40.5, 71.0),
         (MovementState.PROTECTED_CLEARANCE, 71.0, 74.0)]
-    assert conversions.spat_msg(step, "tls", t_s=99.0).header.stamp.sec == 99      # a replay's own time
+    assert convert.spat_msg(step, "tls", t_s=99.0).header.stamp.sec == 99      # a replay's own time
 
 
 def test_future_lane_changes_message():
-    msg = conversions.future_lane_changes_msg([LANE_CHANGE], 12.0)
+    msg = convert.future_lane_changes_msg([LANE_CHANGE], 12.0)
     assert msg.header.stamp.sec == 12 and msg.lane_change_model_enabled
     (event,) = msg.lane_changes
     assert (event.time_s, event.position_m, event.from_lane, event.to_lane, event.speed_mps, event.vehicle_id,
             event.probability) == (12.5, 310.0, 0, 1, 8.25, "hv.7", 1.0)
-    assert list(conversions.future_lane_changes_msg([], 3.0).lane_changes) == []
+    assert list(convert.future_lane_changes_msg([], 3.0).lane_changes) == []

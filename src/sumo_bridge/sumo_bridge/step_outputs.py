@@ -6,7 +6,7 @@ predictor has them when the step's estimate arrives); ``/spat`` within V2I range
 ``/ego/state``; ``/v2v`` (signed with a key), and ``/sim/ground_truth``. Clock, SPaT and
 ego state come before ``/v2v``, so that a node that runs its cycle on ``/v2v`` (the
 estimator) already has this step's ego state. The messages are built by
-:mod:`sumo_bridge.conversions`.
+:mod:`sumo_bridge.convert`.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from ecolc_common.qos import CLOCK_QOS, DATA_QOS
 from ecolc_common.schedule import on_grid
 from ecolc_common.timeconv import to_time_msg
 from ecolc_msgs.msg import EgoState, GroundTruth, SPaT, TrafficPrediction, V2VArray
-from sumo_bridge import conversions
+from sumo_bridge import convert
 
 
 class StepOutputs:
@@ -48,18 +48,18 @@ class StepOutputs:
         if self.future is None or result.ego is None or not on_grid(result.time_s, period_s):
             return
         events = session.future_lane_changes(horizon_s)
-        self.future.publish(conversions.future_lane_changes_msg(events, result.time_s))
+        self.future.publish(convert.future_lane_changes_msg(events, result.time_s))
 
     def publish_spat(self, result) -> None:
         if result.spat is not None:
-            self.spat.publish(conversions.spat_msg(result, self._intersection_id))
+            self.spat.publish(convert.spat_msg(result, self._intersection_id))
 
     def publish_vehicles(self, result) -> None:
         """The step's ``/ego/state`` (with the CAV on the road), ``/v2v`` and ground truth."""
         t_s = result.time_s
         if result.ego is not None:
-            self.ego.publish(conversions.ego_state_msg(result.ego, self._cav_id, t_s))
-        v2v = conversions.v2v_array_msg(result.v2v, t_s)
+            self.ego.publish(convert.ego_state_msg(result.ego, self._cav_id, t_s))
+        v2v = convert.v2v_array_msg(result.v2v, t_s)
         self.v2v.publish(self._signer.sign(v2v) if self._signer is not None else v2v)
         if self._publish_truth:
-            self.truth.publish(conversions.ground_truth_msg(result.truth, t_s))
+            self.truth.publish(convert.ground_truth_msg(result.truth, t_s))
