@@ -271,7 +271,7 @@ def follow_speeds(veh: Vehicles, dt_s: float, lc: LaneChangeParams, v_max: float
         ending = np.isfinite(end)
         if ending.any():
             gap = np.where(ending, np.maximum(end - veh.position_m, 0.0), 0.0)
-            spd = np.where(ending, np.minimum(spd, safe_speed_mps(0.0, gap, lc, v_max)), spd)
+            spd = np.where(ending, np.minimum(spd, safe_speed_mps(np.zeros_like(gap), gap, lc, v_max)), spd)
     return np.maximum(spd, 0.0)
 
 
