@@ -37,6 +37,29 @@ def test_baseline_is_exactly_the_standard_pw_rollout():
     np.testing.assert_allclose(pred.times_s, 5.0 + np.arange(1, 11))
 
 
+def test_every_rollout_closes_the_cells_past_a_lane_end():
+    from ecolc_model.lane_change import LaneChangeEvent
+    from ecolc_model.road_layout import LaneEnd, RoadLayout
+
+    rho, v = uniform(0.03, 12.0)
+    road = RoadLayout((LaneEnd(0, 350.0),))
+    ego = EgoState(position_m=100.0, speed_mps=12.0, lane=1, has_leader=True, gap_m=30.0,
+                   leader_speed_mps=12.0, vehicle_id="cav", time_s=5.0)
+    told = [LaneChangeEvent(7.0, 200.0, 1, 0, 10.0)]
+    past_end = slice(24, None)          # cells starting at 360 m and beyond
+    for settings, override in ((PredictorSettings(lane_change_model=False), None), (PredictorSettings(), None),
+                               (PredictorSettings(), told), (PredictorSettings(oracle_mode="cut_ins"), told)):
+        core = TrafficPredictorCore(settings=settings, road=road)
+        pred = core.predict(5.0, rho, v, np.full_like(v, 1.0), ego=ego, lane_change_override=override)
+        assert (pred.rho[:, 0, past_end] == 0.0).all(), settings
+        if override is None:          # told lane changes are what happened; predicted ones avoid lane 0
+            assert not [ev for ev in pred.events if ev.to_lane == 0 and ev.position_m >= 350.0 - 200.0]
+    # the paper's road: the same core without a road is the standard PW rollout, bit for bit
+    plain = TrafficPredictorCore(settings=PredictorSettings(lane_change_model=False), road=RoadLayout())
+    ref = cm.rollout(rho, v, CELL, horizon_s=10.0, dt_s=1.0, t0_s=5.0)
+    np.testing.assert_array_equal(plain.predict(5.0, rho, v, np.full_like(v, 1.0)).rho, ref.rho)
+
+
 def test_measured_leader_moves_with_cell_speeds_and_sigma_grows():
     rho, v = uniform(0.01, 10.0)          # free flow below critical density: stays at 10 m/s?
     v[:] = 10.0
