@@ -19,6 +19,7 @@ def test_calibration_seeds_are_disjoint_from_evaluation_and_world_study():
         with pytest.raises(ValueError, match="must not include"):
             cal._check_seeds(bad)
     cal._check_seeds(cal.CALIBRATION_SEEDS)
+    assert cal._seed_range("601-603,631-632") == (601, 602, 603, 631, 632) and cal._seed_range("640") == (640,)
 
 
 def test_mandatory_predictions_are_counted_by_kind():

@@ -1,7 +1,7 @@
 """Calibrate the mandatory lane-change model per world, on its own calibration seeds.
 
     python -m ecolc_eval.calibrate_mandatory [--worlds lane_drop on_ramp] [--seeds 601-640]
-                                             [--runs-dir runs/mandatory_calibration]
+                                             [--runs-dir runs/mandatory_calibration]   (seeds: LO-HI[,LO-HI])
                                              [--out results/mandatory_calibration.json] [--record-only]
 
 Per world (``scenarios/<world>.yaml``, its own demand, 70 % MPR):
@@ -45,6 +45,10 @@ EVALUATION_SEEDS = tuple(range(1, 21))
 WORLD_STUDY_SEEDS = tuple(range(401, 501))
 WORLDS = ("lane_drop", "on_ramp")
 MPR = 0.7
+#: the recordings' controller runs SLSQP: the SQP solver of main stalls on lane_drop seed 602
+#: (every solve to its 30 s lockstep limit); the calibration needs the predictor's inputs
+#: and SUMO's lane changes, which the solver only shapes through the CAV's own trajectory
+RECORDING_NODE_PARAMS = {"ControllerNode": {"mpc.solver": "slsqp"}}
 #: the grid of the fit (CPU: a replay of one run costs ~1-2 s here)
 SEARCH = {"mandatory_strategic": (0.5, 1.0, 2.0), "mandatory_gap_relief": (0.0, 2.0),
           "mandatory_min_lookahead_speed_mps": (0.0, 8.0)}
@@ -79,7 +83,7 @@ def record(world: str, seeds: Sequence[int], runs_dir: Path) -> List[Path]:
 
     _check_seeds(seeds)
     vol = world_volume_vphpl(world)
-    specs = [RecordedRunSpec(f"s{s}", s, "eco-lc", MPR, vol) for s in seeds]
+    specs = [RecordedRunSpec(f"s{s}", s, "eco-lc", MPR, vol, dict(RECORDING_NODE_PARAMS)) for s in seeds]
     dirs = run_all(specs, runs_dir / world, workers=1, scenario_path=str(scenario_path(world)))
     return [d for d in dirs if run_ok(d)]
 
@@ -142,15 +146,19 @@ def calibrate_world(world: str, runs: list) -> dict:
 
 
 def _seed_range(text: str) -> tuple:
-    lo, _, hi = text.partition("-")
-    return tuple(range(int(lo), int(hi or lo) + 1))
+    """Seeds from ``LO-HI[,LO-HI...]`` (a single seed is ``S``)."""
+    seeds = []
+    for part in text.split(","):
+        lo, _, hi = part.strip().partition("-")
+        seeds += range(int(lo), int(hi or lo) + 1)
+    return tuple(sorted(set(seeds)))
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--worlds", nargs="+", default=list(WORLDS), choices=WORLDS)
     ap.add_argument("--seeds", default=f"{CALIBRATION_SEEDS[0]}-{CALIBRATION_SEEDS[-1]}",
-                    help="calibration seeds LO-HI, within 601-640")
+                    help="calibration seeds LO-HI[,LO-HI...], within 601-640")
     ap.add_argument("--runs-dir", default="runs/mandatory_calibration")
     ap.add_argument("--out", default="results/mandatory_calibration.json")
     ap.add_argument("--record-only", action="store_true")
@@ -167,7 +175,8 @@ def main(argv=None) -> int:
                                                                                 else sys.argv[1:]),
                 "calibration_seeds": list(CALIBRATION_SEEDS), "fit_seeds": list(FIT_SEEDS),
                 "heldout_seeds": list(HELDOUT_SEEDS), "never_used": "evaluation seeds 1-20, world study 401-500",
-                "condition": {"controller": "eco-lc (recording)", "mpr": MPR, "volume": "the world's own"},
+                "condition": {"controller": "eco-lc (recording)", "recording_node_params": RECORDING_NODE_PARAMS,
+                              "mpr": MPR, "volume": "the world's own"},
                 "objective": "in-front cut-in F1, lead 2-6 s, +-2 s, +-1 cell (ecolc_eval.lc_replay)",
                 "replay": "open loop over the recorded inputs; before = the predictor without lane ends"})
     worlds = doc.setdefault("worlds", {})
