@@ -16,9 +16,11 @@ Per world (``scenarios/<world>.yaml``, its own demand, 70 % MPR):
 
    * *before*: the shipped predictor without lane ends (what the vehicle side knew before);
    * the fit (``FIT_SEEDS``, 601-630): a grid over :data:`SEARCH` (lcStrategic, the urgency's
-     gap relief, the lookahead speed's floor) with the mandatory changes' probabilities at 1, best in-front F1; then
-     their probabilities = the measured precision of the CVs' and the located vehicles'
-     mandatory in-front predictions;
+     gap relief, the lookahead speed's floor) with the mandatory changes' probabilities at 1,
+     best in-front F1, ties (a world without true cut-ins in front) broken by the F1 of the
+     predicted mandatory changes against every true merge out of the ending lane (SUMO's
+     ``lane_changes.json``); then their probabilities = the measured precision of the CVs'
+     and the located vehicles' mandatory predictions against those merges;
    * *after*: the fitted model with the world's lane ends, on the fit seeds and on the
      held-out ``HELDOUT_SEEDS`` (631-640), which chose nothing.
 
@@ -33,6 +35,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -89,11 +92,32 @@ def record(world: str, seeds: Sequence[int], runs_dir: Path) -> List[Path]:
 
 
 def _score(runs, lc, road, world_road, seeds) -> dict:
-    from ecolc_eval.lc_replay import score_runs
+    """In-front cut-in scores (``SCORE_KEYS``) and, under ``mandatory``, the predicted
+    mandatory changes against every true change out of an ending lane (the same lead
+    window and tolerances; recall of SUMO's merges, precision of the predicted ones)."""
+    from ecolc_eval.lc_replay import Counts, in_front_scores, replay
 
     chosen = [r for r in runs if r.seed in set(seeds)]
-    out = score_runs(chosen, lc, road=road, world_road=world_road).as_dict()
-    return {k: out[k] for k in SCORE_KEYS}
+    total, mand = Counts(), Counts()
+    for run in chosen:
+        pred = replay(run, lc, road=road, world_road=world_road)
+        c = in_front_scores(pred.in_front, run.cut_ins, run.cell_length_m)
+        c.cut_in_cycles, c.cycles, c.into_lane_past_end = pred.cut_in_cycles, pred.n_cycles, pred.into_lane_past_end
+        total.add(c)
+        # the true merges: out of a lane that ends (front bumper; in_front_scores adds the length)
+        merges = [{"time_s": e["time_s"], "position_m": e["position_m"] - lc.vehicle_length_m}
+                  for e in run.lane_changes if math.isfinite(world_road.end_m(int(e["from_lane"])))]
+        mand.add(in_front_scores(pred.mandatory, merges, run.cell_length_m))
+    out = total.as_dict()
+    m = mand.as_dict()
+    return {**{k: out[k] for k in SCORE_KEYS},
+            "mandatory": {"true_merges": m["true_cut_ins"], "anticipated": m["anticipated"],
+                          "predicted": m["predicted_in_front"], "confirmed": m["confirmed"],
+                          "recall": m["in_front_recall"], "precision": m["in_front_precision"],
+                          "f1": m["in_front_f1"], "predicted_cv": m["predicted_mandatory_cv"],
+                          "confirmed_cv": m["confirmed_mandatory_cv"],
+                          "predicted_located": m["predicted_mandatory_located"],
+                          "confirmed_located": m["confirmed_mandatory_located"]}}
 
 
 def _precision(predicted: int, confirmed: int, fallback: float) -> float:
@@ -123,20 +147,20 @@ def calibrate_world(world: str, runs: list) -> dict:
         doc["note"] = "no lane of the vehicle side's grid ends in this world: the mandatory model is inactive"
         return doc
     trace = []
-    best, best_f1 = None, -1.0
+    best, best_key, best_sc = None, None, None
     certain = replace(base, mandatory_probability=1.0, mandatory_probability_located=1.0)
     for values in itertools.product(*SEARCH.values()):
         point = dict(zip(SEARCH, values))
         cand = replace(certain, **point)
         sc = _score(runs, cand, world_road, world_road, fit_seeds)
         trace.append({**point, **sc})
-        if sc["in_front_f1"] > best_f1 + 1e-12:
-            best, best_f1, best_sc = cand, sc["in_front_f1"], sc
-    fitted = replace(best,
-                     mandatory_probability=_precision(best_sc["predicted_mandatory_cv"],
-                                                      best_sc["confirmed_mandatory_cv"], 1.0),
-                     mandatory_probability_located=_precision(best_sc["predicted_mandatory_located"],
-                                                              best_sc["confirmed_mandatory_located"], 1.0))
+        # objective: in-front F1, then (a world without true cut-ins in front) the merges' F1
+        key = (sc["in_front_f1"], sc["mandatory"]["f1"])
+        if best is None or key > best_key:
+            best, best_key, best_sc = cand, key, sc
+    m = best_sc["mandatory"]
+    fitted = replace(best, mandatory_probability=_precision(m["predicted_cv"], m["confirmed_cv"], 1.0),
+                     mandatory_probability_located=_precision(m["predicted_located"], m["confirmed_located"], 1.0))
     doc["fitted"] = {k: getattr(fitted, k) for k in (*SEARCH, "mandatory_probability",
                                                       "mandatory_probability_located")}
     doc["after"] = {split: _score(runs, fitted, world_road, world_road, seeds)

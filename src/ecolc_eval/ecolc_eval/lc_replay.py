@@ -61,6 +61,7 @@ class RecordedRun:
     recorded_predictions: List[tuple] = field(default_factory=list)   # (stamp, n events, n in front)
     cell_length_m: float = 15.0
     metrics: dict = field(default_factory=dict)
+    lane_changes: List[dict] = field(default_factory=list)   # every true lane change (lane_changes.json)
 
 
 @dataclass
@@ -71,6 +72,7 @@ class Predicted:
     n_events: int = 0
     cut_in_cycles: int = 0
     into_lane_past_end: int = 0      # predicted changes into a lane at or past its end (the world's)
+    mandatory: List[tuple] = field(default_factory=list)   # every predicted mandatory change, as in_front
 
 
 def _stamp(header) -> float:
@@ -120,8 +122,10 @@ def load_run(run_dir: Path) -> RecordedRun:
         elif m.topic == "/traffic/prediction":
             recorded.append((_stamp(msg.header), len(msg.lane_changes),
                              sum(bool(e.in_front_of_ego) for e in msg.lane_changes)))
+    changes_file = run_dir / "lane_changes.json"
+    changes = json.loads(changes_file.read_text()) if changes_file.is_file() else []
     return RecordedRun(run_dir.name, int(summary.get("seed", -1)), cycles, list(summary.get("cut_ins", [])),
-                       recorded, dx, metrics)
+                       recorded, dx, metrics, list(changes))
 
 
 #: The replay starts this long before the CAV's first state (only predictions while the
@@ -158,6 +162,8 @@ def replay(run: RecordedRun, lc: LaneChangeParams, cell: CellModelParams = CellM
                           bool(ev.mandatory)) for ev, f in zip(pred.events, pred.in_front_of_ego) if f]
         if not world_road.empty:
             out.into_lane_past_end += sum(ev.position_m >= world_road.end_m(ev.to_lane) for ev in pred.events)
+        out.mandatory += [(pred.t0_s, ev.time_s, ev.position_m, ev.probability, bool(ev.vehicle_id), True)
+                          for ev in pred.events if ev.mandatory]
         cut_in = getattr(pred, "cut_in", None)
         if ((pred.preceding is not None and (pred.preceding.source == SOURCE_PREDICTED_CUT_IN).any())
                 or (cut_in is not None and (cut_in.source == SOURCE_PREDICTED_CUT_IN).any())):
