@@ -25,10 +25,10 @@ ecolc_predictor:
     lane_change.horizon_s: 6.0
     lane_change.leader_range_m: 100.0
     lane_change.lookahead_left: 2.0
-    lane_change.mandatory_gap_relief: 0.0
+    lane_change.mandatory_gap_relief: 2.0
     lane_change.mandatory_min_lookahead_speed_mps: 0.0
-    lane_change.mandatory_probability: 0.5
-    lane_change.mandatory_probability_located: 0.5
+    lane_change.mandatory_probability: 0.13
+    lane_change.mandatory_probability_located: 0.346
     lane_change.mandatory_strategic: 1.0
     lane_change.min_gap_m: 2.5
     lane_change.min_probability: 0.3

@@ -307,11 +307,14 @@ class LaneChangeParams:
     accel_mps2: float = 2.6
     mandatory_strategic: float = 1.0
     lookahead_left: float = 2.0
-    mandatory_gap_relief: float = 0.0
+    # the mandatory model's values: fitted by `python -m ecolc_eval.calibrate_mandatory` on
+    # lane_drop.yaml, seeds 601-630 (held out 631-640; results/mandatory_calibration.json),
+    # the one shipped world with a lane that ends on the vehicle side's cells
+    mandatory_gap_relief: float = 2.0
     mandatory_min_lookahead_speed_mps: float = 0.0
     closed_lane_lookahead_m: float = 200.0
-    mandatory_probability: float = 0.5
-    mandatory_probability_located: float = 0.5
+    mandatory_probability: float = 0.13
+    mandatory_probability_located: float = 0.346
 
     def __post_init__(self) -> None:
         if self.variant not in ("paper", "lc2013"):
