@@ -51,7 +51,6 @@ which is what the finite-difference tests compare.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -95,55 +94,53 @@ class LinearDynamics:
         return x, v
 
 
-@dataclass
+_ROW_FIELDS = ("kx", "tx", "cx", "kv", "cv", "kq", "cq", "scol", "cs", "c0")
+_ROW_DTYPES = {"kx": int, "kv": int, "kq": int, "scol": int}  # the rest are float
+_ROW_DEFAULTS = {"kx": 0, "tx": 0.0, "cx": 0.0, "kv": 0, "cv": 0.0, "kq": 0, "cq": 0.0,
+                 "scol": -1, "cs": 0.0, "c0": 0.0}
+
+
 class ConstraintRows:
     """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cq D(v[kq]) + cs z[scol] + c0 >= 0``.
 
     Every row is linear in z but for the optional ``cq D(v)`` term, which only the
     safe-set rows use: D is the safe set's stopping distance
     (:func:`ecolc_controller.safe_set.stopping_distance_m`, C1 and convex; with
-    ``cq <= 0`` the row is convex)."""
+    ``cq <= 0`` the row is convex).
 
-    names: List[Tuple[str, int, int]] = field(default_factory=list)  # (block, start, stop)
-    kx: List[np.ndarray] = field(default_factory=list)
-    tx: List[np.ndarray] = field(default_factory=list)
-    cx: List[np.ndarray] = field(default_factory=list)
-    kv: List[np.ndarray] = field(default_factory=list)
-    cv: List[np.ndarray] = field(default_factory=list)
-    kq: List[np.ndarray] = field(default_factory=list)
-    cq: List[np.ndarray] = field(default_factory=list)
-    scol: List[np.ndarray] = field(default_factory=list)
-    cs: List[np.ndarray] = field(default_factory=list)
-    c0: List[np.ndarray] = field(default_factory=list)
-    count: int = 0
+    :meth:`add` only notes a block's coefficients (a scalar or one value per row);
+    :meth:`stacked` writes all blocks into one preallocated array per coefficient, once.
+    """
 
-    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0, kq=0, cq=0.0,
-            scol=-1, cs=0.0, c0=0.0) -> None:
+    def __init__(self) -> None:
+        self.names: List[Tuple[str, int, int]] = []  # (block, start, stop)
+        self.count = 0
+        self._blocks: List[Tuple[int, int, Dict[str, object]]] = []
+
+    def add(self, name: str, m: int, **coefficients) -> None:
+        """Rows ``count .. count + m`` of block ``name``; ``coefficients`` are the keyword
+        names of the class docstring (absent ones: 0, ``scol`` -1 = no slack column)."""
         if m == 0:
             return
-
-        def full(val, dtype):
-            return np.broadcast_to(np.asarray(val, dtype=dtype), (m,)).copy()
-
+        unknown = set(coefficients) - set(_ROW_FIELDS)
+        if unknown:
+            raise TypeError(f"unknown row coefficients {sorted(unknown)}")
         self.names.append((name, self.count, self.count + m))
-        self.kx.append(full(kx, int))
-        self.tx.append(full(tx, float))
-        self.cx.append(full(cx, float))
-        self.kv.append(full(kv, int))
-        self.cv.append(full(cv, float))
-        self.kq.append(full(kq, int))
-        self.cq.append(full(cq, float))
-        self.scol.append(full(scol, int))
-        self.cs.append(full(cs, float))
-        self.c0.append(full(c0, float))
+        self._blocks.append((self.count, self.count + m, coefficients))
         self.count += m
 
     def stacked(self) -> Dict[str, np.ndarray]:
-        keys = ("kx", "tx", "cx", "kv", "cv", "kq", "cq", "scol", "cs", "c0")
-        if self.count == 0:
-            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "kq", "scol") else float)
-                    for k in keys}
-        return {k: np.concatenate(getattr(self, k)) for k in keys}
+        """One new array per coefficient over all rows (int for the indices, else float);
+        a block's values broadcast over its rows."""
+        out = {}
+        for key in _ROW_FIELDS:
+            dtype = _ROW_DTYPES.get(key, float)
+            arr = np.full(self.count, _ROW_DEFAULTS[key], dtype=dtype)
+            for start, stop, coefficients in self._blocks:
+                if key in coefficients:
+                    arr[start:stop] = np.asarray(coefficients[key], dtype=dtype)
+            out[key] = arr
+        return out
 
 
 class MpcProblem:
