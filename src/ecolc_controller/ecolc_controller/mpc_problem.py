@@ -51,6 +51,7 @@ which is what the finite-difference tests compare.
 
 from __future__ import annotations
 
+from functools import cached_property
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -143,8 +144,52 @@ class ConstraintRows:
         return out
 
 
+class _PointValues:
+    """The quantities at one decision vector that objective, gradient, Hessian, rows and
+    Jacobian all start from: the plan's states, the power terms, the jerk differences and
+    the hinge terms, each computed on first use by the one method that defines it."""
+
+    def __init__(self, prob: "MpcProblem", z: np.ndarray):
+        self._prob = prob
+        self.a = z[:prob.n].copy()   # a copy: the caller may reuse z's buffer
+        self.x, self.v = prob.dyn.states(self.a, prob.x0, prob.v0)
+        self.vk = self.v[:-1]
+
+    @cached_property
+    def power_w(self) -> np.ndarray:
+        return self._prob.power_w(self.a, self.vk)
+
+    @cached_property
+    def energy(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(E(P_k), dE/dP_k)."""
+        return self._prob.energy_terms(self.power_w)
+
+    @cached_property
+    def dpower_dv(self) -> np.ndarray:
+        """dP_k/dv_k = 3 c3 v_k^2 + cr + cm a_k."""
+        prob = self._prob
+        return 3.0 * prob.c3 * self.vk ** 2 + prob.cr + prob.cm * self.a
+
+    @cached_property
+    def da(self) -> np.ndarray:
+        """a_k - a_{k-1}, a_{-1} the last applied acceleration."""
+        return np.diff(self.a, prepend=self._prob.a_prev)
+
+    @cached_property
+    def pace_excess(self) -> np.ndarray:
+        return self._prob.pace_excess(self.x, self.v)
+
+    @cached_property
+    def arrival_deficit(self) -> float:
+        return self._prob.arrival_deficit(self.x, self.v)
+
+
 class MpcProblem:
-    """One instance of the program; see the module docstring."""
+    """One instance of the program; see the module docstring.
+
+    The functions of z share the quantities of the last z they saw (:class:`_PointValues`,
+    keyed by z's bytes): a solver asks for objective, rows, gradient, Jacobian and
+    Hessian at the same point, and each of them would simulate the plan again."""
 
     def __init__(self, inp: MpcInput, p: MpcParams, dyn: LinearDynamics,
                  regime: str, signal: Optional[SignalPlan], rows: ConstraintRows,
@@ -160,6 +205,9 @@ class MpcProblem:
         self.n_z = n * (1 + int(use_s1) + int(use_s2) + int(use_s3))
         self.w_cut_in = float(w_cut_in)  # w5: weight of s3, the cut-in's min-gap slack
         self._pace = pace  # (k, leader rear position at k) of the pace term, or None
+        # d(x_k + h_pace v_k)/da at the pace term's steps (constant)
+        self._pace_rows = None if pace is None else \
+            dyn.Sx[pace[0]] + p.pace_headway_s * dyn.Sv[pace[0]]
         rl = self._vehicle = p.road_load
         self.c3 = rl.aero_coeff_w_per_m3s3
         self.cr = rl.rolling_grade_coeff_n
@@ -176,6 +224,17 @@ class MpcProblem:
         # the terminal credit for kinetic energy stops at the glide speed (signal_plan)
         glide = None if signal is None else signal.glide_speed_mps
         self._v_cap = glide if glide is not None and glide < p.speed_max_mps else None
+        self._point_key: Optional[bytes] = None
+        self._point: Optional[_PointValues] = None
+
+    def _at(self, z: np.ndarray) -> _PointValues:
+        """:class:`_PointValues` at ``z``, reused while z's values stay the same."""
+        if not (type(z) is np.ndarray and z.dtype == np.float64 and z.ndim == 1):
+            return _PointValues(self, z)   # not a solver's iterate: nothing to share
+        key = z.tobytes()
+        if key != self._point_key:
+            self._point, self._point_key = _PointValues(self, z), key
+        return self._point
 
     def _build_arrival(self):
         """(k, tau - k dt, target position, d/da row) of the arrival target, or None."""
@@ -252,18 +311,18 @@ class MpcProblem:
     def objective_unscaled(self, z: np.ndarray) -> float:
         """J of eqobjective2 (+ optional terms), in the paper's units."""
         p = self.p
+        pt = self._at(z)
         a, s1, s2 = self.split(z)
         s3 = self.slack_cut_in(z)
-        x, v = self.dyn.states(a, self.x0, self.v0)
-        vk = v[:-1]
-        da = np.diff(a, prepend=self.a_prev)
-        energy, _ = self.energy_terms(self.power_w(a, vk))
-        excess = self.pace_excess(x, v)
+        v = pt.v
+        da = pt.da
+        energy, _ = pt.energy
+        excess = pt.pace_excess
         j = (np.sum(energy)  # road-load energy (per step, / dt)
              + p.w_accel * a.dot(a) + p.w_jerk * da.dot(da)
              + p.w_slack_max_gap * s1.dot(s1) + p.w_slack_min_gap * s2.dot(s2)
              + self.w_cut_in * s3.dot(s3)
-             + p.w_slack_max_gap * self.arrival_deficit(x, v) ** 2
+             + p.w_slack_max_gap * pt.arrival_deficit ** 2
              + p.pace_weight * excess.dot(excess))
         if p.terminal_kinetic_energy:
             j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
@@ -279,14 +338,14 @@ class MpcProblem:
         """Analytic dJ/dz (scaled): reverse cumulative sums through v = v0 + Sv a."""
         p = self.p
         n, dt = self.n, p.dt_s
+        pt = self._at(z)
         a, s1, s2 = self.split(z)
-        x, v = self.dyn.states(a, self.x0, self.v0)
-        vk = v[:-1]
-        _, de_dp = self.energy_terms(self.power_w(a, vk))
-        dj_dv = de_dp * (3.0 * self.c3 * vk ** 2 + self.cr + self.cm * a)  # dJ/dv_k, k = 0..N-1
+        v, vk = pt.v, pt.vk
+        _, de_dp = pt.energy
+        dj_dv = de_dp * pt.dpower_dv  # dJ/dv_k, k = 0..N-1
         tail = np.cumsum(dj_dv[::-1])[::-1] - dj_dv  # sum_{k > j} dJ/dv_k
         g_a = dt * tail + de_dp * self.cm * vk + 2.0 * p.w_accel * a
-        da = np.diff(a, prepend=self.a_prev)
+        da = pt.da
         g_a += 2.0 * p.w_jerk * da
         g_a[:-1] -= 2.0 * p.w_jerk * da[1:]
         if p.terminal_kinetic_energy:
@@ -294,14 +353,12 @@ class MpcProblem:
             if self._v_cap is not None:
                 u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
                 g_a += self.cm * v[-1] * 0.5 * (1.0 + np.tanh(0.5 * u))
-        deficit = self.arrival_deficit(x, v)
+        deficit = pt.arrival_deficit
         if deficit > 0.0:
             g_a -= 2.0 * p.w_slack_max_gap * deficit * self._arrival[3]
-        excess = self.pace_excess(x, v)
+        excess = pt.pace_excess
         if excess.size and np.any(excess > 0.0):
-            kp = self._pace[0]
-            rows = self.dyn.Sx[kp] + p.pace_headway_s * self.dyn.Sv[kp]  # d(x_k + h v_k)/da
-            g_a -= 2.0 * p.pace_weight * excess.dot(rows)
+            g_a -= 2.0 * p.pace_weight * excess.dot(self._pace_rows)
         g = np.empty(self.n_z)
         g[:n] = g_a
         u = p.slack_unit  # d s / d z_slack
@@ -321,11 +378,10 @@ class MpcProblem:
         (comfort, terminal kinetic energy, slacks; slacks are decoupled from a)."""
         p = self.p
         n = self.n
-        a = z[:n]
-        x, v = self.dyn.states(a, self.x0, self.v0)
-        vk = v[:-1]
-        power = self.power_w(a, vk)
-        _, de_dp = self.energy_terms(power)
+        pt = self._at(z)
+        a, v, vk = pt.a, pt.v, pt.vk
+        power = pt.power_w
+        _, de_dp = pt.energy
         sv = self.dyn.Sv[:n]                           # dv_k/da, k = 0..N-1
         h = (sv.T * (6.0 * self.c3 * de_dp * vk)) @ sv
         cross = (de_dp * self.cm)[:, None] * sv                # rows u_k Sv_k
@@ -333,17 +389,16 @@ class MpcProblem:
         h += cross.T
         if p.energy_objective != "paper":
             eta, s = p.recuperation_efficiency, p.traction_smoothing_w
-            grad_p = (3.0 * self.c3 * vk ** 2 + self.cr + self.cm * a)[:, None] * sv
+            grad_p = pt.dpower_dv[:, None] * sv
             grad_p.flat[::n + 1] += self.cm * vk               # dP_k/da
             sigm = 0.5 * (1.0 + np.tanh(0.5 * power / s))
             h += (grad_p.T * ((1.0 - eta) * sigm * (1.0 - sigm) / s)) @ grad_p
-        if self.arrival_deficit(x, v) > 0.0:
+        if pt.arrival_deficit > 0.0:
             row = self._arrival[3]
             h += 2.0 * p.w_slack_max_gap * np.outer(row, row)
-        excess = self.pace_excess(x, v)
+        excess = pt.pace_excess
         if excess.size and np.any(excess > 0.0):
-            kp = self._pace[0][excess > 0.0]
-            rows = self.dyn.Sx[kp] + p.pace_headway_s * self.dyn.Sv[kp]
+            rows = self._pace_rows[excess > 0.0]
             h += 2.0 * p.pace_weight * rows.T @ rows
         if p.terminal_kinetic_energy and self._v_cap is not None:
             # cm S softplus((v_N^2 - v_g^2)/S)/(2dt): d2/dv_N^2 = (cm/dt)(sig + 2 v_N^2 sig(1-sig)/S),
@@ -363,7 +418,7 @@ class MpcProblem:
         rows = self._quad
         if rows.size:
             kq = self._r["kq"][rows]
-            _, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+            v = self._at(z).v
             curv = stopping_distance_curvature(v[kq], self._ss)
             sv = self.dyn.Sv[kq]
             out[:self.n, :self.n] = (sv.T * (self._r["cq"][rows] * curv * weights[rows])) @ sv
@@ -401,7 +456,8 @@ class MpcProblem:
         r = self._r
         if self.rows.count == 0:
             return np.zeros(0)
-        x, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+        pt = self._at(z)
+        x, v = pt.x, pt.v
         zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
         out = (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
                + r["cs"] * zs[r["scol"]] + r["c0"])
@@ -435,7 +491,7 @@ class MpcProblem:
             return self._jac
         if z is None:
             raise ValueError("the safe-set rows make the Jacobian depend on z")
-        _, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+        v = self._at(z).v
         rows = self._quad
         kq = self._r["kq"][rows]
         jac = self._jac.copy()
@@ -467,22 +523,28 @@ class MpcProblem:
         slacks set to the smallest values that satisfy their rows."""
         p, n = self.p, self.n
         a = np.zeros(n) if accels is None else np.array(accels, dtype=float)
-        a = np.clip(np.nan_to_num(a), p.accel_min_mps2, p.accel_max_mps2)
+        a = np.clip(np.nan_to_num(a), p.accel_min_mps2, p.accel_max_mps2).tolist()
+        dt, v_lo, v_hi = p.dt_s, p.speed_min_mps, p.speed_max_mps
+        a_lo, a_hi = p.accel_min_mps2, p.accel_max_mps2
         v = self.v0
-        for k in range(n):  # keep the guess inside the speed bounds
-            a[k] = min(max(a[k], (p.speed_min_mps - v) / p.dt_s), (p.speed_max_mps - v) / p.dt_s)
-            a[k] = min(max(a[k], p.accel_min_mps2), p.accel_max_mps2)
-            v += a[k] * p.dt_s
+        for k in range(n):  # keep the guess inside the speed bounds (Python floats: no
+            ak = min(max(a[k], (v_lo - v) / dt), (v_hi - v) / dt)  # numpy scalar overhead)
+            ak = min(max(ak, a_lo), a_hi)
+            a[k] = ak
+            v += ak * dt
         z = np.zeros(self.n_z)
         z[:n] = a
         if self.rows.count and (self.use_s1 or self.use_s2 or self.use_s3):
             c = self.constraints(z)
             r = self._r
-            need = np.maximum(-c, 0.0)
+            need = np.maximum(-c, 0.0).tolist()
             soft = (r["scol"] >= 0) & (r["cs"] > 0)
-            for row in np.nonzero(soft)[0]:
-                col = r["scol"][row]
-                z[col] = max(z[col], need[row] / r["cs"][row])
+            cols, cs = r["scol"].tolist(), r["cs"].tolist()
+            zl = z.tolist()
+            for row in np.flatnonzero(soft).tolist():
+                col = cols[row]
+                zl[col] = max(zl[col], need[row] / cs[row])
+            z = np.array(zl)
         return z
 
 
