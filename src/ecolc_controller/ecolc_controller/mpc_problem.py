@@ -138,8 +138,8 @@ class ConstraintRows:
             dtype = _ROW_DTYPES.get(key, float)
             arr = np.full(self.count, _ROW_DEFAULTS[key], dtype=dtype)
             for start, stop, coefficients in self._blocks:
-                if key in coefficients:
-                    arr[start:stop] = np.asarray(coefficients[key], dtype=dtype)
+                if key in coefficients:   # numpy's assignment casts as astype(dtype) would
+                    arr[start:stop] = coefficients[key]
             out[key] = arr
         return out
 
@@ -173,7 +173,11 @@ class _PointValues:
     @cached_property
     def da(self) -> np.ndarray:
         """a_k - a_{k-1}, a_{-1} the last applied acceleration."""
-        return np.diff(self.a, prepend=self._prob.a_prev)
+        a = self.a
+        da = np.empty(a.shape[0])
+        da[0] = a[0] - self._prob.a_prev
+        np.subtract(a[1:], a[:-1], out=da[1:])
+        return da
 
     @cached_property
     def pace_excess(self) -> np.ndarray:
@@ -523,7 +527,9 @@ class MpcProblem:
         slacks set to the smallest values that satisfy their rows."""
         p, n = self.p, self.n
         a = np.zeros(n) if accels is None else np.array(accels, dtype=float)
-        a = np.clip(np.nan_to_num(a), p.accel_min_mps2, p.accel_max_mps2).tolist()
+        if not np.isfinite(a).all():
+            a = np.nan_to_num(a)
+        a = np.clip(a, p.accel_min_mps2, p.accel_max_mps2).tolist()
         dt, v_lo, v_hi = p.dt_s, p.speed_min_mps, p.speed_max_mps
         a_lo, a_hi = p.accel_min_mps2, p.accel_max_mps2
         v = self.v0

@@ -112,6 +112,7 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
     has_rows = cons is not None
     f = float(fun(z))
     c = np.asarray(cons(z), dtype=float) if has_rows else np.zeros(0)
+    viol = float(np.sum(np.maximum(-c, 0.0)))   # the l1 violation of the rows at z
     m = c.shape[0]
     upper_rows = np.full(m, _INF)
     nfev, mu, radius = 1, 0.0, o.initial_radius
@@ -130,7 +131,6 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             if cons_curvature is not None and m:
                 h = h - cons_curvature(z, mu_rows)
             b = _convexified(h, n_coupled, o.min_curvature)
-            viol = float(np.sum(np.maximum(-c, 0.0)))
             fresh = False
         bu = np.concatenate((hi_b - z, upper_rows))
         bl = np.concatenate((lo_b - z, -c))
@@ -147,10 +147,10 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             return SqpResult(z, False, 4, msg, it, nfev)
         lam = np.asarray(info["lam"], dtype=float)
         mu_rows = np.maximum(-lam[n:], 0.0)      # DAQP: lower-bound multipliers are <= 0
-        active = lam != 0.0
+        active = (lam != 0.0).tobytes()
         # with curved rows the model needs the multipliers: trust it once they settled
-        settled = cons_curvature is None or (prev_active is not None and np.array_equal(active, prev_active))
-        step = float(np.max(np.abs(d[:n_coupled]), initial=0.0))
+        settled = cons_curvature is None or active == prev_active
+        step = float(np.abs(d[:n_coupled]).max()) if n_coupled else 0.0
         at_edge = step >= 0.999 * radius
         gd = float(g @ d)
         decrease = -(gd + 0.5 * float(d @ b @ d))
@@ -163,16 +163,17 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
         f_new = float(fun(z_new))
         c_new = np.asarray(cons(z_new), dtype=float) if has_rows else c
         nfev += 1
+        viol_new = float(np.sum(np.maximum(-c_new, 0.0)))
         predicted = decrease + mu * viol          # the linearised rows hold after d
-        actual = f + mu * viol - (f_new + mu * float(np.sum(np.maximum(-c_new, 0.0))))
+        actual = f + mu * viol - (f_new + mu * viol_new)
         ratio = actual / predicted if predicted > 0.0 else (1.0 if actual >= 0.0 else -1.0)
         if ratio >= o.accept_ratio or restoring:
-            z, f, c = z_new, f_new, c_new
+            z, f, c, viol = z_new, f_new, c_new, viol_new
             fresh = True
             if callback is not None:
                 callback(z)
             if (settled and not at_edge and decrease <= o.step_tol * max(1.0, abs(f))
-                    and _feasible(float(np.sum(np.maximum(-c, 0.0))), o)):
+                    and _feasible(viol, o)):
                 # a full Newton step this small (with curved rows: the active set of the
                 # step before, the multipliers settled) leaves a far smaller remainder
                 return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
