@@ -563,13 +563,13 @@ def slack_offsets(n: int, use_s1: bool, use_s2: bool, use_s3: bool) -> Tuple[int
     return out[0], out[1], out[2]
 
 
-def _leader_on_grid(inp: MpcInput, p: MpcParams, t_k: np.ndarray, traj=None):
-    """Predicted leader (rear position, sigma, present) at the step times."""
-    traj = inp.leader if traj is None else traj
-    if traj is None:
+def _leader_on_grid(t_k: np.ndarray, sampled) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Predicted leader (rear position, sigma, present) at the step times, from its
+    ``PrecedingTrajectory.sample`` there (None: no leader)."""
+    if sampled is None:
         nan = np.full(t_k.shape, np.nan)
         return nan, nan, np.zeros(t_k.shape, dtype=bool)
-    x, _, s, present = traj.sample(t_k)
+    x, _, s, present = sampled
     present = present & np.isfinite(x) & np.isfinite(s)
     return x, np.where(present, np.maximum(s, 0.0), 0.0), present
 
@@ -583,7 +583,7 @@ def _ramp_distance(v0_mps: float, p: MpcParams, k: np.ndarray) -> np.ndarray:
 
 
 def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.ndarray,
-                       t_k: np.ndarray, off_s2: int, present: np.ndarray) -> None:
+                       leader_sampled, off_s2: int, present: np.ndarray) -> None:
     """The safe set of :mod:`ecolc_controller.safe_set` as rows.
 
     Hard, on k = 1..safe_set_steps, against the measured leader braking at b_l from now
@@ -596,7 +596,8 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
     with D the safe set's stopping distance.  Soft (slack s2), on the later steps with a
     predicted leader (rear x_p, speed v_p, sigma): x_p - beta sigma + v_p^2/(2 b_l) -
     d_min - x_k - D(v_k) + s2_k >= 0.  The MPC row at k = 1 of the gap does not depend
-    on the plan and is left to the plan check.
+    on the plan and is left to the plan check.  ``leader_sampled``: the predicted
+    leader's ``sample`` at the step times (None without one).
     """
     ss = p.safe_set
     dt, n_hard = p.dt_s, min(p.safe_set_steps, p.horizon_steps)
@@ -621,10 +622,9 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
                  c0=gap_c0[kh >= 2] + dt * v0)
         rows.add("safe_room_held", km.size, kx=km, cx=-1.0, kv=km - 1, cv=-dt, kq=km, cq=-1.0,
                  c0=room_c0 + dt * v0)
-    traj = inp.leader
-    if traj is None or off_s2 < 0:
+    if leader_sampled is None or off_s2 < 0:
         return
-    xp, vp, sp, _ = traj.sample(t_k)
+    xp, vp, sp, _ = leader_sampled
     later = present & (k > n_hard) & np.isfinite(vp)
     if not np.any(later):
         return
@@ -653,7 +653,8 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
             signal = plan_signal(inp.time_s, x0, inp.ego_speed_mps, inp.spat, inp.leader,
                                  p, inp.ramp_up, inp.vehicles_ahead, skip_greens)
 
-    xp, sig, present = _leader_on_grid(inp, p, t_k)
+    leader_sampled = None if inp.leader is None else inp.leader.sample(t_k)
+    xp, sig, present = _leader_on_grid(t_k, leader_sampled)
     beta = p.confidence_beta
     use_s2 = bool(np.any(present))
     v_lower = signal.v_lower_mps if signal is not None else np.zeros(n)
@@ -663,7 +664,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # a slack s3 of weight w5 = probability * w4 (the expected penalty of a violation).
     cut = inp.cut_in if inp.cut_in is not None and inp.cut_in_probability > 0.0 else None
     if cut is not None:
-        xc, sigc, presc = _leader_on_grid(inp, p, t_k, cut)
+        xc, sigc, presc = _leader_on_grid(t_k, cut.sample(t_k))
     else:
         presc = np.zeros(n, dtype=bool)
     use_s3 = bool(np.any(presc))
@@ -681,7 +682,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # hard floor (our addition): x_k <= x_p - gap_floor (x_1 does not depend on a)
     kf = kp[kp >= 2]
     rows.add("gap_floor", kf.size, kx=kf, cx=-1.0, c0=xp[kf - 1] - p.gap_floor_m)
-    _add_safe_set_rows(rows, inp, p, k, t_k, off_s2, present)
+    _add_safe_set_rows(rows, inp, p, k, leader_sampled, off_s2, present)
     if use_s3:
         kc = k[presc]
         rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-p.time_headway_min_s,
