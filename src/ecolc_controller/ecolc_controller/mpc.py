@@ -201,14 +201,15 @@ class EcoMpc:
         z = np.asarray(z, dtype=float)
         a, s1, s2 = prob.split(z)
         x, v = self._dyn.states(a, prob.x0, prob.v0)
-        viol = prob.max_violation(z) if np.all(np.isfinite(z)) else math.inf
+        finite = bool(np.isfinite(z).all())
+        viol = prob.max_violation(z) if finite else math.inf
         sig = prob.signal
         return MpcResult(
             accels_mps2=a.copy(), times_s=prob.inp.time_s + p.dt_s * np.arange(p.horizon_steps + 1),
             speeds_mps=v, positions_m=x, slack_max_gap=s1.copy(), slack_min_gap_m=s2.copy(),
             success=success, status=status, message=message,
             solve_time_s=time.perf_counter() - t_start, iterations=nit, max_violation=viol,
-            objective=prob.objective_unscaled(z) if np.all(np.isfinite(z)) else math.nan,
+            objective=prob.objective_unscaled(z) if finite else math.nan,
             regime=prob.regime,
             v_optimal_mps=None if sig is None else sig.v_optimal_mps,
             t_green_s=None if sig is None else sig.t_green_s,

@@ -230,6 +230,7 @@ class MpcProblem:
         self._v_cap = glide if glide is not None and glide < p.speed_max_mps else None
         self._point_key: Optional[bytes] = None
         self._point: Optional[_PointValues] = None
+        self._z_ext = np.zeros(self.n_z + 1)   # constraints(): z with a zero appended
 
     def _at(self, z: np.ndarray) -> _PointValues:
         """:class:`_PointValues` at ``z``, reused while z's values stay the same."""
@@ -462,7 +463,11 @@ class MpcProblem:
             return np.zeros(0)
         pt = self._at(z)
         x, v = pt.x, pt.v
-        zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
+        zs = self._z_ext     # z and, at scol = -1, a zero
+        if z.shape == (self.n_z,):
+            zs[:-1] = z
+        else:
+            zs = np.append(z, 0.0)
         out = (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
                + r["cs"] * zs[r["scol"]] + r["c0"])
         q = self._quad

@@ -69,7 +69,7 @@ class SqpResult:
 def _convexified(h: np.ndarray, n_coupled: int, floor_rel: float) -> np.ndarray:
     """``h`` itself if positive definite, else with the eigenvalues of its leading
     ``n_coupled`` block raised to ``floor_rel`` x the largest (the rest is diagonal)."""
-    diag_ok = bool(np.all(np.diagonal(h)[n_coupled:] > 0.0))
+    diag_ok = bool((np.diagonal(h)[n_coupled:] > 0.0).all())
     if diag_ok:
         try:
             np.linalg.cholesky(h[:n_coupled, :n_coupled])
@@ -114,7 +114,9 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
     c = np.asarray(cons(z), dtype=float) if has_rows else np.zeros(0)
     viol = float(np.sum(np.maximum(-c, 0.0)))   # the l1 violation of the rows at z
     m = c.shape[0]
-    upper_rows = np.full(m, _INF)
+    bu = np.empty(n + m)         # the QP's bounds: variables, then rows (no upper bound)
+    bl = np.empty(n + m)
+    bu[n:] = _INF
     nfev, mu, radius = 1, 0.0, o.initial_radius
     mu_rows = np.zeros(m)        # the rows' multipliers (>= 0) of the last QP
     prev_active = None           # the active set of the last accepted step's QP
@@ -132,10 +134,11 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
                 h = h - cons_curvature(z, mu_rows)
             b = _convexified(h, n_coupled, o.min_curvature)
             fresh = False
-        bu = np.concatenate((hi_b - z, upper_rows))
-        bl = np.concatenate((lo_b - z, -c))
-        bu[:n_coupled] = np.minimum(bu[:n_coupled], radius)      # trust region on the
-        bl[:n_coupled] = np.maximum(bl[:n_coupled], -radius)     # coupled variables
+        np.subtract(hi_b, z, out=bu[:n])
+        np.subtract(lo_b, z, out=bl[:n])
+        np.negative(c, out=bl[n:])
+        np.minimum(bu[:n_coupled], radius, out=bu[:n_coupled])    # trust region on the
+        np.maximum(bl[:n_coupled], -radius, out=bl[:n_coupled])   # coupled variables
         d, _, exitflag, info = daqp.solve(b, g, a_mat, bu, bl)
         restoring = exitflag < 0 and not _feasible(viol, o)
         if restoring:   # the region cuts the rows off: the full step restores feasibility
