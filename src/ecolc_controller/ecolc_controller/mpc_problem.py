@@ -51,7 +51,6 @@ which is what the finite-difference tests compare.
 
 from __future__ import annotations
 
-from functools import cached_property
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -149,43 +148,54 @@ class _PointValues:
     Jacobian all start from: the plan's states, the power terms, the jerk differences and
     the hinge terms, each computed on first use by the one method that defines it."""
 
+    __slots__ = ("_prob", "a", "x", "v", "vk", "_power", "_energy", "_dpower_dv", "_da",
+                 "_excess", "_deficit")
+
     def __init__(self, prob: "MpcProblem", z: np.ndarray):
         self._prob = prob
         self.a = z[:prob.n].copy()   # a copy: the caller may reuse z's buffer
         self.x, self.v = prob.dyn.states(self.a, prob.x0, prob.v0)
         self.vk = self.v[:-1]
+        self._power = self._energy = self._dpower_dv = self._da = self._excess = None
+        self._deficit = None
 
-    @cached_property
     def power_w(self) -> np.ndarray:
-        return self._prob.power_w(self.a, self.vk)
+        if self._power is None:
+            self._power = self._prob.power_w(self.a, self.vk)
+        return self._power
 
-    @cached_property
     def energy(self) -> Tuple[np.ndarray, np.ndarray]:
         """(E(P_k), dE/dP_k)."""
-        return self._prob.energy_terms(self.power_w)
+        if self._energy is None:
+            self._energy = self._prob.energy_terms(self.power_w())
+        return self._energy
 
-    @cached_property
     def dpower_dv(self) -> np.ndarray:
         """dP_k/dv_k = 3 c3 v_k^2 + cr + cm a_k."""
-        prob = self._prob
-        return 3.0 * prob.c3 * self.vk ** 2 + prob.cr + prob.cm * self.a
+        if self._dpower_dv is None:
+            prob = self._prob
+            self._dpower_dv = 3.0 * prob.c3 * self.vk ** 2 + prob.cr + prob.cm * self.a
+        return self._dpower_dv
 
-    @cached_property
     def da(self) -> np.ndarray:
         """a_k - a_{k-1}, a_{-1} the last applied acceleration."""
-        a = self.a
-        da = np.empty(a.shape[0])
-        da[0] = a[0] - self._prob.a_prev
-        np.subtract(a[1:], a[:-1], out=da[1:])
-        return da
+        if self._da is None:
+            a = self.a
+            da = np.empty(a.shape[0])
+            da[0] = a[0] - self._prob.a_prev
+            np.subtract(a[1:], a[:-1], out=da[1:])
+            self._da = da
+        return self._da
 
-    @cached_property
     def pace_excess(self) -> np.ndarray:
-        return self._prob.pace_excess(self.x, self.v)
+        if self._excess is None:
+            self._excess = self._prob.pace_excess(self.x, self.v)
+        return self._excess
 
-    @cached_property
     def arrival_deficit(self) -> float:
-        return self._prob.arrival_deficit(self.x, self.v)
+        if self._deficit is None:
+            self._deficit = self._prob.arrival_deficit(self.x, self.v)
+        return self._deficit
 
 
 class MpcProblem:
@@ -320,14 +330,14 @@ class MpcProblem:
         a, s1, s2 = self.split(z)
         s3 = self.slack_cut_in(z)
         v = pt.v
-        da = pt.da
-        energy, _ = pt.energy
-        excess = pt.pace_excess
-        j = (np.sum(energy)  # road-load energy (per step, / dt)
+        da = pt.da()
+        energy, _ = pt.energy()
+        excess = pt.pace_excess()
+        j = (energy.sum()  # road-load energy (per step, / dt)
              + p.w_accel * a.dot(a) + p.w_jerk * da.dot(da)
              + p.w_slack_max_gap * s1.dot(s1) + p.w_slack_min_gap * s2.dot(s2)
              + self.w_cut_in * s3.dot(s3)
-             + p.w_slack_max_gap * pt.arrival_deficit ** 2
+             + p.w_slack_max_gap * pt.arrival_deficit() ** 2
              + p.pace_weight * excess.dot(excess))
         if p.terminal_kinetic_energy:
             j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
@@ -346,11 +356,11 @@ class MpcProblem:
         pt = self._at(z)
         a, s1, s2 = self.split(z)
         v, vk = pt.v, pt.vk
-        _, de_dp = pt.energy
-        dj_dv = de_dp * pt.dpower_dv  # dJ/dv_k, k = 0..N-1
+        _, de_dp = pt.energy()
+        dj_dv = de_dp * pt.dpower_dv()  # dJ/dv_k, k = 0..N-1
         tail = np.cumsum(dj_dv[::-1])[::-1] - dj_dv  # sum_{k > j} dJ/dv_k
         g_a = dt * tail + de_dp * self.cm * vk + 2.0 * p.w_accel * a
-        da = pt.da
+        da = pt.da()
         g_a += 2.0 * p.w_jerk * da
         g_a[:-1] -= 2.0 * p.w_jerk * da[1:]
         if p.terminal_kinetic_energy:
@@ -358,11 +368,11 @@ class MpcProblem:
             if self._v_cap is not None:
                 u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
                 g_a += self.cm * v[-1] * 0.5 * (1.0 + np.tanh(0.5 * u))
-        deficit = pt.arrival_deficit
+        deficit = pt.arrival_deficit()
         if deficit > 0.0:
             g_a -= 2.0 * p.w_slack_max_gap * deficit * self._arrival[3]
-        excess = pt.pace_excess
-        if excess.size and np.any(excess > 0.0):
+        excess = pt.pace_excess()
+        if excess.size and (excess > 0.0).any():
             g_a -= 2.0 * p.pace_weight * excess.dot(self._pace_rows)
         g = np.empty(self.n_z)
         g[:n] = g_a
@@ -384,9 +394,9 @@ class MpcProblem:
         p = self.p
         n = self.n
         pt = self._at(z)
-        a, v, vk = pt.a, pt.v, pt.vk
-        power = pt.power_w
-        _, de_dp = pt.energy
+        v, vk = pt.v, pt.vk
+        power = pt.power_w()
+        _, de_dp = pt.energy()
         sv = self.dyn.Sv[:n]                           # dv_k/da, k = 0..N-1
         h = (sv.T * (6.0 * self.c3 * de_dp * vk)) @ sv
         cross = (de_dp * self.cm)[:, None] * sv                # rows u_k Sv_k
@@ -394,15 +404,15 @@ class MpcProblem:
         h += cross.T
         if p.energy_objective != "paper":
             eta, s = p.recuperation_efficiency, p.traction_smoothing_w
-            grad_p = pt.dpower_dv[:, None] * sv
+            grad_p = pt.dpower_dv()[:, None] * sv
             grad_p.flat[::n + 1] += self.cm * vk               # dP_k/da
             sigm = 0.5 * (1.0 + np.tanh(0.5 * power / s))
             h += (grad_p.T * ((1.0 - eta) * sigm * (1.0 - sigm) / s)) @ grad_p
-        if pt.arrival_deficit > 0.0:
+        if pt.arrival_deficit() > 0.0:
             row = self._arrival[3]
             h += 2.0 * p.w_slack_max_gap * np.outer(row, row)
-        excess = pt.pace_excess
-        if excess.size and np.any(excess > 0.0):
+        excess = pt.pace_excess()
+        if excess.size and (excess > 0.0).any():
             rows = self._pace_rows[excess > 0.0]
             h += 2.0 * p.pace_weight * rows.T @ rows
         if p.terminal_kinetic_energy and self._v_cap is not None:

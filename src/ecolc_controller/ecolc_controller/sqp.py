@@ -112,7 +112,7 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
     has_rows = cons is not None
     f = float(fun(z))
     c = np.asarray(cons(z), dtype=float) if has_rows else np.zeros(0)
-    viol = float(np.sum(np.maximum(-c, 0.0)))   # the l1 violation of the rows at z
+    viol = float(np.maximum(-c, 0.0).sum())   # the l1 violation of the rows at z
     m = c.shape[0]
     bu = np.empty(n + m)         # the QP's bounds: variables, then rows (no upper bound)
     bl = np.empty(n + m)
@@ -145,7 +145,7 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             bu[:n_coupled] = (hi_b - z)[:n_coupled]
             bl[:n_coupled] = (lo_b - z)[:n_coupled]
             d, _, exitflag, info = daqp.solve(b, g, a_mat, bu, bl)
-        if exitflag < 0 or not np.all(np.isfinite(d)):
+        if exitflag < 0 or not np.isfinite(d).all():
             msg = "Inequality constraints incompatible" if exitflag == -1 else f"QP failed (DAQP exit {exitflag})"
             return SqpResult(z, False, 4, msg, it, nfev)
         lam = np.asarray(info["lam"], dtype=float)
@@ -161,12 +161,12 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
         if feasible and not at_edge and decrease <= o.tol * max(1.0, abs(f)):
             return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
         if m:
-            mu = max(mu, 1.5 * float(np.max(np.abs(lam[n:]), initial=0.0)) + 1e-9)
+            mu = max(mu, 1.5 * float(np.abs(lam[n:]).max()) + 1e-9)
         z_new = z + d
         f_new = float(fun(z_new))
         c_new = np.asarray(cons(z_new), dtype=float) if has_rows else c
         nfev += 1
-        viol_new = float(np.sum(np.maximum(-c_new, 0.0)))
+        viol_new = float(np.maximum(-c_new, 0.0).sum())
         predicted = decrease + mu * viol          # the linearised rows hold after d
         actual = f + mu * viol - (f_new + mu * viol_new)
         ratio = actual / predicted if predicted > 0.0 else (1.0 if actual >= 0.0 else -1.0)
