@@ -149,7 +149,7 @@ class _PointValues:
     the hinge terms, each computed on first use by the one method that defines it."""
 
     __slots__ = ("_prob", "a", "x", "v", "vk", "_power", "_energy", "_dpower_dv", "_da",
-                 "_excess", "_deficit")
+                 "_excess", "_deficit", "objective_unscaled", "rows")
 
     def __init__(self, prob: "MpcProblem", z: np.ndarray):
         self._prob = prob
@@ -158,6 +158,8 @@ class _PointValues:
         self.vk = self.v[:-1]
         self._power = self._energy = self._dpower_dv = self._da = self._excess = None
         self._deficit = None
+        self.objective_unscaled: Optional[float] = None   # set by MpcProblem.objective_unscaled
+        self.rows: Optional[np.ndarray] = None            # set by MpcProblem.constraints
 
     def power_w(self) -> np.ndarray:
         if self._power is None:
@@ -325,8 +327,13 @@ class MpcProblem:
 
     def objective_unscaled(self, z: np.ndarray) -> float:
         """J of eqobjective2 (+ optional terms), in the paper's units."""
-        p = self.p
         pt = self._at(z)
+        if pt.objective_unscaled is None:
+            pt.objective_unscaled = self._objective_unscaled(z, pt)
+        return pt.objective_unscaled
+
+    def _objective_unscaled(self, z: np.ndarray, pt: _PointValues) -> float:
+        p = self.p
         a, s1, s2 = self.split(z)
         s3 = self.slack_cut_in(z)
         v = pt.v
@@ -468,10 +475,15 @@ class MpcProblem:
 
     def constraints(self, z: np.ndarray) -> np.ndarray:
         """All rows c(z) >= 0, evaluated from the simulated states."""
-        r = self._r
         if self.rows.count == 0:
             return np.zeros(0)
         pt = self._at(z)
+        if pt.rows is None:
+            pt.rows = self._constraints(z, pt)
+        return pt.rows.copy()
+
+    def _constraints(self, z: np.ndarray, pt: _PointValues) -> np.ndarray:
+        r = self._r
         x, v = pt.x, pt.v
         zs = self._z_ext     # z and, at scol = -1, a zero
         if z.shape == (self.n_z,):
