@@ -16,13 +16,22 @@ status agreement, and the plan difference max |a_SQP - a_SLSQP| (all steps, and 
 first command that the vehicle applies). Then the QP sub-problems of the SQP on the
 episodes are timed with DAQP and, when installed, quadprog (how the QP solver was chosen).
 
+With ``--reference REV`` the SQP of another revision (``git archive REV`` of
+``src/ecolc_controller``, imported in this process under another name) is timed in the
+same alternation (SLSQP, SQP, reference SQP, ...), and its plans are compared with this
+checkout's float for float (a change that only removes overhead keeps them identical).
+
 Run:  python bench/bench_sqp.py [--episodes 6] [--repeats 3] [--seed 1] [--no-recorded]
+                                [--reference REV]
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
+import importlib.util
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -34,7 +43,7 @@ import numpy as np  # noqa: E402
 
 _HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(_HERE))
-from _util import machine, machine_line, stats, write_section  # noqa: E402
+from _util import REPO, machine, machine_line, stats, write_section  # noqa: E402
 
 TARGET_RATIO = 0.5
 TARGET_GAP = 1e-6
@@ -69,11 +78,35 @@ def recorded_problems(seed: int):
     return out, live.mpc.params
 
 
-def compare(problems, params, repeats: int) -> dict:
-    """Both solvers on every problem, alternating; per-problem best-of-``repeats`` times."""
+def reference_mpc_module(rev: str, into: Path):
+    """``ecolc_controller.mpc`` of revision ``rev``, imported as ``ecolc_controller_reference.mpc``
+    (its modules import each other relatively; ``ecolc_model`` is this checkout's)."""
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "src/ecolc_controller/ecolc_controller"],
+                             check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    pkg = into / "src" / "ecolc_controller" / "ecolc_controller"
+    name = "ecolc_controller_reference"
+    spec = importlib.util.spec_from_file_location(name, pkg / "__init__.py", submodule_search_locations=[str(pkg)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return importlib.import_module(name + ".mpc")
+
+
+def _same_plan(a, b) -> bool:
+    """The same plan and objective, bit for bit."""
+    return a.accels_mps2.tobytes() == b.accels_mps2.tobytes() and \
+        np.float64(a.objective).tobytes() == np.float64(b.objective).tobytes() and a.status == b.status
+
+
+def compare(problems, params, repeats: int, reference=None) -> dict:
+    """Both solvers (and the reference revision's SQP, ``reference`` its ``mpc`` module) on
+    every problem, alternating; per-problem best-of-``repeats`` times."""
     from ecolc_controller.mpc import EcoMpc
 
     solvers = {name: EcoMpc(dataclasses.replace(params, solver=name)) for name in ("slsqp", "sqp")}
+    if reference is not None:
+        solvers["sqp_reference"] = reference.EcoMpc(dataclasses.replace(params, solver="sqp"))
     t = {name: np.full(len(problems), np.inf) for name in solvers}
     res = {name: [None] * len(problems) for name in solvers}
     for _ in range(repeats):
@@ -109,6 +142,12 @@ def compare(problems, params, repeats: int) -> dict:
            "first_command_diff_max_mps2": float(np.max(first)) if first else float("nan")}
     out["ratio_p50"] = out["sqp"]["median_ms"] / out["slsqp"]["median_ms"]
     out["ratio_p99"] = out["sqp"]["p99_ms"] / out["slsqp"]["p99_ms"]
+    if reference is not None:
+        ref = out["sqp_reference"] = stats(t["sqp_reference"])
+        out["reference_ratio_p50"] = ref["median_ms"] / out["slsqp"]["median_ms"]
+        out["reference_ratio_p99"] = ref["p99_ms"] / out["slsqp"]["p99_ms"]
+        out["plans_identical_to_reference"] = int(sum(_same_plan(a, b) for a, b in
+                                                      zip(res["sqp"], res["sqp_reference"])))
     return out
 
 
@@ -177,7 +216,10 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--no-recorded", action="store_true", help="skip the problems recorded from a SUMO run")
+    ap.add_argument("--reference", metavar="REV", help="also time the SQP of this git revision")
     args = ap.parse_args(argv)
+    ref_dir = tempfile.TemporaryDirectory() if args.reference else None
+    reference = reference_mpc_module(args.reference, Path(ref_dir.name)) if args.reference else None
     sets = {"episodes": episode_problems(args.episodes, args.seed)}
     if not args.no_recorded:
         sets["recorded"] = recorded_problems(args.seed)
@@ -189,13 +231,20 @@ def main(argv=None) -> int:
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     results = {}
     for name, (problems, params) in sets.items():
-        r = results[name] = compare(problems, params, args.repeats)
+        r = results[name] = compare(problems, params, args.repeats, reference)
         print(f"| {name} | {r['n']} | {r['slsqp']['median_ms']:.2f} / {r['slsqp']['p99_ms']:.2f} | "
               f"{r['sqp']['median_ms']:.2f} / {r['sqp']['p99_ms']:.2f} | {r['ratio_p50']:.2f} / {r['ratio_p99']:.2f} | "
               f"{r['iterations_mean']['slsqp']:.1f} / {r['iterations_mean']['sqp']:.1f} | "
               f"{r['objective_gap_max']:.1e} ({r['objective_gap_min']:.1e}) | "
               f"{r['usable']['slsqp']} / {r['usable']['sqp']} | "
               f"{r['plan_diff_max_mps2']:.2e} ({r['plan_diff_median_mps2']:.1e}), {r['first_command_diff_max_mps2']:.1e} |")
+    if reference is not None:
+        for name in sets:
+            r = results[name]
+            print(f"{name}: SQP of {args.reference} p50 / p99 {r['sqp_reference']['median_ms']:.2f} / "
+                  f"{r['sqp_reference']['p99_ms']:.2f} ms (ratio to SLSQP {r['reference_ratio_p50']:.2f} / "
+                  f"{r['reference_ratio_p99']:.2f}); plans bit-identical to it: "
+                  f"{r['plans_identical_to_reference']} of {r['n']}")
     qp = compare_qp_solvers(*sets["episodes"])
     line = ", ".join(f"{k} {qp[k]['median_ms']:.3f} / {qp[k]['p99_ms']:.3f}" for k in
                      ("daqp", "daqp_warm_active_set", "quadprog") if k in qp)
@@ -207,7 +256,8 @@ def main(argv=None) -> int:
              for name, r in results.items() if name in sets)
     print(f"targets (p50 and p99 <= {TARGET_RATIO} x SLSQP, objective gap <= {TARGET_GAP:g}): "
           f"{'met' if ok else 'NOT met'}")
-    write_section("bench_sqp", {"machine": mach, "seed": args.seed, "repeats": args.repeats, **results,
+    write_section("bench_sqp", {"machine": mach, "seed": args.seed, "repeats": args.repeats,
+                                "reference": args.reference, **results,
                                 "target_ratio": TARGET_RATIO, "target_gap": TARGET_GAP, "targets_met": ok})
     return 0
 
