@@ -135,7 +135,8 @@ class ConstraintRows:
         out = {}
         for key in _ROW_FIELDS:
             dtype = _ROW_DTYPES.get(key, float)
-            arr = np.full(self.count, _ROW_DEFAULTS[key], dtype=dtype)
+            arr = np.empty(self.count, dtype=dtype)
+            arr.fill(_ROW_DEFAULTS[key])
             for start, stop, coefficients in self._blocks:
                 if key in coefficients:   # numpy's assignment casts as astype(dtype) would
                     arr[start:stop] = coefficients[key]
@@ -751,5 +752,5 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     gliding = signal is not None and signal.glide_speed_mps is not None
     pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) \
         and (not gliding or p.pace_while_gliding) else None
-    w5 = float(np.clip(inp.cut_in_probability, 0.0, 1.0)) * p.w_slack_min_gap
+    w5 = min(max(float(inp.cut_in_probability), 0.0), 1.0) * p.w_slack_min_gap  # clipped to [0, 1]
     return MpcProblem(inp, p, dyn, regime, signal, rows, use_s1, use_s2, use_s3, w5, pace)
