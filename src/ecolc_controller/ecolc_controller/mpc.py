@@ -56,6 +56,7 @@ class EcoMpc:
         self.params = params
         self.gradients = gradients
         self._dyn = LinearDynamics(params.horizon_steps, params.dt_s)
+        self._sqp_options = SqpOptions(max_iterations=params.max_iterations)
         self._last_time_s: Optional[float] = None
         self._last_accels: Optional[np.ndarray] = None
 
@@ -183,7 +184,7 @@ class EcoMpc:
             sol = solve_sqp(prob.objective, prob.gradient, prob.hessian, z0, lo, hi,
                             prob.constraints if rows else None, prob.jacobian if rows else None,
                             cons_curvature=None if prob.is_linear else prob.constraint_curvature,
-                            n_coupled=prob.n, options=SqpOptions(max_iterations=p.max_iterations),
+                            n_coupled=prob.n, options=self._sqp_options,
                             deadline=deadline, callback=callback)
             z, status, message, nit, nfev, success = sol.x, sol.status, sol.message, sol.nit, \
                 sol.nfev, sol.success

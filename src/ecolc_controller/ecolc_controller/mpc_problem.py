@@ -544,9 +544,9 @@ class MpcProblem:
     def max_violation(self, z: np.ndarray) -> float:
         """Largest violation of any row or bound (0 when feasible)."""
         lo, hi = self.bound_arrays()
-        viol = [np.max(np.maximum(lo - z, 0.0)), np.max(np.maximum(z - hi, 0.0))]
+        viol = [np.maximum(lo - z, 0.0).max(), np.maximum(z - hi, 0.0).max()]
         if self.rows.count:
-            viol.append(np.max(np.maximum(-self.constraints(z), 0.0)))
+            viol.append(np.maximum(-self.constraints(z), 0.0).max())
         return float(max(viol))
 
     # ------------------------------------------------------------------ start point
