@@ -149,10 +149,12 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             msg = "Inequality constraints incompatible" if exitflag == -1 else f"QP failed (DAQP exit {exitflag})"
             return SqpResult(z, False, 4, msg, it, nfev)
         lam = np.asarray(info["lam"], dtype=float)
-        mu_rows = np.maximum(-lam[n:], 0.0)      # DAQP: lower-bound multipliers are <= 0
-        active = (lam != 0.0).tobytes()
-        # with curved rows the model needs the multipliers: trust it once they settled
-        settled = cons_curvature is None or active == prev_active
+        if cons_curvature is None:
+            settled = True
+        else:   # with curved rows the model needs the multipliers: trust it once they settled
+            mu_rows = np.maximum(-lam[n:], 0.0)      # DAQP: lower-bound multipliers are <= 0
+            active = (lam != 0.0).tobytes()
+            settled = active == prev_active
         step = float(np.abs(d[:n_coupled]).max()) if n_coupled else 0.0
         at_edge = step >= 0.999 * radius
         gd = float(g @ d)
@@ -180,7 +182,8 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
                 # a full Newton step this small (with curved rows: the active set of the
                 # step before, the multipliers settled) leaves a far smaller remainder
                 return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
-            prev_active = active
+            if cons_curvature is not None:
+                prev_active = active
             if ratio > 0.75 and at_edge:
                 radius = min(2.0 * radius, o.max_radius)
             elif ratio < 0.25:
