@@ -201,7 +201,7 @@ class EcoMpc:
         p = self.params
         z = np.asarray(z, dtype=float)
         a, s1, s2 = prob.split(z)
-        x, v = self._dyn.states(a, prob.x0, prob.v0)
+        x, v = prob.states(z)
         finite = bool(np.isfinite(z).all())
         viol = prob.max_violation(z) if finite else math.inf
         sig = prob.signal

@@ -283,6 +283,11 @@ class MpcProblem:
         s2 = u * z[self.off_s2:self.off_s2 + n] if self.use_s2 else np.zeros(n)
         return a, s1, s2
 
+    def states(self, z: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(x, v) of the plan in z, k = 0..N (:meth:`LinearDynamics.states`; new arrays)."""
+        pt = self._at(z)
+        return pt.x.copy(), pt.v.copy()
+
     def slack_cut_in(self, z: np.ndarray) -> np.ndarray:
         """s3 [m] (zeros without a separate cut-in constraint)."""
         if not self.use_s3:
