@@ -10,8 +10,10 @@ must take every run from the cache.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
+import yaml
 
 from ecolc_eval import reproduce as reproduce_module
 
@@ -25,6 +27,13 @@ GRIDS = {
     "trajectory": "controllers: [krauss, glosa]\nseeds: [1]\nvolumes_vphpl: [400]\nrecord: true\n",
 }
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SHIPPED_GRIDS = Path(__file__).resolve().parents[2] / "experiments"
+
+
+def study_block(name: str) -> str:
+    """The registry entry (``study:``) of the shipped file of the same name."""
+    study = yaml.safe_load((SHIPPED_GRIDS / f"{name}.yaml").read_text())["study"]
+    return yaml.safe_dump({"study": study})
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +42,7 @@ def first_call(tmp_path_factory):
     grids = root / "experiments"
     grids.mkdir()
     for name, text in GRIDS.items():
-        (grids / f"{name}.yaml").write_text(text + TINY)
+        (grids / f"{name}.yaml").write_text(text + TINY + study_block(name))
     args = ["--quick", "--workers", "2", "--no-progress", "--no-accuracy", "--experiments", str(grids),
             "--cache", str(root / "cache"), "--results", str(root / "results")]
     code = reproduce_module.main(args)
@@ -109,3 +118,24 @@ def test_render_only_redraws_without_running(first_call):
 def test_unknown_experiment_is_rejected(capsys):
     assert reproduce_module.main(["--only", "nonsense"]) == 2
     assert "unknown experiment" in capsys.readouterr().err
+
+
+def test_a_table_study_named_by_only_writes_its_runs_and_table_and_keeps_the_report(first_call):
+    root, args, _ = first_call
+    grids = root / "experiments"
+    (grids / "tiny_pareto.yaml").write_text(
+        "controllers: [krauss, glosa]\nseeds: 2\nvolumes_vphpl: [400]\n" + TINY
+        + "study: {kind: pareto, command: 'by hand: python -m ecolc_eval.pareto'}\n")
+    try:
+        assert reproduce_module.main(args + ["--only", "tiny_pareto"]) == 0
+        results = root / "results"
+        runs = json.loads((results / "tiny_pareto_runs.json").read_text())
+        assert sorted(r["config"]["controller"] for r in runs) == ["glosa", "glosa", "krauss", "krauss"]
+        table = json.loads((results / "tiny_pareto.json").read_text())
+        assert {p["controller"] for p in table["points"]} == {"krauss", "glosa"}
+        assert (results / "tiny_pareto.md").is_file()
+        assert (results / "tiny_pareto.png").read_bytes().startswith(PNG_MAGIC)
+        # the reported studies not run now keep their sections (from their documents)
+        assert "### (iii)" in (results / "REPORT.md").read_text()
+    finally:
+        (grids / "tiny_pareto.yaml").unlink()
