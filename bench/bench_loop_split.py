@@ -67,7 +67,7 @@ def instrument() -> dict:
 
     from ecolc_common import msg_auth
     from ecolc_system import graph as graph_module
-    from sumo_bridge import command_input, conversions, sim
+    from sumo_bridge import command_input, convert, sim
     from sumo_bridge import node as bridge_node
 
     nodes = {"ecolc_estimator.node": ("EstimatorNode", ("_on_v2v", "_on_ego", "_on_spat", "_on_timer")),
@@ -92,7 +92,7 @@ def instrument() -> dict:
     wrap(msg_auth.Signer, "sign", "HMAC sign")
     wrap(msg_auth.Verifier, "check", "HMAC check")
     for name in ("v2v_array_msg", "ground_truth_msg", "ego_state_msg", "spat_msg"):
-        wrap(conversions, name, f"bridge conversion {name}")
+        wrap(convert, name, f"bridge conversion {name}")
     publish = rclpy_publisher.Publisher.publish
 
     def counted_publish(self, msg):

@@ -140,3 +140,25 @@ def test_every_core_module_has_a_test_module_named_after_it():
             if stem not in tests and not any(t.startswith(stem + "_") for t in tests):
                 missing.append(f"{pkg}.{path.stem}")
     assert not missing, "core modules without tests/*/test_<module>[_*].py: " + ", ".join(missing)
+
+
+def test_every_name_the_benchmarks_import_from_the_project_exists():
+    """bench/ is not run by the suite; a rename in src/ must not leave it broken."""
+    import ast
+    import importlib
+
+    project = ("ecolc_", "sumo_bridge")
+    missing = []
+    for path in sorted((ROOT / "bench").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(project)):
+                continue
+            module = importlib.import_module(node.module)
+            for alias in node.names:
+                if hasattr(module, alias.name):
+                    continue
+                try:
+                    importlib.import_module(f"{node.module}.{alias.name}")
+                except ImportError:
+                    missing.append(f"{path.name}: from {node.module} import {alias.name}")
+    assert not missing, "\n".join(missing)

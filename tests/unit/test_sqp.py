@@ -158,3 +158,29 @@ def test_solver_parameter_is_validated():
     with pytest.raises(ValueError):
         MpcParams(solver="ipopt")
     assert MpcParams().solver == "sqp"        # the SQP is the default, SLSQP the reference
+
+
+def test_the_work_per_solve_is_bounded_in_qp_solves_not_only_in_wall_time():
+    # min (x - 3)^2 on [0, 1] from 0: one QP reaches the bound; a limit of one QP stops
+    # the solve after it with SLSQP's "iteration limit" status instead of running on
+    args = (lambda z: float((z[0] - 3.0) ** 2), lambda z: np.array([2.0 * (z[0] - 3.0)]),
+            lambda z: np.array([[2.0]]), np.array([0.0]), np.array([0.0]), np.array([1.0]))
+    assert sqp.solve_sqp(*args).x[0] == pytest.approx(1.0)
+    out = sqp.solve_sqp(*args, options=sqp.SqpOptions(max_qp_solves=1))
+    assert out.status == 9 and "QP limit" in out.message and 0.0 <= out.x[0] <= 1.0
+
+
+def test_an_iterate_never_leaves_the_bounds(monkeypatch):
+    # a QP answer just beyond a bound (DAQP holds bounds to its tolerance) is taken back
+    # inside, so no later step is forced back across it
+    real = sqp.daqp.solve
+
+    def sloppy(h, f, a, bu, bl, *rest):
+        d, *out = real(h, f, a, bu, bl, *rest)
+        return (d + 1e-7, *out)
+    monkeypatch.setattr(sqp.daqp, "solve", sloppy)
+    seen = []
+    out = sqp.solve_sqp(lambda z: float((z[0] - 3.0) ** 2), lambda z: np.array([2.0 * (z[0] - 3.0)]),
+                        lambda z: np.array([[2.0]]), np.array([0.0]), np.array([0.0]), np.array([1.0]),
+                        callback=lambda z: seen.append(float(z[0])))
+    assert seen and all(0.0 <= x <= 1.0 for x in seen) and out.x[0] <= 1.0

@@ -46,6 +46,8 @@ _INF = 1e30          # DAQP's "no bound"
 @dataclass(frozen=True)
 class SqpOptions:
     max_iterations: int = 100
+    max_qp_solves: int = 2000     # QPs per solve, rejected steps included (a bound in work,
+                                  # not in wall time, so a solve's result never depends on load)
     tol: float = 1e-9             # on the predicted decrease, relative to max(1, |f|)
     step_tol: float = 1e-7        # ... of a full step just taken (stop without a new model)
     constraint_tol: float = 1e-9  # max violation of a row counted as feasible
@@ -121,10 +123,13 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
     mu_rows = np.zeros(m)        # the rows' multipliers (>= 0) of the last QP
     prev_active = None           # the active set of the last accepted step's QP
     fresh = True
-    it = 0
+    it = qp_solves = 0
     while it < o.max_iterations:
         if deadline is not None and time.perf_counter() > deadline:
             return SqpResult(z, False, -10, "deadline passed", it, nfev)
+        if qp_solves >= o.max_qp_solves:
+            return SqpResult(z, False, 9, "QP limit reached", it, nfev)
+        qp_solves += 1
         if fresh:
             it += 1
             g = np.asarray(grad(z), dtype=float)
@@ -164,7 +169,10 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
         if m:
             mu = max(mu, 1.5 * float(np.abs(lam[n:]).max()) + 1e-9)
-        z_new = z + d
+        # the QP holds the bounds only to its tolerance: a step is taken inside them, else a
+        # point just outside forces every later step to at least its distance back, and a
+        # rejected step could never shrink the region below it
+        z_new = np.minimum(np.maximum(z + d, lo_b), hi_b)
         f_new = float(fun(z_new))
         c_new = np.asarray(cons(z_new), dtype=float) if has_rows else c
         nfev += 1
