@@ -120,10 +120,10 @@ def test_clean_oracle_tells_only_the_cut_in_and_keeps_the_standard_pw_cells():
     assert [e.vehicle_id for e in full.events] == ["far_ahead", "entrant"] and full.in_front_of_ego == [False, True]
     assert [e.vehicle_id for e in clean.events] == ["entrant"] and clean.in_front_of_ego == [True]
     # the entrant from t = 3 s, rear bumper at 145 m; sigma: measured 0.5 m, not sqrt(0.5^2 + 15^2/12) = 4.36 m
-    k = 3
+    k = int(np.flatnonzero(clean.cut_in.t_s == 3.0)[0])
     assert clean.cut_in.source[k] == SOURCE_PREDICTED_CUT_IN and clean.cut_in.position_m[k] == pytest.approx(145.0)
     assert clean.cut_in.sigma_m[k] == pytest.approx(0.5)
-    assert full.cut_in.sigma_m[k] == pytest.approx(math.sqrt(0.25 + 225.0 / 12.0))
+    assert full.cut_in.sigma_m[3] == pytest.approx(math.sqrt(0.25 + 225.0 / 12.0))
     np.testing.assert_array_equal(clean.preceding.position_m, nolc.preceding.position_m)
 
 
@@ -142,3 +142,56 @@ def test_clean_oracle_without_a_told_cut_in_predicts_as_eco_nolc():
 def test_oracle_mode_is_checked():
     with pytest.raises(ValueError, match="oracle_mode must be one of full, cut_ins"):
         PredictorSettings(oracle_mode="clean")
+
+
+def _entrant_world(time_s, position_m):
+    from ecolc_model.lane_change import LaneChangeEvent
+    rho, v = uniform(0.01, 10.0)
+    ego = EgoState(position_m=100.0, speed_mps=10.0, lane=1, has_leader=True, gap_m=150.0,
+                   leader_speed_mps=10.0, vehicle_id="cav", time_s=0.0)
+    return rho, v, np.full_like(v, 0.25), ego, LaneChangeEvent(time_s, position_m, 0, 1, 6.0, "entrant")
+
+
+def test_clean_oracle_finds_the_cut_in_against_the_cavs_plan_not_constant_speed():
+    """The CAV brakes at -2 m/s^2 in its plan: at t = 3 s it is at 122.5 m (Euler steps of
+    0.5 s: 100 + 5 + 4.5 + 4 + 3.5 + 3 + 2.5), not at 130 m. An entrant whose rear bumper is
+    at 128 m (front 133 m) is in front of the braking CAV, behind a CAV at constant speed."""
+    from ecolc_predictor.ego_plan import EgoPlan, ego_position_at
+    rho, v, var, ego, ev = _entrant_world(3.0, 133.0)
+    plan = EgoPlan.from_command(-0.5, 0.5, [-2.0] * 20)     # the command of the step before
+    assert ego_position_at(100.0, 10.0, 0.0, 3.0, plan) == pytest.approx(122.5)
+    assert ego_position_at(100.0, 10.0, 0.0, 3.0, None) == pytest.approx(130.0)
+    core = TrafficPredictorCore(settings=PredictorSettings(oracle_mode="cut_ins"))
+    with_plan = core.predict(0.0, rho, v, var, ego=ego, lane_change_override=[ev], ego_plan=plan)
+    constant = core.predict(0.0, rho, v, var, ego=ego, lane_change_override=[ev])
+    assert with_plan.in_front_of_ego == [True] and with_plan.cut_in is not None
+    assert constant.events == [] and constant.cut_in is None
+    # an entrant the braking CAV has already passed is not in front on either reading
+    rho, v, var, ego, behind = _entrant_world(3.0, 125.0)
+    assert core.predict(0.0, rho, v, var, ego=ego, lane_change_override=[behind], ego_plan=plan).cut_in is None
+
+
+def test_a_plan_that_ends_holds_its_last_speed():
+    from ecolc_predictor.ego_plan import EgoPlan, ego_position_at
+    plan = EgoPlan.from_command(0.0, 0.5, [1.0, 1.0])      # +1 m/s over the first second
+    # x: 0 -> 5 (v 10) -> 10.25 (v 10.5) -> then 11 m/s: 10.25 + 11 * 1.0 at t = 2 s
+    assert ego_position_at(0.0, 10.0, 0.0, 2.0, plan) == pytest.approx(21.25)
+    assert EgoPlan.from_command(0.0, 0.5, []) is None
+    assert EgoPlan.from_command(0.0, 0.5, [float("nan")]) is None
+
+
+@pytest.mark.parametrize("t_entry, empty_before", [(2.5, 2.0), (3.0, 2.5)])
+def test_a_told_entrant_enters_at_its_own_step_with_the_step_before_empty(t_entry, empty_before):
+    """Entry times at the MPC's 0.5 s resolution: a sample at the exact entry time (rear
+    bumper 5 m behind the told front, the told speed), absent a SUMO step before it."""
+    rho, v, var, ego, ev = _entrant_world(t_entry, 180.0)
+    cut = TrafficPredictorCore(settings=PredictorSettings(oracle_mode="cut_ins")).predict(
+        0.0, rho, v, var, ego=ego, lane_change_override=[ev]).cut_in
+    i = int(np.flatnonzero(np.isclose(cut.t_s, t_entry))[0])
+    assert cut.source[i] == SOURCE_PREDICTED_CUT_IN and np.all(cut.source[:i] == SOURCE_NONE)
+    assert cut.position_m[i] == pytest.approx(175.0) and cut.speed_mps[i] == pytest.approx(6.0)
+    assert np.any(np.isclose(cut.t_s[:i], empty_before))
+    # sampled on the MPC's 0.5 s steps: absent before the entry, present from it on
+    t_k = np.arange(0.5, 10.01, 0.5)
+    _, _, _, present = cut.sample(t_k)
+    np.testing.assert_array_equal(present, t_k >= t_entry - 1e-9)

@@ -14,6 +14,7 @@ from ecolc_model.signal import SpatInfo
 from ecolc_msgs import msg as m
 from ecolc_common.ego_conv import ego_state
 from ecolc_model.ego import EgoState
+from ecolc_predictor.ego_plan import EgoPlan
 from ecolc_predictor.predictor_cycle import EstimateInput
 from ecolc_predictor.prediction import Prediction
 from ecolc_predictor.predictor_inputs import V2VInput
@@ -37,6 +38,11 @@ def ego_from_msg(e: m.EgoState) -> EgoState:
 def spat_from_msg(msg: m.SPaT) -> Optional[SpatInfo]:
     """The corridor movement's intervals; None for a malformed message."""
     return spat_intervals(msg, to_seconds(msg.header.stamp))
+
+
+def plan_from_msg(msg: m.AccelCommand) -> Optional[EgoPlan]:
+    """The CAV's last plan of an ``/ego/accel_cmd`` (None when it holds none)."""
+    return EgoPlan.from_command(to_seconds(msg.header.stamp), float(msg.plan_dt_s), msg.planned_accel_mps2)
 
 
 def lane_changes_from_msg(msg: m.TrafficPrediction) -> List[LaneChangeEvent]:

@@ -4,16 +4,14 @@ Subscribes ``/traffic/estimate``, ``/ego/state``, ``/spat`` and ``/v2v``; every 
 (1 s of ROS time, docs/method.md) publishes ``/traffic/prediction``: predicted cell states,
 lane changes, the preceding vehicle's trajectory with sigma and a predicted cut-in's.
 
-A cycle runs on the estimate stamped ``n × period_s`` (the first estimate too), so in
-lockstep the controller knows which prediction to wait for. The prediction's stamp is the
-estimate's. Parameter ``lane_change_model`` false gives the paper's baseline
-(standard PW, no lane changes); ``lane_change.variant`` selects the LC model
-(``paper`` or ``lc2013``, see ``LaneChangeParams``). Malformed estimates (wrong array
-sizes, NaN) are dropped and counted on ``/diagnostics``; V2V reports are validated as in
-the estimator. Scheduling, validation, clipping, freshness and the report filter are
-:class:`ecolc_predictor.predictor_cycle.PredictorCycle` (shared with the evaluation); the V2V merge
-and the oracle's lane changes are :mod:`ecolc_predictor.predictor_inputs`; this node only
-converts messages (:mod:`ecolc_predictor.convert`).
+A cycle runs on the estimate stamped ``n × period_s`` (the first too), so in lockstep the
+controller knows which prediction to wait for; its stamp is the estimate's. Parameter
+``lane_change_model`` false gives the paper's baseline (standard PW, no lane changes);
+``lane_change.variant`` selects the LC model (``LaneChangeParams``). Malformed estimates are
+dropped and counted on ``/diagnostics``; V2V reports are validated as in the estimator.
+Scheduling, validation, clipping, freshness and the report filter are :class:`PredictorCycle`
+(shared with the evaluation), the V2V merge and the oracle's inputs
+:mod:`ecolc_predictor.predictor_inputs`; this node only converts (:mod:`ecolc_predictor.convert`).
 
 One source of V2V, as in the estimator (:class:`~ecolc_common.input_gate.InputGate`,
 ``v2v_source_node``, ``auth_key_file``); a second array of one step is merged by vehicle id.
@@ -32,7 +30,7 @@ from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_model.params import CellModelParams, LaneChangeParams
-from ecolc_msgs.msg import EgoState, SPaT, TrafficPrediction, TrafficState, V2VArray
+from ecolc_msgs.msg import AccelCommand, EgoState, SPaT, TrafficPrediction, TrafficState, V2VArray
 from ecolc_predictor import convert
 from ecolc_predictor.predictor_cycle import STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, PredictorCycle
 from ecolc_predictor.prediction import PredictorSettings
@@ -54,8 +52,8 @@ class PredictorNode(Node):
         super().__init__("ecolc_predictor", **kwargs)
         self.period_s = float(self.declare_parameter("period_s", 1.0).value)
         self.lc_enabled = bool(self.declare_parameter("lane_change_model", True).value)
-        # evaluation only (eco-oracle): the true future lane changes the bridge publishes on
-        # /eval/future_lane_changes replace the LC model's prediction (how: oracle_mode)
+        # evaluation only (eco-oracle): /eval/future_lane_changes replace the LC model's
+        # prediction (how: oracle_mode); the CAV's last plan says which land in front of it
         self.oracle = bool(self.declare_parameter("oracle", False).value)
         self.future = FutureLaneChanges()
         settings = PredictorSettings(horizon_s=float(self.declare_parameter("horizon_s", 10.0).value),
@@ -65,19 +63,20 @@ class PredictorNode(Node):
         self.cell = CellModelParams(**declare_dataclass_params(self, "cell", CellModelParams, CELL_PARAMS))
         self.lc = LaneChangeParams(**declare_dataclass_params(self, "lane_change", LaneChangeParams, LC_PARAMS))
         self.cycle = PredictorCycle(self.cell, self.lc, settings, self.period_s)
-        self._ego, self._v2v, self._spat = None, None, None   # core types of the latest inputs
+        self._ego, self._v2v, self._spat, self._plan = None, None, None, None   # latest inputs
 
         group = MutuallyExclusiveCallbackGroup()
         self.pub = self.create_publisher(TrafficPrediction, "/traffic/prediction", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
         self.v2v_gate = InputGate(self, self.diagnostics, "/v2v", "v2v_source_node", "sumo_bridge",
                                   msg_auth.v2v_array_payload, "v2v")
-        # Inputs before the trigger (/traffic/estimate): the executor takes waiting samples
-        # in subscription order, so the step's V2V, ego and SPaT are in hand first.
+        # Inputs before the trigger (/traffic/estimate): the executor takes waiting samples in
+        # subscription order, so the step's V2V, ego, SPaT (and oracle inputs) are in hand first.
         subs = [(EgoState, "/ego/state", self._on_ego), (V2VArray, "/v2v", self._on_v2v),
                 (SPaT, "/spat", self._on_spat)]
         if self.oracle:
-            subs.append((TrafficPrediction, "/eval/future_lane_changes", self._on_future))
+            subs += [(TrafficPrediction, "/eval/future_lane_changes", self._on_future),
+                     (AccelCommand, "/ego/accel_cmd", self._on_plan)]
         for cls, topic, cb in subs + [(TrafficState, "/traffic/estimate", self._on_estimate)]:
             self.create_subscription(cls, topic, cb, DATA_QOS, callback_group=group)
         self.get_logger().info(f"predicting {settings.horizon_s} s every {self.period_s} s, "
@@ -109,6 +108,9 @@ class PredictorNode(Node):
     def _on_future(self, msg: TrafficPrediction) -> None:
         self.future.add(to_seconds(msg.header.stamp), convert.lane_changes_from_msg(msg))
 
+    def _on_plan(self, msg: AccelCommand) -> None:
+        self._plan = convert.plan_from_msg(msg)
+
     def _on_estimate(self, msg: TrafficState) -> None:
         est = convert.estimate_from_msg(msg)
         override = None
@@ -118,7 +120,7 @@ class PredictorNode(Node):
                 self.diagnostics.count("oracle_future_missing")
         v2v = self._v2v
         out = self.cycle.run(est, v2v.reports if v2v else (), v2v.stamp_s if v2v else None, self._ego,
-                             spat=self._spat, lane_change_override=override)
+                             spat=self._spat, lane_change_override=override, ego_plan=self._plan)
         if out.status in (STATUS_NEGATIVE_STAMP, STATUS_MALFORMED):
             self.diagnostics.count(out.status)
         if out.status == STATUS_MALFORMED:

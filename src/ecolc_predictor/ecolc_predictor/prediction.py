@@ -23,7 +23,8 @@ One call of :meth:`TrafficPredictorCore.predict` (every 1 s, docs/method.md):
    ``dx / sqrt(12)`` on top.
 
 The CAV itself never changes lanes in the model (``frozen_ids``), and its future
-position, needed to tell "in front of ego", is taken at constant speed.
+position, needed to tell "in front of ego", is taken at constant speed (with told
+cut-ins in ``cut_ins`` mode: along its last plan, below).
 
 Told lane changes (evaluation only, the oracle; ``PredictorSettings.oracle_mode``):
 
@@ -35,7 +36,13 @@ Told lane changes (evaluation only, the oracle; ``PredictorSettings.oracle_mode`
   changes are dropped, and the entrant starts with the measured position's sigma
   (``leader_sigma0_m``; its position is known). A run with no told cut-in is then
   predicted exactly as eco-nolc predicts it, so the oracle's difference to eco-nolc is
-  the foresight of cut-ins alone.
+  the foresight of cut-ins alone. "In front" is tested against the CAV's own last plan
+  (``ego_plan``, :mod:`ecolc_predictor.ego_plan`; constant speed while none is known) and
+  the leader at the lane change's own time; the entrant's trajectory carries a sample at
+  its exact entry time (SUMO's 0.5 s steps, the MPC's resolution, ``entry_step_s``) and an
+  empty one a step before it, besides the 1 s grid, so the controller sees it from the
+  first MPC step at or after the entry, and the step before the entry has the old leader
+  alone (``ecolc_controller.cut_in_entry`` composes on the MPC's steps).
 """
 from __future__ import annotations
 
@@ -53,6 +60,7 @@ from ecolc_model.lane_change import LaneChangeEvent, LaneChangePredictor, events
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.preceding import SOURCE_MEASURED_LEADER, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN, PrecedingTrajectory
 from ecolc_model.reports import VehicleReport
+from ecolc_predictor.ego_plan import EgoPlan, ego_position_at
 
 #: How told lane changes are used (module docstring).
 ORACLE_MODES = ("full", "cut_ins")
@@ -68,6 +76,7 @@ class PredictorSettings:
     leader_sigma0_m: float = 0.5          # ego sensor's gap accuracy
     integration_substep_s: float = 0.25   # to move the preceding vehicle along cell speeds
     oracle_mode: str = "full"             # told lane changes: "full" or "cut_ins" (module docstring)
+    entry_step_s: float = 0.5             # time resolution of told lane changes (SUMO's step, the MPC's)
 
     def __post_init__(self) -> None:
         if self.oracle_mode not in ORACLE_MODES:
@@ -126,12 +135,14 @@ class TrafficPredictorCore:
     def predict(self, t0_s: float, rho: np.ndarray, v: np.ndarray, v_var: np.ndarray, *,
                 reports: Sequence[VehicleReport] = (), ego: Optional[EgoState] = None,
                 signal: Optional[cm.SignalTiming] = None,
-                lane_change_override: Optional[Sequence[LaneChangeEvent]] = None) -> Prediction:
+                lane_change_override: Optional[Sequence[LaneChangeEvent]] = None,
+                ego_plan: Optional[EgoPlan] = None) -> Prediction:
         """One prediction at ``t0_s``. ``lane_change_override`` (evaluation only, the
         oracle controller): these lane changes, e.g. the true ones of the next
         ``lc_params.horizon_s``, replace the LC model's prediction; with ``oracle_mode``
         ``full`` they act on the modified PW model through eq. (rhoLCestimation) like
-        predicted ones, with ``cut_ins`` only the cut-ins in front of the CAV are kept."""
+        predicted ones, with ``cut_ins`` only the cut-ins in front of the CAV are kept,
+        found against ``ego_plan`` (the CAV's last plan; module docstring)."""
         s = self.settings
         frozen = (ego.vehicle_id,) if ego is not None and ego.vehicle_id else ()
         told_only_cut_ins = lane_change_override is not None and s.oracle_mode == "cut_ins"
@@ -154,7 +165,8 @@ class TrafficPredictorCore:
         if ego is not None:
             v0 = np.clip(v, 0.0, self.cell_params.v0_mps)
             pred.preceding, pred.cut_in, pred.cut_in_probability, pred.in_front_of_ego = \
-                self._preceding(t0_s, v0, v_k, v_var, ego, events, located=told_only_cut_ins)
+                self._preceding(t0_s, v0, v_k, v_var, ego, events, located=told_only_cut_ins,
+                                ego_plan=ego_plan)
         else:
             pred.in_front_of_ego = [False] * len(events)
         if told_only_cut_ins:
@@ -191,10 +203,13 @@ class TrafficPredictorCore:
                                       float(t0_s), float(s.dt_s), float(s.integration_substep_s),
                                       float(self.origin_m), float(self.cell_params.cell_length_m))
 
-    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoState, events, located: bool = False):
+    def _preceding(self, t0_s, v_now, v_k, v_var, ego: EgoState, events, located: bool = False,
+                   ego_plan: Optional[EgoPlan] = None):
         """(measured leader, first cut-in, its probability, in-front flag per event).
-        ``located``: the entrant's position is known (a told one in ``cut_ins`` mode), so it
-        starts with the measured position's sigma, not the cell-position uncertainty."""
+        ``located``: the entrant's position and time are known (a told one in ``cut_ins``
+        mode), so it starts with the measured position's sigma, not the cell-position
+        uncertainty, "in front" is tested against ``ego_plan`` and the leader at the lane
+        change's time, and the entrant gets a sample at its exact entry time."""
         s = self.settings
         n = len(v_k)
         times = t0_s + s.dt_s * np.arange(n + 1)
@@ -219,7 +234,13 @@ class TrafficPredictorCore:
         cut_in: Optional[tuple[int, LaneChangeEvent]] = None
         for ev in events:
             flag = False
-            if ev.to_lane == ego.lane and ev.vehicle_id != ego.vehicle_id:
+            if ev.to_lane == ego.lane and ev.vehicle_id != ego.vehicle_id and located:
+                t_ego = ego.time_s if math.isfinite(ego.time_s) else t0_s
+                ego_x = ego_position_at(ego.position_m, ego.speed_mps, t_ego, ev.time_s, ego_plan)
+                leader_x = float(np.interp(ev.time_s, times, pos)) if leader_ok else math.inf
+                rear = ev.position_m - s.vehicle_length_m
+                flag = ego_x < rear and ev.position_m < leader_x + s.vehicle_length_m
+            elif ev.to_lane == ego.lane and ev.vehicle_id != ego.vehicle_id:
                 ego_x = ego.position_m + ego.speed_mps * (ev.time_s - t0_s)
                 k_ev = int(round((ev.time_s - t0_s) / s.dt_s))
                 leader_x = pos[min(k_ev, n)] if leader_ok else math.inf
@@ -232,11 +253,14 @@ class TrafficPredictorCore:
         if cut_in is None:
             return leader, None, 0.0, in_front
         k_ev, ev = cut_in
+        probability = float(np.clip(getattr(ev, "probability", 1.0), 0.0, 1.0))
+        if located:
+            return leader, self._located_entrant(t0_s, times, fields, v_var, ev), probability, in_front
         k_ev = min(max(k_ev, 0), n)
         cpos, cspd, csig = np.full(n + 1, np.nan), np.full(n + 1, np.nan), np.full(n + 1, np.nan)
         csrc = np.full(n + 1, SOURCE_NONE, dtype=np.uint8)
         x = ev.position_m - s.vehicle_length_m
-        sigma0_sq = s.leader_sigma0_m ** 2 + (0.0 if located else self.cell_params.cell_length_m ** 2 / 12.0)
+        sigma0_sq = s.leader_sigma0_m ** 2 + self.cell_params.cell_length_m ** 2 / 12.0
         spread = 0.0
         cpos[k_ev], cspd[k_ev], csig[k_ev], csrc[k_ev] = x, ev.speed_mps, math.sqrt(sigma0_sq), SOURCE_PREDICTED_CUT_IN
         for k in range(k_ev + 1, n + 1):
@@ -244,5 +268,25 @@ class TrafficPredictorCore:
             spread += d_spread
             cpos[k], cspd[k], csrc[k] = x, speed, SOURCE_PREDICTED_CUT_IN
             csig[k] = math.sqrt(sigma0_sq + spread ** 2)
-        probability = float(np.clip(getattr(ev, "probability", 1.0), 0.0, 1.0))
         return leader, PrecedingTrajectory.from_sources(times, cpos, cspd, csig, csrc), probability, in_front
+
+    def _located_entrant(self, t0_s, times, fields, v_var, ev: LaneChangeEvent) -> PrecedingTrajectory:
+        """A told entrant: absent before its lane change, at its told position and speed at
+        its exact time (a sample of its own between the grid's), then moved along the cell
+        speeds; sigma from the measured position's (module docstring)."""
+        s = self.settings
+        t_entry = min(max(float(ev.time_s), float(times[0])), float(times[-1]))
+        before = t_entry - s.entry_step_s            # the last step without the entrant
+        empty = [before] if before > times[0] + 1e-9 and not np.any(np.abs(times - before) < 1e-9) else []
+        ts = np.sort(np.concatenate((times[times < t_entry - 1e-9], empty, [t_entry], times[times > t_entry + 1e-9])))
+        src = np.where(ts < t_entry - 1e-9, SOURCE_NONE, SOURCE_PREDICTED_CUT_IN).astype(np.uint8)
+        pos, spd, sig = np.full(ts.size, np.nan), np.full(ts.size, np.nan), np.full(ts.size, np.nan)
+        i = int(np.argmax(src == SOURCE_PREDICTED_CUT_IN))
+        x, spread = ev.position_m - s.vehicle_length_m, 0.0
+        pos[i], spd[i], sig[i] = x, ev.speed_mps, s.leader_sigma0_m
+        for j in range(i + 1, ts.size):
+            x, speed, d_spread = self._move(ev.to_lane, x, fields, ts[j - 1], ts[j], t0_s, v_var)
+            spread += d_spread
+            pos[j], spd[j] = x, speed
+            sig[j] = math.sqrt(s.leader_sigma0_m ** 2 + spread ** 2)
+        return PrecedingTrajectory.from_sources(ts, pos, spd, sig, src)

@@ -34,6 +34,7 @@ from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_model.report_filter import ReportFilter, ReportLimits
 from ecolc_model.reports import V2VReport
 from ecolc_model.ego import EgoState
+from ecolc_predictor.ego_plan import EgoPlan
 from ecolc_predictor.prediction import Prediction, PredictorSettings, TrafficPredictorCore
 
 STATUS_OK = "ok"
@@ -92,10 +93,11 @@ class PredictorCycle:
 
     def run(self, est: EstimateInput, v2v: Sequence[V2VReport] = (), v2v_stamp_s: Optional[float] = None,
             ego: Optional[EgoState] = None, spat=None, signal: Optional[cm.SignalTiming] = None,
-            lane_change_override: Optional[Sequence[LaneChangeEvent]] = None) -> CycleOutput:
+            lane_change_override: Optional[Sequence[LaneChangeEvent]] = None,
+            ego_plan: Optional[EgoPlan] = None) -> CycleOutput:
         """One cycle (module docstring). ``signal`` is used when ``spat`` is None;
         ``lane_change_override`` (evaluation only: the oracle) replaces the predicted lane
-        changes."""
+        changes, whose cut-ins are found against ``ego_plan`` (the CAV's last plan)."""
         t_s = float(est.t_s)
         if t_s < 0.0:   # int32 seconds can be negative; no time of ours is
             return CycleOutput(STATUS_NEGATIVE_STAMP)
@@ -124,7 +126,7 @@ class PredictorCycle:
             signal = cm.SignalTiming.at_stop_line(spat.stop_line_m, spat.red_intervals(), est.origin_m,
                                                   est.cell_length_m)
         pred = self.core.predict(t_s, rho, v, v_var, reports=reports, ego=ego_info, signal=signal,
-                                 lane_change_override=lane_change_override)
+                                 lane_change_override=lane_change_override, ego_plan=ego_plan)
         self.last_t_s = t_s
         self.n_cycles += 1
         return CycleOutput(STATUS_OK, pred, ego_info is not None, dict(rejected))
