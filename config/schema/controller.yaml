@@ -120,6 +120,24 @@ ecolc_controller:
     - replace
     - probabilistic
     description: "predicted cut-in: replaces the leader from its time (the paper) or adds its own soft min gap weighted by its probability"
+  mpc.entrant_model:
+    type: string
+    choices:
+    - paper
+    - ramped
+    description: "a predicted cut-in's entrant: moves as predicted and asks the full min gap at entry (the paper), or its own speed and acceleration with a time headway ramping up after entry, as its own soft constraint"
+  mpc.entrant_headway_ramp_s:
+    type: double
+    unit: s
+    min: 0
+    max: 30
+    description: "ramped entrant: time after entry over which the headway requirement rises from 0 to the full headway"
+  mpc.entrant_accel_mps2:
+    type: double
+    unit: m/s^2
+    min: -4.5
+    max: 2.6
+    description: "ramped entrant: its constant acceleration after entry"
   mpc.solver:
     type: string
     choices:

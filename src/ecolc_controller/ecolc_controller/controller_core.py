@@ -17,7 +17,8 @@ import numpy as np
 
 from ecolc_controller.mpc import EcoMpc
 from ecolc_controller.mpc_params import MpcParams
-from ecolc_controller.mpc_types import MpcInput, MpcResult, compose_cut_in
+from ecolc_controller.cut_in_entry import compose_replace
+from ecolc_controller.mpc_types import MpcInput, MpcResult
 from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_model.signal import SpatInfo
 from ecolc_model.ego import EgoState
@@ -51,15 +52,18 @@ class ControllerCore:
         With ``replan`` the MPC is solved first (warm-started from the shifted last
         plan). ``leader`` is the measured leader's prediction and ``cut_in`` a predicted
         entrant's from its entry time on, handled as ``MpcParams.cut_in_mode`` says (the
-        paper's "replace" composes them into one leader). The supervisor checks the plan against the measured leader and the
-        signal, and falls back to the safe law when it fails or inputs are stale.
+        paper's "replace" composes them into one leader) and its entrant as
+        ``MpcParams.entrant_model`` says (:mod:`ecolc_controller.cut_in_entry`). The
+        supervisor checks the plan against the measured leader and the signal, and falls
+        back to the safe law when it fails or inputs are stale.
         ``vehicles_ahead`` (estimated, in the CAV's lane, up to the stop line) makes the
         arrival target queue-aware.
         """
         result = None
         if replan and ego.is_finite():
-            if self.mpc.params.cut_in_mode == "replace":
-                leader, cut_in = compose_cut_in(leader, cut_in), None
+            p = self.mpc.params
+            if p.cut_in_mode == "replace" and p.entrant_model == "paper":   # cut_in_entry
+                leader, cut_in = compose_replace(leader, cut_in, now_s, p), None
             measured = ego.has_leader and ego.leader_is_finite()
             inp = MpcInput(time_s=now_s, ego_position_m=ego.position_m, ego_speed_mps=ego.speed_mps,
                            last_accel_mps2=self.last_applied_mps2, leader=leader, spat=spat,

@@ -95,6 +95,16 @@ class MpcParams:
     #   w5 = probability * w4 (the expected cost of violating the gap to a vehicle that
     #   is there with that probability).
     cut_in_mode: str = "probabilistic"
+    # How the entrant of a predicted cut-in constrains the plan (ecolc_controller.cut_in_entry):
+    # * "paper": it moves as predicted and asks for the whole eqdmin spacing at entry;
+    # * "ramped" (our addition): its own entry speed and a constant acceleration
+    #   entrant_accel_mps2 after entry, the time headway of its spacing ramping from 0 to
+    #   h_min over entrant_headway_ramp_s, always as its own soft constraint.  Both values
+    #   fitted on calibration seeds 601-640 from SUMO's true lane changes (docs/method.md,
+    #   "The entrant model").
+    entrant_model: str = "paper"
+    entrant_headway_ramp_s: float = 4.0
+    entrant_accel_mps2: float = 0.5
 
     # --- vehicle (road load, eqobjective2): ecolc_model.vehicle.CAV, the one description
     mass_kg: float = _RL.mass_kg  # m_t
@@ -170,6 +180,10 @@ class MpcParams:
             raise ValueError("traction_smoothing_w must be > 0")
         if self.cut_in_mode not in ("replace", "probabilistic"):
             raise ValueError("cut_in_mode must be 'replace' or 'probabilistic'")
+        if self.entrant_model not in ("paper", "ramped"):
+            raise ValueError("entrant_model must be 'paper' or 'ramped'")
+        if self.entrant_headway_ramp_s < 0.0:
+            raise ValueError("entrant_headway_ramp_s must be >= 0")
         if self.solver not in ("slsqp", "sqp"):
             raise ValueError("solver must be 'slsqp' or 'sqp'")
         if not 1 <= self.safe_set_steps <= self.horizon_steps:

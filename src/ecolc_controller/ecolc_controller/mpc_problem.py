@@ -58,6 +58,7 @@ import numpy as np
 
 from ecolc_model.vehicle import traction_power_w
 
+from .cut_in_entry import entrant_rows
 from .mpc_params import MpcParams
 from .mpc_types import MpcInput
 from .safe_set import (leader_advance_m, leader_stop_distance_m, stopping_distance_curvature,
@@ -597,8 +598,8 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # MpcParams.cut_in_mode "probabilistic"): its own eqdmin rows from its entry on, with
     # a slack s3 of weight w5 = probability * w4 (the expected penalty of a violation).
     cut = inp.cut_in if inp.cut_in is not None and inp.cut_in_probability > 0.0 else None
-    if cut is not None:
-        xc, sigc, presc = _leader_on_grid(inp, p, t_k, cut)
+    if cut is not None:   # the entrant's own model (MpcParams.entrant_model): cut_in_entry
+        xc, sigc, presc, h_cut = entrant_rows(cut, p, t_k, *_leader_on_grid(inp, p, t_k, cut))
     else:
         presc = np.zeros(n, dtype=bool)
     use_s3 = bool(np.any(presc))
@@ -619,7 +620,7 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     _add_safe_set_rows(rows, inp, p, k, t_k, off_s2, present)
     if use_s3:
         kc = k[presc]
-        rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-p.time_headway_min_s,
+        rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-h_cut[presc],
                  scol=off_s3 + kc - 1, cs=p.slack_unit,
                  c0=xc[presc] - beta * sigc[presc] - p.gap_min_m)
     if regime == "free":

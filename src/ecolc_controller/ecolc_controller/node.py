@@ -41,7 +41,8 @@ from ecolc_msgs.msg import AccelCommand, EgoState, SPaT, TrafficPrediction
 MPC_PARAMS = ("w_accel", "w_jerk", "time_headway_min_s", "gap_min_m", "confidence_beta",
               "speed_max_mps", "accel_min_mps2", "accel_max_mps2", "spat_range_m", "timeout_s",
               "energy_objective", "recuperation_efficiency", "pace_weight", "pace_headway_s",
-              "cut_in_mode", "queue_aware_arrival", "pace_while_gliding", "solver")
+              "cut_in_mode", "queue_aware_arrival", "pace_while_gliding", "solver", "entrant_model",
+              "entrant_headway_ramp_s", "entrant_accel_mps2")
 
 
 class ControllerNode(Node):
