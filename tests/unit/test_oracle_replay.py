@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from ecolc_eval.oracle_replay import (capture_ratio, compare, first_exact_pass, foresight, in_front_exact,
-                                      matched, pass_totals)
+from ecolc_eval.oracle_replay import (capture_ratio, compare, convergence, first_exact_pass, foresight,
+                                      in_front_exact, last_pass_per_seed, matched, out_path, pass_totals)
 
 
 def lc(t, vid, to_lane=1, from_lane=0):
@@ -112,3 +112,25 @@ def test_the_clean_oracle_mode_reaches_the_oracle_runs_predictor_and_its_own_fol
     assert spec.node_params["PredictorNode"] == {"lane_change.variant": "paper", "lane_change.threshold": 2.5,
                                                  "oracle_mode": "cut_ins"}
     assert spec.node_params["SumoBridge"]["oracle_events_file"].endswith("eco-nolc/s1/lane_changes.json")
+
+
+def test_convergence_counts_the_passes_until_told_equals_lived():
+    same = foresight([lc(10.25, "a")], [lc(10.25, "a")], [], [])
+    other = foresight([lc(10.25, "a")], [lc(12.25, "a")], [], [])
+    # seed 1 converges in pass 1 and is not run again; seed 2 in pass 3; seed 3 never (4 passes)
+    passes = [{"pass": 1, "per_seed": {1: same, 2: other, 3: other}},
+              {"pass": 2, "per_seed": {2: other, 3: other}},
+              {"pass": 3, "per_seed": {2: same, 3: other}},
+              {"pass": 4, "per_seed": {3: other}}]
+    c = convergence(passes, [1, 2, 3])
+    assert c["per_seed"] == {1: 1, 2: 3, 3: None}
+    assert c["converged_seeds"] == 2 and c["passes_run"] == 4 and c["passes_to_convergence"]["mean"] == 2.0
+    assert last_pass_per_seed(passes) == {1: 1, 2: 3, 3: 4}
+
+
+def test_each_oracle_mode_has_its_own_document():
+    assert str(out_path(None, "", "cut_ins")) == "results/oracle_cut_ins.json"
+    assert str(out_path(None, "_paper_ramped", "full")) == "results/oracle_paper_ramped.json"
+    assert str(out_path("/tmp/o.json", "", "cut_ins")) == "/tmp/o_cut_ins.json"
+    assert str(out_path("/tmp/o_cut_ins.json", "", "cut_ins")) == "/tmp/o_cut_ins.json"
+    assert str(out_path("/tmp/o.json", "", "full")) == "/tmp/o.json"

@@ -39,10 +39,6 @@ from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.mpc_types import compose_cut_in
 from ecolc_model.preceding import PrecedingTrajectory
 
-#: the values of MpcParams.entrant_model
-ENTRANT_MODELS = ("paper", "ramped")
-
-
 def ramped_headway_s(t_s: np.ndarray, t_entry_s: float, headway_s: float, ramp_s: float) -> np.ndarray:
     """``h(t) = h_min min(1, (t - t_entry) / T_ramp)``, 0 before the entry; the full
     headway at once when ``ramp_s`` is 0."""

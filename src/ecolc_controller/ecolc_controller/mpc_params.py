@@ -19,6 +19,9 @@ from .safe_set import SafeSetParams
 __all__ = ["MpcParams"]
 
 
+#: the values of MpcParams.entrant_model (ecolc_controller.cut_in_entry)
+ENTRANT_MODELS = ("paper", "ramped")
+
 @dataclass(frozen=True)
 class MpcParams:
     """Horizon, bounds, weights and vehicle of the MPC (eqobjective2, eqcons)."""
@@ -180,7 +183,7 @@ class MpcParams:
             raise ValueError("traction_smoothing_w must be > 0")
         if self.cut_in_mode not in ("replace", "probabilistic"):
             raise ValueError("cut_in_mode must be 'replace' or 'probabilistic'")
-        if self.entrant_model not in ("paper", "ramped"):
+        if self.entrant_model not in ENTRANT_MODELS:
             raise ValueError("entrant_model must be 'paper' or 'ramped'")
         if self.entrant_headway_ramp_s < 0.0:
             raise ValueError("entrant_headway_ramp_s must be >= 0")

@@ -2,7 +2,8 @@
 
     python -m ecolc_eval.oracle_replay [--seeds 1 2 ... 20] [--passes 4] [--workers 2]
                                        [--starts eco-nolc eco-lc] [--setting shipped|paper]
-                                       [--oracle-mode full|cut_ins] [--scenario scenarios/X.yaml]
+                                       [--oracle-mode full|cut_ins|both] [--entrant-model paper|ramped]
+                                       [--scenario scenarios/X.yaml]
                                        [--runs-dir runs/oracle] [--out results/oracle.json]
                                        [--report results/REPORT.md]
 
@@ -13,10 +14,14 @@
 (``ecolc_predictor.prediction``, ``PredictorSettings.oracle_mode``): ``full`` (default)
 feeds every told lane change into the modified PW cells (rho_LC) and starts a told
 entrant with the cell-position sigma, the oracle of the paper's method; ``cut_ins`` is the
-clean ceiling of cut-in foresight: only the told cut-ins in front of the CAV, the cells
-rolled out as eco-nolc's (standard PW), the entrant with the measured position's sigma.
-Its passes go to ``oracle_from_<start>_cut_ins_p<k>`` beside the baselines, its document
-to ``results/oracle[_<setting>]_cut_ins.json``; both readings are kept, one file each.
+clean ceiling of cut-in foresight: only the told cut-ins in front of the CAV (found against
+the CAV's own last plan, entering at their own 0.5 s step), the cells rolled out as
+eco-nolc's (standard PW), the entrant with the measured position's sigma. Its passes go to
+``oracle_from_<start>_cut_ins_p<k>`` beside the baselines, its document to
+``results/oracle[_<setting>]_cut_ins.json``; ``both`` runs the two on the same baselines,
+one document each (both readings are kept).
+``--entrant-model`` sets every run's ``mpc.entrant_model`` (``ecolc_controller.cut_in_entry``;
+default the paper's form; ``ramped`` adds ``_ramped`` to the runs folder and documents).
 ``--scenario`` runs every run in another world (``scenarios/lane_drop.yaml`` ...): into
 ``runs/oracle[_<setting>]_<world>`` and ``results/oracle[_<setting>]_<world>[_cut_ins].json``.
 
@@ -30,7 +35,10 @@ jammed at the signal), so the true future comes from a run that already happened
    run writes ``lane_changes.json`` (each lane change on the corridor: time, vehicle,
    lanes, position, speed; ``sumo_bridge.sim.SumoSession.lane_changes``).
 2. A series' pass 1 runs ``eco-oracle`` answering its oracle from a baseline's
-   ``lane_changes.json`` (``SumoBridge.oracle_events_file``); pass k from pass k-1's.
+   ``lane_changes.json`` (``SumoBridge.oracle_events_file``); pass k from pass k-1's, until
+   the seed's told and lived lane changes are identical (converged: pass k told it its own
+   future) or ``--passes`` (4) have run; the passes to convergence are reported per seed
+   (:func:`convergence`).
    The CAV's behaviour changes other drivers' decisions (a gap it opens invites a cut-in),
    so a pass's traffic can differ from the one it was told, and the future an oracle
    lives depends on what it was told: there can be more than one self-consistent one.
@@ -41,7 +49,8 @@ jammed at the signal), so the true future comes from a run that already happened
    happened (precision), the same for the cut-ins in front of the CAV, and the seeds whose
    told and lived lane changes are identical (a fixed point: the oracle is exact there).
 
-Two readings per series: ``last_pass`` (every seed's last pass) and ``consistent`` (per
+Two readings per series: ``last_pass`` (every seed's last pass: its converged one, else
+its pass ``--passes``) and ``consistent`` (per
 seed the first pass whose foresight of the cut-ins in front of the CAV was exact: every
 cut-in it lived had been told and every told cut-in happened (:func:`in_front_exact`);
 seeds without one are left out and counted). The choice looks at foresight only, never at
@@ -63,6 +72,7 @@ from ecolc_common.cli import entry_point
 from ecolc_eval.analysis import mean_std, paired_change
 from ecolc_eval.calibrate_lc import EVALUATION_SEEDS
 from ecolc_eval.lc_closed_loop import MPR, VOLUME_VPHPL
+from ecolc_controller.mpc_params import ENTRANT_MODELS
 #: a told lane change and a lived one are the same if vehicle and target lane agree and
 #: their times differ by at most this (SUMO steps are 0.5 s; a change is dated to its step)
 MATCH_TOL_S = 0.5
@@ -235,13 +245,18 @@ def with_params(setting: Mapping, extra: Mapping) -> dict:
 def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, workers: int,
                setting: Mapping = SETTINGS["shipped"], oracle_mode: str = "full",
                scenario_path: str | None = None) -> list:
-    """The passes of one series (pass 1 told by ``start``'s runs), each scored by :func:`foresight`."""
+    """The passes of one series (pass 1 told by ``start``'s runs), each scored by :func:`foresight`;
+    a seed stops once a pass lived exactly what it was told (``identical``), the series after
+    ``n_passes`` or when every seed has stopped."""
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
     told_from = {s: root / start / f"s{s}" for s in seeds}
+    active = list(seeds)
     passes = []
     for k in range(1, n_passes + 1):
-        ready = [s for s in seeds if (told_from[s] / EVENTS_FILE).is_file()]
+        if not active:
+            break
+        ready = [s for s in active if (told_from[s] / EVENTS_FILE).is_file()]
         specs = [RecordedRunSpec(f"{series_dir(start, k, oracle_mode)}/s{s}", s, "eco-oracle", MPR, VOLUME_VPHPL,
                                  with_params(setting, {"SumoBridge": {
                                      "oracle_events_file": str((told_from[s] / EVENTS_FILE).resolve())},
@@ -259,17 +274,38 @@ def run_series(root: Path, start: str, seeds: Sequence[int], n_passes: int, work
             per_seed[s] = foresight(_events(told_from[s]), _events(d), told_summary.get("cut_ins", []),
                                     lived_summary.get("cut_ins", []))
             told_from[s] = d
+        active = [s for s in active if not (s in per_seed and per_seed[s]["identical"])]
         passes.append({"pass": k, "told_by": start if k == 1 else f"pass {k - 1}",
                        **pass_totals(per_seed.values()), "per_seed": per_seed})
     return passes
 
 
+def last_pass_per_seed(passes: Sequence[Mapping]) -> dict:
+    """Seed -> the last pass that scored it (its converged pass, else the series' last)."""
+    out: dict = {}
+    for p in passes:
+        for seed in p["per_seed"]:
+            out[seed] = p["pass"]
+    return dict(sorted(out.items()))
+
+
+def convergence(passes: Sequence[Mapping], seeds: Sequence[int]) -> dict:
+    """Passes until told = lived per seed (None: not within the passes run), and pooled."""
+    per_seed: dict = {s: None for s in seeds}
+    for p in passes:
+        for seed, f in p["per_seed"].items():
+            if per_seed.get(seed) is None and f["identical"]:
+                per_seed[seed] = p["pass"]
+    done = [k for k in per_seed.values() if k is not None]
+    return {"passes_run": len(passes), "converged_seeds": len(done), "n_seeds": len(per_seed),
+            "passes_to_convergence": mean_std(done), "per_seed": per_seed}
+
+
 def series_readings(root: Path, start: str, seeds: Sequence[int], passes: Sequence[Mapping],
                     summaries: Mapping[str, Mapping[int, Mapping]], oracle_mode: str = "full") -> dict:
     """The series' two readings of the oracle (last pass; first in-front-exact pass)."""
-    n = len(passes)
-    last = {s: v for s in seeds
-            if (v := _run_summary(root / series_dir(start, n, oracle_mode) / f"s{s}")) is not None}
+    last = {s: v for s, k in last_pass_per_seed(passes).items()
+            if (v := _run_summary(root / series_dir(start, k, oracle_mode) / f"s{s}")) is not None}
     chosen = first_exact_pass(passes)
     consistent = {s: v for s, k in chosen.items()
                   if (v := _run_summary(root / series_dir(start, k, oracle_mode) / f"s{s}")) is not None}
@@ -280,18 +316,49 @@ def series_readings(root: Path, start: str, seeds: Sequence[int], passes: Sequen
     return readings
 
 
+def out_path(out: str | None, suffix: str, oracle_mode: str) -> Path:
+    """A mode's document: ``--out`` (its stem + ``_cut_ins`` for the clean mode when both
+    run) or ``results/oracle<suffix>[_cut_ins].json``."""
+    tail = "" if oracle_mode == "full" else "_" + oracle_mode
+    if out is None:
+        return Path(f"results/oracle{suffix}{tail}.json")
+    p = Path(out)
+    return p if not tail or p.stem.endswith(tail) else p.with_name(p.stem + tail + p.suffix)
+
+
+def _print_series(series: Mapping, mode: str) -> None:
+    for start, ser in series.items():
+        for p in ser["passes"]:
+            print(f"[{mode}] from {start} pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, "
+                  f"in-front exact {p['in_front_exact_seeds']}; cut-ins foreseen "
+                  f"{p['cut_ins_foreseen']}/{p['cut_ins_lived']}")
+        conv = ser["convergence"]
+        print(f"[{mode}] from {start}: told = lived on {conv['converged_seeds']}/{conv['n_seeds']} seeds within "
+              f"{conv['passes_run']} passes, passes to convergence {conv['passes_to_convergence']}")
+        for name, reading in ser["readings"].items():
+            for key in COMPARED:
+                c = reading[key]
+                o, lc = c["eco-oracle_vs_eco-nolc"], c["eco-lc_vs_eco-nolc"]
+                print(f"[{mode}] from {start} {name} {key}: eco-oracle vs eco-nolc {o['mean']} % CI {o['ci95']} "
+                      f"n {o['n']}; eco-lc vs eco-nolc {lc['mean']} % CI {lc['ci95']} n {lc['n']}; "
+                      f"capture {c['capture_ratio']}")
+
+
 @entry_point
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ecolc_eval.oracle_replay", description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="*", default=list(EVALUATION_SEEDS))
-    ap.add_argument("--passes", type=int, default=4)
+    ap.add_argument("--passes", type=int, default=4,
+                    help="at most this many passes per seed (fewer once told = lived)")
     ap.add_argument("--starts", nargs="*", default=list(STARTS), choices=STARTS,
                     help="whose runs tell pass 1 of a series (each its own series)")
     ap.add_argument("--setting", default="shipped", choices=sorted(SETTINGS),
                     help="the controller and LC model of every run (shipped defaults or the paper's)")
-    ap.add_argument("--oracle-mode", default="full", choices=ORACLE_MODES,
+    ap.add_argument("--oracle-mode", default="full", choices=ORACLE_MODES + ("both",),
                     help="full: every told lane change feeds the cells (rho_LC); cut_ins: only the told cut-ins "
-                         "in front of the CAV, standard PW cells, entrants with the measured sigma")
+                         "in front of the CAV, standard PW cells, entrants with the measured sigma; both: the two")
+    ap.add_argument("--entrant-model", default="paper", choices=ENTRANT_MODELS,
+                    help="every run's mpc.entrant_model (the paper's form or the ramped entrant)")
     ap.add_argument("--scenario", default=None, help="the world of every run (default: the shipped default)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--runs-dir", help="default runs/oracle (shipped) or runs/oracle_<setting>")
@@ -303,10 +370,13 @@ def main(argv=None) -> int:
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all
 
     suffix = ("" if args.setting == "shipped" else f"_{args.setting}") + \
-        ("" if args.scenario in (None, "default") else f"_{Path(args.scenario).stem}")
+        ("" if args.scenario in (None, "default") else f"_{Path(args.scenario).stem}") + \
+        ("" if args.entrant_model == "paper" else f"_{args.entrant_model}")
     args.runs_dir = args.runs_dir or f"runs/oracle{suffix}"
-    args.out = args.out or f"results/oracle{suffix}{'' if args.oracle_mode == 'full' else '_' + args.oracle_mode}.json"
     setting = SETTINGS[args.setting]
+    if args.entrant_model != "paper":
+        setting = with_params(setting, {"ControllerNode": {"mpc.entrant_model": args.entrant_model}})
+    modes = ORACLE_MODES[::-1] if args.oracle_mode == "both" else (args.oracle_mode,)
     if args.scenario not in (None, "default"):
         args.scenario = str(Path(args.scenario).resolve())
     root = Path(args.runs_dir)
@@ -317,41 +387,34 @@ def main(argv=None) -> int:
     run_all(base, root, workers=args.workers, scenario_path=args.scenario)
     summaries = {name: {s: v for s in args.seeds if (v := _run_summary(root / name / f"s{s}")) is not None}
                  for name in ("eco-nolc", "eco-lc")}
-    series = {}
-    for start in args.starts:
-        passes = run_series(root, start, args.seeds, args.passes, args.workers, setting, args.oracle_mode,
-                            args.scenario)
-        series[start] = {"passes": passes,
-                         "readings": series_readings(root, start, args.seeds, passes, summaries, args.oracle_mode)}
-    doc = {
-        "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
-        "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s from "
-                  "the previous lockstep run of the same seed; a series starts from eco-nolc's or eco-lc's run "
-                  "and iterates passes",
-        "setting": args.setting, "node_params": setting, "oracle_mode": args.oracle_mode,
-        "scenario": args.scenario or "default", "valid": True, "seeds": list(args.seeds), "volume_vphpl": VOLUME_VPHPL, "mpr": MPR,
-        "lc_horizon_s": 6.0, "n_passes": args.passes,
-        "baselines_completed": {k: len(v) for k, v in summaries.items()},
-        "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])
-                                     for k, v in summaries.items()},
-        "series": series, "wall_time_s": round(time.monotonic() - wall0, 1),
-        # of the runs themselves (each measured when it ran; a re-run of the command skips them)
-        "run_wall_time_s": mean_std(run_wall_times(root)),
-    }
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(doc, indent=1) + "\n")
-    write_report_section(Path(args.out).parent, Path(args.report))
-    for start, ser in series.items():
-        for p in ser["passes"]:
-            print(f"from {start} pass {p['pass']}: identical {p['identical_seeds']}/{p['n_seeds']} seeds, in-front "
-                  f"exact {p['in_front_exact_seeds']}; cut-ins foreseen {p['cut_ins_foreseen']}/{p['cut_ins_lived']}")
-        for name, reading in ser["readings"].items():
-            for key in COMPARED:
-                c = reading[key]
-                o, lc = c["eco-oracle_vs_eco-nolc"], c["eco-lc_vs_eco-nolc"]
-                print(f"from {start} {name} {key}: eco-oracle vs eco-nolc {o['mean']} % CI {o['ci95']} n {o['n']}; "
-                      f"eco-lc vs eco-nolc {lc['mean']} % CI {lc['ci95']} n {lc['n']}; capture {c['capture_ratio']}")
-    print(f"wrote {args.out} ({doc['wall_time_s']} s)")
+    for mode in modes:
+        series = {}
+        for start in args.starts:
+            passes = run_series(root, start, args.seeds, args.passes, args.workers, setting, mode, args.scenario)
+            series[start] = {"passes": passes, "convergence": convergence(passes, args.seeds),
+                             "readings": series_readings(root, start, args.seeds, passes, summaries, mode)}
+        doc = {
+            "command": "python -m ecolc_eval.oracle_replay " + " ".join(argv if argv is not None else sys.argv[1:]),
+            "method": "record and replay: eco-oracle's predictor is given the true lane changes of the next 6 s "
+                      "from the previous lockstep run of the same seed; a series starts from eco-nolc's or "
+                      "eco-lc's run and iterates passes until told = lived or the pass limit",
+            "setting": args.setting, "node_params": setting, "oracle_mode": mode,
+            "entrant_model": args.entrant_model,
+            "scenario": args.scenario or "default", "valid": True, "seeds": list(args.seeds),
+            "volume_vphpl": VOLUME_VPHPL, "mpr": MPR, "lc_horizon_s": 6.0, "n_passes": args.passes,
+            "baselines_completed": {k: len(v) for k, v in summaries.items()},
+            "cut_ins_in_front_per_run": {k: mean_std([len(r.get("cut_ins", [])) for r in v.values()])
+                                         for k, v in summaries.items()},
+            "series": series, "wall_time_s": round(time.monotonic() - wall0, 1),
+            # of the runs themselves (each measured when it ran; a re-run of the command skips them)
+            "run_wall_time_s": mean_std(run_wall_times(root)),
+        }
+        out = out_path(args.out, suffix, mode)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(doc, indent=1) + "\n")
+        write_report_section(out.parent, Path(args.report))
+        _print_series(series, mode)
+        print(f"wrote {out} ({doc['wall_time_s']} s)")
     return 0
 
 

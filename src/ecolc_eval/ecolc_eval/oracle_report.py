@@ -43,6 +43,15 @@ def foresight_table(passes) -> str:
                      "LC precision (mean)", "cut-ins lived that were told", "told cut-ins that happened"], rows)
 
 
+def convergence_text(conv: Mapping | None) -> str:
+    """How many seeds reached told = lived, and after how many passes."""
+    if not conv:
+        return ""
+    k = conv.get("passes_to_convergence") or {}
+    return (f"Told = lived on {conv['converged_seeds']}/{conv['n_seeds']} seeds within {conv['passes_run']} "
+            f"passes (passes to convergence: mean {_num(k.get('mean'), '.2f')}, n {k.get('n', 0)}). ")
+
+
 def comparison_table(readings: Mapping) -> str:
     rows = []
     for reading, r in readings.items():
@@ -108,10 +117,11 @@ def setting_block(doc: Mapping) -> str:
     what = ("the shipped defaults" if setting == "shipped" else
             f"setting `{setting}`: node parameters {json.dumps(doc.get('node_params'))}")
     mode = doc.get("oracle_mode", "full")
+    entrant = doc.get("entrant_model", "paper")
     mode_text = ("every told lane change acts on the cells (rho_LC), a told entrant starts with the cell-position "
                  "sigma" if mode == "full" else "only the told cut-ins in front of the CAV, cells rolled out as "
                  "eco-nolc's (standard PW), a told entrant with the measured position's sigma")
-    parts = [f"#### Setting: {setting}, oracle mode {mode}\n\n" + (
+    parts = [f"#### Setting: {setting}, oracle mode {mode}, entrant model {entrant}\n\n" + (
         f"`{doc['command']}` ({_wall(doc)}), seeds {doc['seeds'][0]}-"
         f"{doc['seeds'][-1]}, {doc['volume_vphpl']:g} veh/h/lane, {doc['mpr']:.0%} MPR, {what}; oracle mode `{mode}`: {mode_text}. "
         f"{doc['method']}. A pass's traffic can differ from the run it was told about (the CAV's "
@@ -120,7 +130,8 @@ def setting_block(doc: Mapping) -> str:
         "oracle: " + ", ".join(f"{k} {_num((v or {}).get('mean'), '.2f')}" for k, v in cut.items()) + ".\n")]
     for start, ser in doc["series"].items():
         readings = ser["readings"]
-        parts += [f"**Told first by {start}'s runs.** Foresight per pass:\n", foresight_table(ser["passes"]) + "\n",
+        parts += [f"**Told first by {start}'s runs.** {convergence_text(ser.get('convergence'))}"
+                  "Foresight per pass:\n", foresight_table(ser["passes"]) + "\n",
                   ("Readings: *last_pass* takes every seed's last pass; *consistent* takes per seed the first "
                    "pass whose in-front foresight was exact (every cut-in in front of the CAV it lived had been "
                    "told, every told one happened), leaving out seeds without one; the choice never looks at "
