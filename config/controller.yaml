@@ -11,8 +11,8 @@ ecolc_controller:
     mpc.confidence_beta: 1.0
     mpc.cut_in_mode: probabilistic
     mpc.energy_objective: traction
-    mpc.entrant_accel_mps2: 0.5
-    mpc.entrant_headway_ramp_s: 4.0
+    mpc.entrant_accel_mps2: 0.76
+    mpc.entrant_headway_ramp_s: 11.1
     mpc.entrant_model: paper
     mpc.gap_min_m: 2.5
     mpc.pace_headway_s: 2.0

@@ -106,8 +106,8 @@ class MpcParams:
     #   fitted on calibration seeds 601-640 from SUMO's true lane changes (docs/method.md,
     #   "The entrant model").
     entrant_model: str = "paper"
-    entrant_headway_ramp_s: float = 4.0
-    entrant_accel_mps2: float = 0.5
+    entrant_headway_ramp_s: float = 11.1
+    entrant_accel_mps2: float = 0.76
 
     # --- vehicle (road load, eqobjective2): ecolc_model.vehicle.CAV, the one description
     mass_kg: float = _RL.mass_kg  # m_t
