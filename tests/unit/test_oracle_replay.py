@@ -133,4 +133,5 @@ def test_each_oracle_mode_has_its_own_document():
     assert str(out_path(None, "_paper_ramped", "full")) == "results/oracle_paper_ramped.json"
     assert str(out_path("/tmp/o.json", "", "cut_ins")) == "/tmp/o_cut_ins.json"
     assert str(out_path("/tmp/o_cut_ins.json", "", "cut_ins")) == "/tmp/o_cut_ins.json"
+    assert str(out_path("/tmp/o_cut_ins_ramped.json", "", "cut_ins")) == "/tmp/o_cut_ins_ramped.json"
     assert str(out_path("/tmp/o.json", "", "full")) == "/tmp/o.json"

@@ -317,13 +317,13 @@ def series_readings(root: Path, start: str, seeds: Sequence[int], passes: Sequen
 
 
 def out_path(out: str | None, suffix: str, oracle_mode: str) -> Path:
-    """A mode's document: ``--out`` (its stem + ``_cut_ins`` for the clean mode when both
-    run) or ``results/oracle<suffix>[_cut_ins].json``."""
+    """A mode's document: ``--out`` (for the clean mode its stem + ``_cut_ins`` unless the
+    name says so already) or ``results/oracle<suffix>[_cut_ins].json``."""
     tail = "" if oracle_mode == "full" else "_" + oracle_mode
     if out is None:
         return Path(f"results/oracle{suffix}{tail}.json")
     p = Path(out)
-    return p if not tail or p.stem.endswith(tail) else p.with_name(p.stem + tail + p.suffix)
+    return p if not tail or tail in p.stem else p.with_name(p.stem + tail + p.suffix)
 
 
 def _print_series(series: Mapping, mode: str) -> None:
