@@ -100,3 +100,7 @@ def test_oracle_lane_changes_and_the_command():
     header = ego_msg(4.0).header
     out = ctrl.command_msg(Command(-1.0, [0.0, 0.5], HOLD, "held", 0.0, step), header, 0.5)
     assert out.mode == AccelCommand.MODE_HOLD and out.header == header and list(out.planned_accel_mps2) == [0.0, 0.5]
+    # the oracle's predictor reads the CAV's plan back from the command (stamp, step, accelerations)
+    plan = pred.plan_from_msg(out)
+    assert (plan.t_s, plan.dt_s, plan.accels_mps2) == (4.0, 0.5, (0.0, 0.5))
+    assert pred.plan_from_msg(AccelCommand()) is None      # no plan (plan_dt_s 0, no accelerations)
