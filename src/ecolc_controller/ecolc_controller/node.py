@@ -38,11 +38,10 @@ from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.supervisor import FALLBACK, FILTERED, OPTIMAL, SupervisorParams
 from ecolc_msgs.msg import AccelCommand, EgoState, SPaT, TrafficPrediction
 
-MPC_PARAMS = ("w_accel", "w_jerk", "time_headway_min_s", "gap_min_m", "confidence_beta",
-              "speed_max_mps", "accel_min_mps2", "accel_max_mps2", "spat_range_m", "timeout_s",
-              "energy_objective", "recuperation_efficiency", "pace_weight", "pace_headway_s",
-              "cut_in_mode", "queue_aware_arrival", "pace_while_gliding", "solver", "entrant_model",
-              "entrant_headway_ramp_s", "entrant_accel_mps2")
+MPC_PARAMS = ("w_accel", "w_jerk", "time_headway_min_s", "gap_min_m", "confidence_beta", "speed_max_mps",
+              "accel_min_mps2", "accel_max_mps2", "spat_range_m", "timeout_s", "energy_objective",
+              "recuperation_efficiency", "pace_weight", "pace_headway_s", "cut_in_mode", "queue_aware_arrival",
+              "pace_while_gliding", "solver", "entrant_model", "entrant_headway_ramp_s", "entrant_accel_mps2")
 
 
 class ControllerNode(Node):

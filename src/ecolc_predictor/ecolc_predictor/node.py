@@ -1,8 +1,9 @@
 """``ecolc_predictor`` node: 10 s traffic prediction with lane changes for the controller.
 
-Subscribes ``/traffic/estimate``, ``/ego/state``, ``/spat`` and ``/v2v``; every period
-(1 s of ROS time, docs/method.md) publishes ``/traffic/prediction``: predicted cell states,
-lane changes, the preceding vehicle's trajectory with sigma and a predicted cut-in's.
+Subscribes ``/traffic/estimate``, ``/ego/state``, ``/spat``, ``/v2v`` (the eco-oracle also the
+bridge's ``/eval/future_lane_changes`` and the CAV's last plan on ``/ego/accel_cmd``); every
+period (1 s of ROS time) publishes ``/traffic/prediction``: predicted cell states, lane
+changes, the preceding vehicle's trajectory with sigma and a predicted cut-in's.
 
 A cycle runs on the estimate stamped ``n × period_s`` (the first too), so in lockstep the
 controller knows which prediction to wait for; its stamp is the estimate's. Parameter
@@ -52,8 +53,7 @@ class PredictorNode(Node):
         super().__init__("ecolc_predictor", **kwargs)
         self.period_s = float(self.declare_parameter("period_s", 1.0).value)
         self.lc_enabled = bool(self.declare_parameter("lane_change_model", True).value)
-        # evaluation only (eco-oracle): /eval/future_lane_changes replace the LC model's
-        # prediction (how: oracle_mode); the CAV's last plan says which land in front of it
+        # evaluation only (eco-oracle): told lane changes replace the LC model's (how: oracle_mode)
         self.oracle = bool(self.declare_parameter("oracle", False).value)
         self.future = FutureLaneChanges()
         settings = PredictorSettings(horizon_s=float(self.declare_parameter("horizon_s", 10.0).value),
@@ -70,8 +70,7 @@ class PredictorNode(Node):
         self.diagnostics = DiagnosticsReporter(self)
         self.v2v_gate = InputGate(self, self.diagnostics, "/v2v", "v2v_source_node", "sumo_bridge",
                                   msg_auth.v2v_array_payload, "v2v")
-        # Inputs before the trigger (/traffic/estimate): the executor takes waiting samples in
-        # subscription order, so the step's V2V, ego, SPaT (and oracle inputs) are in hand first.
+        # inputs first, the trigger (/traffic/estimate) last: waiting samples go in subscription order
         subs = [(EgoState, "/ego/state", self._on_ego), (V2VArray, "/v2v", self._on_v2v),
                 (SPaT, "/spat", self._on_spat)]
         if self.oracle:
