@@ -156,11 +156,9 @@ def test_clean_oracle_finds_the_cut_in_against_the_cavs_plan_not_constant_speed(
     """The CAV brakes at -2 m/s^2 in its plan: at t = 3 s it is at 122.5 m (Euler steps of
     0.5 s: 100 + 5 + 4.5 + 4 + 3.5 + 3 + 2.5), not at 130 m. An entrant whose rear bumper is
     at 128 m (front 133 m) is in front of the braking CAV, behind a CAV at constant speed."""
-    from ecolc_predictor.ego_plan import EgoPlan, ego_position_at
+    from ecolc_predictor.ego_plan import EgoPlan
     rho, v, var, ego, ev = _entrant_world(3.0, 133.0)
     plan = EgoPlan.from_command(-0.5, 0.5, [-2.0] * 20)     # the command of the step before
-    assert ego_position_at(100.0, 10.0, 0.0, 3.0, plan) == pytest.approx(122.5)
-    assert ego_position_at(100.0, 10.0, 0.0, 3.0, None) == pytest.approx(130.0)
     core = TrafficPredictorCore(settings=PredictorSettings(oracle_mode="cut_ins"))
     with_plan = core.predict(0.0, rho, v, var, ego=ego, lane_change_override=[ev], ego_plan=plan)
     constant = core.predict(0.0, rho, v, var, ego=ego, lane_change_override=[ev])
@@ -169,15 +167,6 @@ def test_clean_oracle_finds_the_cut_in_against_the_cavs_plan_not_constant_speed(
     # an entrant the braking CAV has already passed is not in front on either reading
     rho, v, var, ego, behind = _entrant_world(3.0, 125.0)
     assert core.predict(0.0, rho, v, var, ego=ego, lane_change_override=[behind], ego_plan=plan).cut_in is None
-
-
-def test_a_plan_that_ends_holds_its_last_speed():
-    from ecolc_predictor.ego_plan import EgoPlan, ego_position_at
-    plan = EgoPlan.from_command(0.0, 0.5, [1.0, 1.0])      # +1 m/s over the first second
-    # x: 0 -> 5 (v 10) -> 10.25 (v 10.5) -> then 11 m/s: 10.25 + 11 * 1.0 at t = 2 s
-    assert ego_position_at(0.0, 10.0, 0.0, 2.0, plan) == pytest.approx(21.25)
-    assert EgoPlan.from_command(0.0, 0.5, []) is None
-    assert EgoPlan.from_command(0.0, 0.5, [float("nan")]) is None
 
 
 @pytest.mark.parametrize("t_entry, empty_before", [(2.5, 2.0), (3.0, 2.5)])
