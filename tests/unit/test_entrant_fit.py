@@ -6,6 +6,7 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
+from ecolc_model.lane_change_truth import TrueLaneChange
 from ecolc_eval.entrant_fit import REFUSED_SEEDS, entries_of_run, fit, fit_accel_mps2, main, ramp_needed_s
 
 
@@ -35,7 +36,11 @@ class FakeTruth:
             tau = max(t - 1.0, 0.0)
             self.steps.append({"e": (0 if t < 1.0 else 1, 100.0 + 10.0 * (t - 1.0) + 0.5 * tau ** 2, 10.0 + tau),
                                "f": (1, 85.0 + 10.0 * (t - 1.0), 10.0)})
-        self.changes = defaultdict(list, {"e": [(1.0, 0, 1, 100.0)]})
+        # dated to the middle of its step, shown by the step stamped 1.0 s
+        self.changes = defaultdict(list, {"e": [TrueLaneChange(0.75, 100.0, 0, 1, 10.0, "e")]})
+
+    def shown_s(self, change):
+        return change.time_s + 0.25
 
     def at(self, t):
         return self.steps[int(np.searchsorted(self.times, t - 1e-6))]

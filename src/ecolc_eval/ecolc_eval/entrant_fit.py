@@ -87,11 +87,13 @@ def ramp_needed_s(tau_s: np.ndarray, gap_m: np.ndarray, v_follower_mps: float,
 
 def entries_of_run(truth, max_gap_m: float = MAX_GAP_M, window_s: float = WINDOW_S) -> List[dict]:
     """Every entry (module docstring) of one run's ground truth
-    (:class:`ecolc_eval.lc_diagnose.Truth`)."""
+    (:class:`ecolc_eval.lc_diagnose.RecordedTruth`; each entry from the step that first shows
+    the lane change)."""
     out = []
     times = np.asarray(truth.times)
     for vid, changes in truth.changes.items():
-        for t, _from, to_lane, x_e in changes:
+        for change in changes:
+            t, to_lane, x_e = truth.shown_s(change), change.to_lane, change.position_m
             step = truth.at(t)
             behind = [(p, v, fid) for fid, (lane, p, v) in step.items() if lane == to_lane and p < x_e and fid != vid]
             if not behind:
@@ -180,7 +182,7 @@ def main(argv=None) -> int:
     bad = sorted(set(args.seeds) & REFUSED_SEEDS)
     if bad:
         ap.error(f"seeds {bad} are evaluation or world-study seeds; fit on calibration seeds only")
-    from ecolc_eval.lc_diagnose import Truth
+    from ecolc_eval.lc_diagnose import RecordedTruth
     from ecolc_eval.lc_runs import RecordedRunSpec, run_all, run_ok
 
     root = Path(args.runs_dir)
@@ -192,7 +194,7 @@ def main(argv=None) -> int:
         if not run_ok(d):
             continue
         seeds_used.append(s)
-        entries += [dict(e, seed=s) for e in entries_of_run(Truth(d))]
+        entries += [dict(e, seed=s) for e in entries_of_run(RecordedTruth(d))]
     cav = [e for e in entries if e["follower_id"] == "cav"]
     doc = {"command": "python -m ecolc_eval.entrant_fit " + " ".join(argv if argv is not None else sys.argv[1:]),
            "seeds": seeds_used, "controller": "eco-nolc", "mpr": MPR, "volume_vphpl": VOLUME_VPHPL,
