@@ -51,6 +51,7 @@ class EcoMpc:
         self.params = params
         self.gradients = gradients
         self._dyn = LinearDynamics(params.horizon_steps, params.dt_s)
+        self._sqp_options = SqpOptions(max_iterations=params.max_iterations)
         self._last_time_s: Optional[float] = None
         self._last_accels: Optional[np.ndarray] = None
 
@@ -178,7 +179,7 @@ class EcoMpc:
             sol = solve_sqp(prob.objective, prob.gradient, prob.hessian, z0, lo, hi,
                             prob.constraints if rows else None, prob.jacobian if rows else None,
                             cons_curvature=None if prob.is_linear else prob.constraint_curvature,
-                            n_coupled=prob.n, options=SqpOptions(max_iterations=p.max_iterations),
+                            n_coupled=prob.n, options=self._sqp_options,
                             deadline=deadline, callback=callback)
             z, status, message, nit, nfev, success = sol.x, sol.status, sol.message, sol.nit, \
                 sol.nfev, sol.success
@@ -195,15 +196,16 @@ class EcoMpc:
         p = self.params
         z = np.asarray(z, dtype=float)
         a, s1, s2 = prob.split(z)
-        x, v = self._dyn.states(a, prob.x0, prob.v0)
-        viol = prob.max_violation(z) if np.all(np.isfinite(z)) else math.inf
+        x, v = prob.states(z)
+        finite = bool(np.isfinite(z).all())
+        viol = prob.max_violation(z) if finite else math.inf
         sig = prob.signal
         return MpcResult(
             accels_mps2=a.copy(), times_s=prob.inp.time_s + p.dt_s * np.arange(p.horizon_steps + 1),
             speeds_mps=v, positions_m=x, slack_max_gap=s1.copy(), slack_min_gap_m=s2.copy(),
             success=success, status=status, message=message,
             solve_time_s=time.perf_counter() - t_start, iterations=nit, max_violation=viol,
-            objective=prob.objective_unscaled(z) if np.all(np.isfinite(z)) else math.nan,
+            objective=prob.objective_unscaled(z) if finite else math.nan,
             regime=prob.regime,
             v_optimal_mps=None if sig is None else sig.v_optimal_mps,
             t_green_s=None if sig is None else sig.t_green_s,

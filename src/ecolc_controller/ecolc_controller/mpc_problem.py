@@ -51,13 +51,13 @@ which is what the finite-difference tests compare.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
 from ecolc_model.vehicle import traction_power_w
 
+from .cut_in_entry import entrant_rows
 from .mpc_params import MpcParams
 from .mpc_types import MpcInput
 from .safe_set import (leader_advance_m, leader_stop_distance_m, stopping_distance_curvature,
@@ -95,59 +95,119 @@ class LinearDynamics:
         return x, v
 
 
-@dataclass
+_ROW_FIELDS = ("kx", "tx", "cx", "kv", "cv", "kq", "cq", "scol", "cs", "c0")
+_ROW_DTYPES = {"kx": int, "kv": int, "kq": int, "scol": int}  # the rest are float
+_ROW_DEFAULTS = {"kx": 0, "tx": 0.0, "cx": 0.0, "kv": 0, "cv": 0.0, "kq": 0, "cq": 0.0,
+                 "scol": -1, "cs": 0.0, "c0": 0.0}
+
+
 class ConstraintRows:
     """Rows ``c = cx (x[kx] + tx v[kx]) + cv v[kv] + cq D(v[kq]) + cs z[scol] + c0 >= 0``.
 
     Every row is linear in z but for the optional ``cq D(v)`` term, which only the
     safe-set rows use: D is the safe set's stopping distance
     (:func:`ecolc_controller.safe_set.stopping_distance_m`, C1 and convex; with
-    ``cq <= 0`` the row is convex)."""
+    ``cq <= 0`` the row is convex).
 
-    names: List[Tuple[str, int, int]] = field(default_factory=list)  # (block, start, stop)
-    kx: List[np.ndarray] = field(default_factory=list)
-    tx: List[np.ndarray] = field(default_factory=list)
-    cx: List[np.ndarray] = field(default_factory=list)
-    kv: List[np.ndarray] = field(default_factory=list)
-    cv: List[np.ndarray] = field(default_factory=list)
-    kq: List[np.ndarray] = field(default_factory=list)
-    cq: List[np.ndarray] = field(default_factory=list)
-    scol: List[np.ndarray] = field(default_factory=list)
-    cs: List[np.ndarray] = field(default_factory=list)
-    c0: List[np.ndarray] = field(default_factory=list)
-    count: int = 0
+    :meth:`add` only notes a block's coefficients (a scalar or one value per row);
+    :meth:`stacked` writes all blocks into one preallocated array per coefficient, once.
+    """
 
-    def add(self, name: str, m: int, *, kx=0, tx=0.0, cx=0.0, kv=0, cv=0.0, kq=0, cq=0.0,
-            scol=-1, cs=0.0, c0=0.0) -> None:
+    def __init__(self) -> None:
+        self.names: List[Tuple[str, int, int]] = []  # (block, start, stop)
+        self.count = 0
+        self._blocks: List[Tuple[int, int, Dict[str, object]]] = []
+
+    def add(self, name: str, m: int, **coefficients) -> None:
+        """Rows ``count .. count + m`` of block ``name``; ``coefficients`` are the keyword
+        names of the class docstring (absent ones: 0, ``scol`` -1 = no slack column)."""
         if m == 0:
             return
-
-        def full(val, dtype):
-            return np.broadcast_to(np.asarray(val, dtype=dtype), (m,)).copy()
-
+        unknown = set(coefficients) - set(_ROW_FIELDS)
+        if unknown:
+            raise TypeError(f"unknown row coefficients {sorted(unknown)}")
         self.names.append((name, self.count, self.count + m))
-        self.kx.append(full(kx, int))
-        self.tx.append(full(tx, float))
-        self.cx.append(full(cx, float))
-        self.kv.append(full(kv, int))
-        self.cv.append(full(cv, float))
-        self.kq.append(full(kq, int))
-        self.cq.append(full(cq, float))
-        self.scol.append(full(scol, int))
-        self.cs.append(full(cs, float))
-        self.c0.append(full(c0, float))
+        self._blocks.append((self.count, self.count + m, coefficients))
         self.count += m
 
     def stacked(self) -> Dict[str, np.ndarray]:
-        keys = ("kx", "tx", "cx", "kv", "cv", "kq", "cq", "scol", "cs", "c0")
-        if self.count == 0:
-            return {k: np.zeros(0, dtype=int if k in ("kx", "kv", "kq", "scol") else float)
-                    for k in keys}
-        return {k: np.concatenate(getattr(self, k)) for k in keys}
+        """One new array per coefficient over all rows (int for the indices, else float);
+        a block's values broadcast over its rows."""
+        out = {}
+        for key in _ROW_FIELDS:
+            dtype = _ROW_DTYPES.get(key, float)
+            arr = np.empty(self.count, dtype=dtype)
+            arr.fill(_ROW_DEFAULTS[key])
+            for start, stop, coefficients in self._blocks:
+                if key in coefficients:   # numpy's assignment casts as astype(dtype) would
+                    arr[start:stop] = coefficients[key]
+            out[key] = arr
+        return out
+
+
+class _PointValues:
+    """The quantities at one decision vector that objective, gradient, Hessian, rows and
+    Jacobian all start from: the plan's states, the power terms, the jerk differences and
+    the hinge terms, each computed on first use by the one method that defines it."""
+
+    __slots__ = ("_prob", "a", "x", "v", "vk", "_power", "_energy", "_dpower_dv", "_da",
+                 "_excess", "_deficit", "objective_unscaled", "rows")
+
+    def __init__(self, prob: "MpcProblem", z: np.ndarray):
+        self._prob = prob
+        self.a = z[:prob.n].copy()   # a copy: the caller may reuse z's buffer
+        self.x, self.v = prob.dyn.states(self.a, prob.x0, prob.v0)
+        self.vk = self.v[:-1]
+        self._power = self._energy = self._dpower_dv = self._da = self._excess = None
+        self._deficit = None
+        self.objective_unscaled: Optional[float] = None   # set by MpcProblem.objective_unscaled
+        self.rows: Optional[np.ndarray] = None            # set by MpcProblem.constraints
+
+    def power_w(self) -> np.ndarray:
+        if self._power is None:
+            self._power = self._prob.power_w(self.a, self.vk)
+        return self._power
+
+    def energy(self) -> Tuple[np.ndarray, np.ndarray]:
+        """(E(P_k), dE/dP_k)."""
+        if self._energy is None:
+            self._energy = self._prob.energy_terms(self.power_w())
+        return self._energy
+
+    def dpower_dv(self) -> np.ndarray:
+        """dP_k/dv_k = 3 c3 v_k^2 + cr + cm a_k."""
+        if self._dpower_dv is None:
+            prob = self._prob
+            self._dpower_dv = 3.0 * prob.c3 * self.vk ** 2 + prob.cr + prob.cm * self.a
+        return self._dpower_dv
+
+    def da(self) -> np.ndarray:
+        """a_k - a_{k-1}, a_{-1} the last applied acceleration."""
+        if self._da is None:
+            a = self.a
+            da = np.empty(a.shape[0])
+            da[0] = a[0] - self._prob.a_prev
+            np.subtract(a[1:], a[:-1], out=da[1:])
+            self._da = da
+        return self._da
+
+    def pace_excess(self) -> np.ndarray:
+        if self._excess is None:
+            self._excess = self._prob.pace_excess(self.x, self.v)
+        return self._excess
+
+    def arrival_deficit(self) -> float:
+        if self._deficit is None:
+            self._deficit = self._prob.arrival_deficit(self.x, self.v)
+        return self._deficit
 
 
 class MpcProblem:
-    """One instance of the program; see the module docstring."""
+    """One instance of the program; see the module docstring.
+
+    The functions of z share the quantities of the last z they saw (:class:`_PointValues`,
+    keyed by z's bytes): a solver asks for objective, rows, gradient, Jacobian and
+    Hessian at the same point, and each of them would simulate the plan again."""
 
     def __init__(self, inp: MpcInput, p: MpcParams, dyn: LinearDynamics,
                  regime: str, signal: Optional[SignalConstraints], rows: ConstraintRows,
@@ -163,6 +223,9 @@ class MpcProblem:
         self.n_z = n * (1 + int(use_s1) + int(use_s2) + int(use_s3))
         self.w_cut_in = float(w_cut_in)  # w5: weight of s3, the cut-in's min-gap slack
         self._pace = pace  # (k, leader rear position at k) of the pace term, or None
+        # d(x_k + h_pace v_k)/da at the pace term's steps (constant)
+        self._pace_rows = None if pace is None else \
+            dyn.Sx[pace[0]] + p.pace_headway_s * dyn.Sv[pace[0]]
         rl = self._vehicle = p.road_load
         self.c3 = rl.aero_coeff_w_per_m3s3
         self.cr = rl.rolling_grade_coeff_n
@@ -179,6 +242,18 @@ class MpcProblem:
         # the terminal credit for kinetic energy stops at the glide speed (signal_plan)
         glide = None if signal is None else signal.glide_speed_mps
         self._v_cap = glide if glide is not None and glide < p.speed_max_mps else None
+        self._point_key: Optional[bytes] = None
+        self._point: Optional[_PointValues] = None
+        self._z_ext = np.zeros(self.n_z + 1)   # constraints(): z with a zero appended
+
+    def _at(self, z: np.ndarray) -> _PointValues:
+        """:class:`_PointValues` at ``z``, reused while z's values stay the same."""
+        if not (type(z) is np.ndarray and z.dtype == np.float64 and z.ndim == 1):
+            return _PointValues(self, z)   # not a solver's iterate: nothing to share
+        key = z.tobytes()
+        if key != self._point_key:
+            self._point, self._point_key = _PointValues(self, z), key
+        return self._point
 
     def _build_arrival(self):
         """(k, tau - k dt, target position, d/da row) of the arrival target, or None."""
@@ -208,6 +283,11 @@ class MpcProblem:
         s1 = u * z[self.off_s1:self.off_s1 + n] if self.use_s1 else np.zeros(n)
         s2 = u * z[self.off_s2:self.off_s2 + n] if self.use_s2 else np.zeros(n)
         return a, s1, s2
+
+    def states(self, z: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """(x, v) of the plan in z, k = 0..N (:meth:`LinearDynamics.states`; new arrays)."""
+        pt = self._at(z)
+        return pt.x.copy(), pt.v.copy()
 
     def slack_cut_in(self, z: np.ndarray) -> np.ndarray:
         """s3 [m] (zeros without a separate cut-in constraint)."""
@@ -254,19 +334,24 @@ class MpcProblem:
 
     def objective_unscaled(self, z: np.ndarray) -> float:
         """J of eqobjective2 (+ optional terms), in the paper's units."""
+        pt = self._at(z)
+        if pt.objective_unscaled is None:
+            pt.objective_unscaled = self._objective_unscaled(z, pt)
+        return pt.objective_unscaled
+
+    def _objective_unscaled(self, z: np.ndarray, pt: _PointValues) -> float:
         p = self.p
         a, s1, s2 = self.split(z)
         s3 = self.slack_cut_in(z)
-        x, v = self.dyn.states(a, self.x0, self.v0)
-        vk = v[:-1]
-        da = np.diff(a, prepend=self.a_prev)
-        energy, _ = self.energy_terms(self.power_w(a, vk))
-        excess = self.pace_excess(x, v)
-        j = (np.sum(energy)  # road-load energy (per step, / dt)
+        v = pt.v
+        da = pt.da()
+        energy, _ = pt.energy()
+        excess = pt.pace_excess()
+        j = (energy.sum()  # road-load energy (per step, / dt)
              + p.w_accel * a.dot(a) + p.w_jerk * da.dot(da)
              + p.w_slack_max_gap * s1.dot(s1) + p.w_slack_min_gap * s2.dot(s2)
              + self.w_cut_in * s3.dot(s3)
-             + p.w_slack_max_gap * self.arrival_deficit(x, v) ** 2
+             + p.w_slack_max_gap * pt.arrival_deficit() ** 2
              + p.pace_weight * excess.dot(excess))
         if p.terminal_kinetic_energy:
             j += self.cm * (p.speed_max_mps ** 2 - v[-1] ** 2) / (2.0 * p.dt_s)
@@ -282,14 +367,14 @@ class MpcProblem:
         """Analytic dJ/dz (scaled): reverse cumulative sums through v = v0 + Sv a."""
         p = self.p
         n, dt = self.n, p.dt_s
+        pt = self._at(z)
         a, s1, s2 = self.split(z)
-        x, v = self.dyn.states(a, self.x0, self.v0)
-        vk = v[:-1]
-        _, de_dp = self.energy_terms(self.power_w(a, vk))
-        dj_dv = de_dp * (3.0 * self.c3 * vk ** 2 + self.cr + self.cm * a)  # dJ/dv_k, k = 0..N-1
+        v, vk = pt.v, pt.vk
+        _, de_dp = pt.energy()
+        dj_dv = de_dp * pt.dpower_dv()  # dJ/dv_k, k = 0..N-1
         tail = np.cumsum(dj_dv[::-1])[::-1] - dj_dv  # sum_{k > j} dJ/dv_k
         g_a = dt * tail + de_dp * self.cm * vk + 2.0 * p.w_accel * a
-        da = np.diff(a, prepend=self.a_prev)
+        da = pt.da()
         g_a += 2.0 * p.w_jerk * da
         g_a[:-1] -= 2.0 * p.w_jerk * da[1:]
         if p.terminal_kinetic_energy:
@@ -297,14 +382,12 @@ class MpcProblem:
             if self._v_cap is not None:
                 u = (v[-1] ** 2 - self._v_cap ** 2) / _GLIDE_SMOOTHING_M2PS2
                 g_a += self.cm * v[-1] * 0.5 * (1.0 + np.tanh(0.5 * u))
-        deficit = self.arrival_deficit(x, v)
+        deficit = pt.arrival_deficit()
         if deficit > 0.0:
             g_a -= 2.0 * p.w_slack_max_gap * deficit * self._arrival[3]
-        excess = self.pace_excess(x, v)
-        if excess.size and np.any(excess > 0.0):
-            kp = self._pace[0]
-            rows = self.dyn.Sx[kp] + p.pace_headway_s * self.dyn.Sv[kp]  # d(x_k + h v_k)/da
-            g_a -= 2.0 * p.pace_weight * excess.dot(rows)
+        excess = pt.pace_excess()
+        if excess.size and (excess > 0.0).any():
+            g_a -= 2.0 * p.pace_weight * excess.dot(self._pace_rows)
         g = np.empty(self.n_z)
         g[:n] = g_a
         u = p.slack_unit  # d s / d z_slack
@@ -324,11 +407,10 @@ class MpcProblem:
         (comfort, terminal kinetic energy, slacks; slacks are decoupled from a)."""
         p = self.p
         n = self.n
-        a = z[:n]
-        x, v = self.dyn.states(a, self.x0, self.v0)
-        vk = v[:-1]
-        power = self.power_w(a, vk)
-        _, de_dp = self.energy_terms(power)
+        pt = self._at(z)
+        v, vk = pt.v, pt.vk
+        power = pt.power_w()
+        _, de_dp = pt.energy()
         sv = self.dyn.Sv[:n]                           # dv_k/da, k = 0..N-1
         h = (sv.T * (6.0 * self.c3 * de_dp * vk)) @ sv
         cross = (de_dp * self.cm)[:, None] * sv                # rows u_k Sv_k
@@ -336,17 +418,16 @@ class MpcProblem:
         h += cross.T
         if p.energy_objective != "paper":
             eta, s = p.recuperation_efficiency, p.traction_smoothing_w
-            grad_p = (3.0 * self.c3 * vk ** 2 + self.cr + self.cm * a)[:, None] * sv
+            grad_p = pt.dpower_dv()[:, None] * sv
             grad_p.flat[::n + 1] += self.cm * vk               # dP_k/da
             sigm = 0.5 * (1.0 + np.tanh(0.5 * power / s))
             h += (grad_p.T * ((1.0 - eta) * sigm * (1.0 - sigm) / s)) @ grad_p
-        if self.arrival_deficit(x, v) > 0.0:
+        if pt.arrival_deficit() > 0.0:
             row = self._arrival[3]
             h += 2.0 * p.w_slack_max_gap * np.outer(row, row)
-        excess = self.pace_excess(x, v)
-        if excess.size and np.any(excess > 0.0):
-            kp = self._pace[0][excess > 0.0]
-            rows = self.dyn.Sx[kp] + p.pace_headway_s * self.dyn.Sv[kp]
+        excess = pt.pace_excess()
+        if excess.size and (excess > 0.0).any():
+            rows = self._pace_rows[excess > 0.0]
             h += 2.0 * p.pace_weight * rows.T @ rows
         if p.terminal_kinetic_energy and self._v_cap is not None:
             # cm S softplus((v_N^2 - v_g^2)/S)/(2dt): d2/dv_N^2 = (cm/dt)(sig + 2 v_N^2 sig(1-sig)/S),
@@ -366,7 +447,7 @@ class MpcProblem:
         rows = self._quad
         if rows.size:
             kq = self._r["kq"][rows]
-            _, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+            v = self._at(z).v
             curv = stopping_distance_curvature(v[kq], self._ss)
             sv = self.dyn.Sv[kq]
             out[:self.n, :self.n] = (sv.T * (self._r["cq"][rows] * curv * weights[rows])) @ sv
@@ -401,11 +482,21 @@ class MpcProblem:
 
     def constraints(self, z: np.ndarray) -> np.ndarray:
         """All rows c(z) >= 0, evaluated from the simulated states."""
-        r = self._r
         if self.rows.count == 0:
             return np.zeros(0)
-        x, v = self.dyn.states(z[:self.n], self.x0, self.v0)
-        zs = np.append(z, 0.0)  # scol = -1 points at the appended zero
+        pt = self._at(z)
+        if pt.rows is None:
+            pt.rows = self._constraints(z, pt)
+        return pt.rows.copy()
+
+    def _constraints(self, z: np.ndarray, pt: _PointValues) -> np.ndarray:
+        r = self._r
+        x, v = pt.x, pt.v
+        zs = self._z_ext     # z and, at scol = -1, a zero
+        if z.shape == (self.n_z,):
+            zs[:-1] = z
+        else:
+            zs = np.append(z, 0.0)
         out = (r["cx"] * (x[r["kx"]] + r["tx"] * v[r["kx"]]) + r["cv"] * v[r["kv"]]
                + r["cs"] * zs[r["scol"]] + r["c0"])
         q = self._quad
@@ -438,7 +529,7 @@ class MpcProblem:
             return self._jac
         if z is None:
             raise ValueError("the safe-set rows make the Jacobian depend on z")
-        _, v = self.dyn.states(z[:self.n], self.x0, self.v0)
+        v = self._at(z).v
         rows = self._quad
         kq = self._r["kq"][rows]
         jac = self._jac.copy()
@@ -459,9 +550,9 @@ class MpcProblem:
     def max_violation(self, z: np.ndarray) -> float:
         """Largest violation of any row or bound (0 when feasible)."""
         lo, hi = self.bound_arrays()
-        viol = [np.max(np.maximum(lo - z, 0.0)), np.max(np.maximum(z - hi, 0.0))]
+        viol = [np.maximum(lo - z, 0.0).max(), np.maximum(z - hi, 0.0).max()]
         if self.rows.count:
-            viol.append(np.max(np.maximum(-self.constraints(z), 0.0)))
+            viol.append(np.maximum(-self.constraints(z), 0.0).max())
         return float(max(viol))
 
     # ------------------------------------------------------------------ start point
@@ -470,22 +561,30 @@ class MpcProblem:
         slacks set to the smallest values that satisfy their rows."""
         p, n = self.p, self.n
         a = np.zeros(n) if accels is None else np.array(accels, dtype=float)
-        a = np.clip(np.nan_to_num(a), p.accel_min_mps2, p.accel_max_mps2)
+        if not np.isfinite(a).all():
+            a = np.nan_to_num(a)
+        a = np.clip(a, p.accel_min_mps2, p.accel_max_mps2).tolist()
+        dt, v_lo, v_hi = p.dt_s, p.speed_min_mps, p.speed_max_mps
+        a_lo, a_hi = p.accel_min_mps2, p.accel_max_mps2
         v = self.v0
-        for k in range(n):  # keep the guess inside the speed bounds
-            a[k] = min(max(a[k], (p.speed_min_mps - v) / p.dt_s), (p.speed_max_mps - v) / p.dt_s)
-            a[k] = min(max(a[k], p.accel_min_mps2), p.accel_max_mps2)
-            v += a[k] * p.dt_s
+        for k in range(n):  # keep the guess inside the speed bounds (Python floats: no
+            ak = min(max(a[k], (v_lo - v) / dt), (v_hi - v) / dt)  # numpy scalar overhead)
+            ak = min(max(ak, a_lo), a_hi)
+            a[k] = ak
+            v += ak * dt
         z = np.zeros(self.n_z)
         z[:n] = a
         if self.rows.count and (self.use_s1 or self.use_s2 or self.use_s3):
             c = self.constraints(z)
             r = self._r
-            need = np.maximum(-c, 0.0)
+            need = np.maximum(-c, 0.0).tolist()
             soft = (r["scol"] >= 0) & (r["cs"] > 0)
-            for row in np.nonzero(soft)[0]:
-                col = r["scol"][row]
-                z[col] = max(z[col], need[row] / r["cs"][row])
+            cols, cs = r["scol"].tolist(), r["cs"].tolist()
+            zl = z.tolist()
+            for row in np.flatnonzero(soft).tolist():
+                col = cols[row]
+                zl[col] = max(zl[col], need[row] / cs[row])
+            z = np.array(zl)
         return z
 
 
@@ -498,13 +597,13 @@ def slack_offsets(n: int, use_s1: bool, use_s2: bool, use_s3: bool) -> Tuple[int
     return out[0], out[1], out[2]
 
 
-def _leader_on_grid(inp: MpcInput, p: MpcParams, t_k: np.ndarray, traj=None):
-    """Predicted leader (rear position, sigma, present) at the step times."""
-    traj = inp.leader if traj is None else traj
-    if traj is None:
+def _leader_on_grid(t_k: np.ndarray, sampled) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Predicted leader (rear position, sigma, present) at the step times, from its
+    ``PrecedingTrajectory.sample`` there (None: no leader)."""
+    if sampled is None:
         nan = np.full(t_k.shape, np.nan)
         return nan, nan, np.zeros(t_k.shape, dtype=bool)
-    x, _, s, present = traj.sample(t_k)
+    x, _, s, present = sampled
     present = present & np.isfinite(x) & np.isfinite(s)
     return x, np.where(present, np.maximum(s, 0.0), 0.0), present
 
@@ -518,7 +617,7 @@ def _ramp_distance(v0_mps: float, p: MpcParams, k: np.ndarray) -> np.ndarray:
 
 
 def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.ndarray,
-                       t_k: np.ndarray, off_s2: int, present: np.ndarray) -> None:
+                       leader_sampled, off_s2: int, present: np.ndarray) -> None:
     """The safe set of :mod:`ecolc_controller.safe_set` as rows.
 
     Hard, on k = 1..safe_set_steps, against the measured leader braking at b_l from now
@@ -531,7 +630,8 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
     with D the safe set's stopping distance.  Soft (slack s2), on the later steps with a
     predicted leader (rear x_p, speed v_p, sigma): x_p - beta sigma + v_p^2/(2 b_l) -
     d_min - x_k - D(v_k) + s2_k >= 0.  The MPC row at k = 1 of the gap does not depend
-    on the plan and is left to the plan check.
+    on the plan and is left to the plan check.  ``leader_sampled``: the predicted
+    leader's ``sample`` at the step times (None without one).
     """
     ss = p.safe_set
     dt, n_hard = p.dt_s, min(p.safe_set_steps, p.horizon_steps)
@@ -556,10 +656,9 @@ def _add_safe_set_rows(rows: ConstraintRows, inp: MpcInput, p: MpcParams, k: np.
                  c0=gap_c0[kh >= 2] + dt * v0)
         rows.add("safe_room_held", km.size, kx=km, cx=-1.0, kv=km - 1, cv=-dt, kq=km, cq=-1.0,
                  c0=room_c0 + dt * v0)
-    traj = inp.leader
-    if traj is None or off_s2 < 0:
+    if leader_sampled is None or off_s2 < 0:
         return
-    xp, vp, sp, _ = traj.sample(t_k)
+    xp, vp, sp, _ = leader_sampled
     later = present & (k > n_hard) & np.isfinite(vp)
     if not np.any(later):
         return
@@ -588,7 +687,8 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
             signal = plan_signal(inp.time_s, x0, inp.ego_speed_mps, inp.spat, inp.leader,
                                  p, inp.ramp_up, inp.vehicles_ahead, skip_greens)
 
-    xp, sig, present = _leader_on_grid(inp, p, t_k)
+    leader_sampled = None if inp.leader is None else inp.leader.sample(t_k)
+    xp, sig, present = _leader_on_grid(t_k, leader_sampled)
     beta = p.confidence_beta
     use_s2 = bool(np.any(present))
     v_lower = signal.v_lower_mps if signal is not None else np.zeros(n)
@@ -597,8 +697,8 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # MpcParams.cut_in_mode "probabilistic"): its own eqdmin rows from its entry on, with
     # a slack s3 of weight w5 = probability * w4 (the expected penalty of a violation).
     cut = inp.cut_in if inp.cut_in is not None and inp.cut_in_probability > 0.0 else None
-    if cut is not None:
-        xc, sigc, presc = _leader_on_grid(inp, p, t_k, cut)
+    if cut is not None:   # the entrant's own model (MpcParams.entrant_model): cut_in_entry
+        xc, sigc, presc, h_cut = entrant_rows(cut, p, t_k, *_leader_on_grid(t_k, cut.sample(t_k)))
     else:
         presc = np.zeros(n, dtype=bool)
     use_s3 = bool(np.any(presc))
@@ -616,10 +716,10 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     # hard floor (our addition): x_k <= x_p - gap_floor (x_1 does not depend on a)
     kf = kp[kp >= 2]
     rows.add("gap_floor", kf.size, kx=kf, cx=-1.0, c0=xp[kf - 1] - p.gap_floor_m)
-    _add_safe_set_rows(rows, inp, p, k, t_k, off_s2, present)
+    _add_safe_set_rows(rows, inp, p, k, leader_sampled, off_s2, present)
     if use_s3:
         kc = k[presc]
-        rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-p.time_headway_min_s,
+        rows.add("gap_min_cut_in", kc.size, kx=kc, cx=-1.0, kv=kc, cv=-h_cut[presc],
                  scol=off_s3 + kc - 1, cs=p.slack_unit,
                  c0=xc[presc] - beta * sigc[presc] - p.gap_min_m)
     if regime == "free":
@@ -658,5 +758,5 @@ def build_problem(inp: MpcInput, p: MpcParams, dyn: Optional[LinearDynamics] = N
     gliding = signal is not None and signal.glide_speed_mps is not None
     pace = (k[present], xp[present]) if p.pace_weight > 0.0 and np.any(present) \
         and (not gliding or p.pace_while_gliding) else None
-    w5 = float(np.clip(inp.cut_in_probability, 0.0, 1.0)) * p.w_slack_min_gap
+    w5 = min(max(float(inp.cut_in_probability), 0.0), 1.0) * p.w_slack_min_gap  # clipped to [0, 1]
     return MpcProblem(inp, p, dyn, regime, signal, rows, use_s1, use_s2, use_s3, w5, pace)

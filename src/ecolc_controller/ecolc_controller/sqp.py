@@ -46,6 +46,8 @@ _INF = 1e30          # DAQP's "no bound"
 @dataclass(frozen=True)
 class SqpOptions:
     max_iterations: int = 100
+    max_qp_solves: int = 2000     # QPs per solve, rejected steps included (a bound in work,
+                                  # not in wall time, so a solve's result never depends on load)
     tol: float = 1e-9             # on the predicted decrease, relative to max(1, |f|)
     step_tol: float = 1e-7        # ... of a full step just taken (stop without a new model)
     constraint_tol: float = 1e-9  # max violation of a row counted as feasible
@@ -69,7 +71,7 @@ class SqpResult:
 def _convexified(h: np.ndarray, n_coupled: int, floor_rel: float) -> np.ndarray:
     """``h`` itself if positive definite, else with the eigenvalues of its leading
     ``n_coupled`` block raised to ``floor_rel`` x the largest (the rest is diagonal)."""
-    diag_ok = bool(np.all(np.diagonal(h)[n_coupled:] > 0.0))
+    diag_ok = bool((np.diagonal(h)[n_coupled:] > 0.0).all())
     if diag_ok:
         try:
             np.linalg.cholesky(h[:n_coupled, :n_coupled])
@@ -112,16 +114,22 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
     has_rows = cons is not None
     f = float(fun(z))
     c = np.asarray(cons(z), dtype=float) if has_rows else np.zeros(0)
+    viol = float(np.maximum(-c, 0.0).sum())   # the l1 violation of the rows at z
     m = c.shape[0]
-    upper_rows = np.full(m, _INF)
+    bu = np.empty(n + m)         # the QP's bounds: variables, then rows (no upper bound)
+    bl = np.empty(n + m)
+    bu[n:] = _INF
     nfev, mu, radius = 1, 0.0, o.initial_radius
     mu_rows = np.zeros(m)        # the rows' multipliers (>= 0) of the last QP
     prev_active = None           # the active set of the last accepted step's QP
     fresh = True
-    it = 0
+    it = qp_solves = 0
     while it < o.max_iterations:
         if deadline is not None and time.perf_counter() > deadline:
             return SqpResult(z, False, -10, "deadline passed", it, nfev)
+        if qp_solves >= o.max_qp_solves:
+            return SqpResult(z, False, 9, "QP limit reached", it, nfev)
+        qp_solves += 1
         if fresh:
             it += 1
             g = np.asarray(grad(z), dtype=float)
@@ -130,27 +138,29 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
             if cons_curvature is not None and m:
                 h = h - cons_curvature(z, mu_rows)
             b = _convexified(h, n_coupled, o.min_curvature)
-            viol = float(np.sum(np.maximum(-c, 0.0)))
             fresh = False
-        bu = np.concatenate((hi_b - z, upper_rows))
-        bl = np.concatenate((lo_b - z, -c))
-        bu[:n_coupled] = np.minimum(bu[:n_coupled], radius)      # trust region on the
-        bl[:n_coupled] = np.maximum(bl[:n_coupled], -radius)     # coupled variables
+        np.subtract(hi_b, z, out=bu[:n])
+        np.subtract(lo_b, z, out=bl[:n])
+        np.negative(c, out=bl[n:])
+        np.minimum(bu[:n_coupled], radius, out=bu[:n_coupled])    # trust region on the
+        np.maximum(bl[:n_coupled], -radius, out=bl[:n_coupled])   # coupled variables
         d, _, exitflag, info = daqp.solve(b, g, a_mat, bu, bl)
         restoring = exitflag < 0 and not _feasible(viol, o)
         if restoring:   # the region cuts the rows off: the full step restores feasibility
             bu[:n_coupled] = (hi_b - z)[:n_coupled]
             bl[:n_coupled] = (lo_b - z)[:n_coupled]
             d, _, exitflag, info = daqp.solve(b, g, a_mat, bu, bl)
-        if exitflag < 0 or not np.all(np.isfinite(d)):
+        if exitflag < 0 or not np.isfinite(d).all():
             msg = "Inequality constraints incompatible" if exitflag == -1 else f"QP failed (DAQP exit {exitflag})"
             return SqpResult(z, False, 4, msg, it, nfev)
         lam = np.asarray(info["lam"], dtype=float)
-        mu_rows = np.maximum(-lam[n:], 0.0)      # DAQP: lower-bound multipliers are <= 0
-        active = lam != 0.0
-        # with curved rows the model needs the multipliers: trust it once they settled
-        settled = cons_curvature is None or (prev_active is not None and np.array_equal(active, prev_active))
-        step = float(np.max(np.abs(d[:n_coupled]), initial=0.0))
+        if cons_curvature is None:
+            settled = True
+        else:   # with curved rows the model needs the multipliers: trust it once they settled
+            mu_rows = np.maximum(-lam[n:], 0.0)      # DAQP: lower-bound multipliers are <= 0
+            active = (lam != 0.0).tobytes()
+            settled = active == prev_active
+        step = float(np.abs(d[:n_coupled]).max()) if n_coupled else 0.0
         at_edge = step >= 0.999 * radius
         gd = float(g @ d)
         decrease = -(gd + 0.5 * float(d @ b @ d))
@@ -158,25 +168,30 @@ def solve_sqp(fun: Callable, grad: Callable, hess: Callable, z0: np.ndarray, lo:
         if feasible and not at_edge and decrease <= o.tol * max(1.0, abs(f)):
             return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
         if m:
-            mu = max(mu, 1.5 * float(np.max(np.abs(lam[n:]), initial=0.0)) + 1e-9)
-        z_new = z + d
+            mu = max(mu, 1.5 * float(np.abs(lam[n:]).max()) + 1e-9)
+        # the QP holds the bounds only to its tolerance: a step is taken inside them, else a
+        # point just outside forces every later step to at least its distance back, and a
+        # rejected step could never shrink the region below it
+        z_new = np.minimum(np.maximum(z + d, lo_b), hi_b)
         f_new = float(fun(z_new))
         c_new = np.asarray(cons(z_new), dtype=float) if has_rows else c
         nfev += 1
+        viol_new = float(np.maximum(-c_new, 0.0).sum())
         predicted = decrease + mu * viol          # the linearised rows hold after d
-        actual = f + mu * viol - (f_new + mu * float(np.sum(np.maximum(-c_new, 0.0))))
+        actual = f + mu * viol - (f_new + mu * viol_new)
         ratio = actual / predicted if predicted > 0.0 else (1.0 if actual >= 0.0 else -1.0)
         if ratio >= o.accept_ratio or restoring:
-            z, f, c = z_new, f_new, c_new
+            z, f, c, viol = z_new, f_new, c_new, viol_new
             fresh = True
             if callback is not None:
                 callback(z)
             if (settled and not at_edge and decrease <= o.step_tol * max(1.0, abs(f))
-                    and _feasible(float(np.sum(np.maximum(-c, 0.0))), o)):
+                    and _feasible(viol, o)):
                 # a full Newton step this small (with curved rows: the active set of the
                 # step before, the multipliers settled) leaves a far smaller remainder
                 return SqpResult(z, True, 0, "Optimization terminated successfully", it, nfev)
-            prev_active = active
+            if cons_curvature is not None:
+                prev_active = active
             if ratio > 0.75 and at_edge:
                 radius = min(2.0 * radius, o.max_radius)
             elif ratio < 0.25:
