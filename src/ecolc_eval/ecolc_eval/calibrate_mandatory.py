@@ -48,9 +48,10 @@ EVALUATION_SEEDS = tuple(range(1, 21))
 WORLD_STUDY_SEEDS = tuple(range(401, 501))
 WORLDS = ("lane_drop", "on_ramp")
 MPR = 0.7
-#: the recordings' controller runs SLSQP: the SQP solver of main stalls on lane_drop seed 602
-#: (every solve to its 30 s lockstep limit); the calibration needs the predictor's inputs
-#: and SUMO's lane changes, which the solver only shapes through the CAV's own trajectory
+#: the recordings' controller runs SLSQP: the SQP solver of the recording's base stalled on
+#: lane_drop seed 602 (every solve to its 30 s lockstep limit); the calibration needs the
+#: predictor's inputs and SUMO's lane changes, which the solver only shapes through the CAV's
+#: own trajectory, so the recorded runs stay reproducible with it
 RECORDING_NODE_PARAMS = {"ControllerNode": {"mpc.solver": "slsqp"}}
 #: the grid of the fit (CPU: a replay of one run costs ~1-2 s here)
 SEARCH = {"mandatory_strategic": (0.5, 1.0, 2.0), "mandatory_gap_relief": (0.0, 2.0),
