@@ -337,6 +337,8 @@ def render_only(experiments: Sequence[Experiment], results_dir: Path, stream=Non
     docs, figures = {}, []
     for e in experiments:
         path = results_dir / f"{e.name}.json"
+        if not e.reported and e.kind != "runs" and (results_dir / f"{e.name}.png").is_file():
+            figures.append(f"{e.name}.png")       # a table study's figure, drawn by its run
         if e.reported and path.is_file():
             docs[e.name] = json.loads(path.read_text())
             figures += render_figures(docs[e.name], results_dir, stream)
