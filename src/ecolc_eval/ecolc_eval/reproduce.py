@@ -132,14 +132,16 @@ def estimate_wall_s(configs, per_controller: dict[str, dict], parallel: int) -> 
 
 
 def git_facts() -> tuple[str, bool]:
-    """(commit hash, whether the working tree has changes) of the checkout, read-only."""
+    """(commit hash, whether the working tree has changes outside ``results/``, which the
+    reproduction itself writes) of the checkout, read-only."""
     from ecolc_common.checkout import project_root
 
     root = project_root() or Path.cwd()
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
                                 capture_output=True, timeout=10).stdout.strip()
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                 ":(exclude)results"], cwd=root,
                                 text=True, capture_output=True, timeout=10).stdout.strip()
         return commit or "?", bool(status)
     except (OSError, subprocess.SubprocessError):
