@@ -22,6 +22,8 @@ def test_settings():
     assert setting_of(_run("krauss", 1, 1.0)["config"]) == "any"
     other = _run("eco-lc", 1, 1.0, {"ControllerNode": {"mpc.pace_weight": 5.0}})["config"]
     assert setting_of(other) is None
+    elsewhere = dict(_run("eco-lc", 1, 1.0, PAPER)["config"], volume_vphpl=800.0)
+    assert setting_of(elsewhere) is None        # another point of a sweep is not the headline
 
 
 def _sets():

@@ -6,8 +6,9 @@
                                           [--report results/REPORT.md] [--title TEXT]
 
 ``RUNS.json`` are sweep outputs (``python -m ecolc_eval.sweep GRID --output RUNS.json``).
-A run belongs to a *setting*: ``paper`` (the paper's controller, ``mpc.energy_objective:
-paper``), ``shipped`` (no node parameters: the shipped defaults), or none (left out).
+A run at the headline point (70 % MPR, 1300 veh/h/lane, no scenario override) belongs to
+a *setting*: ``paper`` (the paper's controller, ``mpc.energy_objective: paper``),
+``shipped`` (no node parameters: the shipped defaults), or none (left out).
 Krauss runs start no vehicle node, so one Krauss run per seed serves both settings, and
 the arithmetic cannot change it (checked: a Krauss run that differs is reported).
 
@@ -51,12 +52,12 @@ def setting_of(config: Mapping) -> str | None:
     if config.get("controller") in ("krauss", "glosa"):
         return "any"
     params = config.get("node_params") or {}
+    if config.get("overrides") or float(config.get("mpr", 0)) != 0.7 \
+            or float(config.get("volume_vphpl", 0)) != 1300.0:
+        return None                     # the headline point only: 70 % MPR, 1300 veh/h/lane
     if (params.get("ControllerNode") or {}).get("mpc.energy_objective") == "paper":
         return "paper"
-    if not params and not config.get("overrides") and float(config.get("mpr", 0)) == 0.7 \
-            and float(config.get("volume_vphpl", 0)) == 1300.0:
-        return "shipped"
-    return None
+    return "shipped" if not params else None
 
 
 def index_runs(records: Iterable[Mapping]) -> dict:
