@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Mapping
 
 from ecolc_eval import paper_values
+from ecolc_eval.analysis import find_change
 from ecolc_eval.ci import interval
 
 SHIPPED = "shipped_default_100"
@@ -24,16 +25,10 @@ INTERVENTIONS = "safety_interventions"
 
 def change_entry(doc: Mapping | None, treatment: str, baseline: str, metric: str,
                  x=None) -> Mapping | None:
-    """The per-seed change entry of one comparison (at ``x``, or the only point)."""
-    for row in (doc or {}).get("comparisons", []):
-        if (row["treatment"], row["baseline"]) != (treatment, baseline):
-            continue
-        if x is not None and row.get("x") != x:
-            continue
-        entry = row["metrics"].get(metric)
-        if entry and entry.get("mean") is not None and entry.get("n", 0) >= 2:
-            return entry
-    return None
+    """The per-seed change entry of one comparison (at ``x``, or the only point), if it
+    has a mean over at least two pairs."""
+    entry = find_change((doc or {}).get("comparisons", []), treatment, baseline, x, metric)
+    return entry if entry and entry.get("mean") is not None and entry.get("n", 0) >= 2 else None
 
 
 def fmt_ci(entry: Mapping | None, signed: bool = True) -> str:
