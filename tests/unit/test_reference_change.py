@@ -47,7 +47,8 @@ def test_paired_difference_of_a_comparison_in_points():
     # old changes -50, -25, -40 %; new -45, -25, -34 %; new - old = 5, 0, 6 pp
     assert abs(e["old"]["mean"] - (-50 - 25 - 40) / 3) < 1e-12
     assert abs(e["new_minus_old_pp"]["mean"] - 11.0 / 3) < 1e-12
-    assert e["new_minus_old_pp"]["ci_low"] < e["new_minus_old_pp"]["mean"] < e["new_minus_old_pp"]["ci_high"]
+    low, high = e["new_minus_old_pp"]["ci95"]
+    assert low < e["new_minus_old_pp"]["mean"] < high
 
 
 def test_command_writes_the_report_section(tmp_path):

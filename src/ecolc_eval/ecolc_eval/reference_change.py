@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from ecolc_common.cli import entry_point
-from ecolc_eval.ci import interval, mean_std
+from ecolc_eval.ci import mean_ci
 from ecolc_eval.markdown import md_table, replace_section
 from ecolc_eval.metrics import write_json_atomic
 
@@ -81,15 +81,6 @@ def load_runs(paths: Sequence[str]) -> dict:
     return runs
 
 
-def ci_entry(values: Sequence[float]) -> dict:
-    """mean, std, n and the 95 % CI bounds of ``values``."""
-    entry = mean_std(values)
-    bounds = interval(entry)
-    if bounds is not None:
-        entry.update(ci_low=bounds[0], ci_high=bounds[1])
-    return entry
-
-
 def _lookup(runs: Mapping, setting: str, controller: str, seed: int):
     return runs.get((setting, controller, seed)) or runs.get(("any", controller, seed))
 
@@ -111,7 +102,7 @@ def controller_changes(old: Mapping, new: Mapping) -> list[dict]:
                    old[(setting, controller, k)].get(m) == new[(setting, controller, k)].get(m)
                    for m in METRICS))}
         for m in METRICS:
-            row[m] = ci_entry([_pct(new[(setting, controller, k)][m], old[(setting, controller, k)][m])
+            row[m] = mean_ci([_pct(new[(setting, controller, k)][m], old[(setting, controller, k)][m])
                                for k in seeds])
         rows.append(row)
     return rows
@@ -134,8 +125,8 @@ def comparison_changes(old: Mapping, new: Mapping,
             for name, runs in (("old", old), ("new", new)):
                 change[name] = [_pct(_lookup(runs, setting, treatment, k)[m],
                                      _lookup(runs, setting, baseline, k)[m]) for k in usable]
-            row[m] = {"old": ci_entry(change["old"]), "new": ci_entry(change["new"]),
-                      "new_minus_old_pp": ci_entry([b - a for a, b in zip(change["old"], change["new"])])}
+            row[m] = {"old": mean_ci(change["old"]), "new": mean_ci(change["new"]),
+                      "new_minus_old_pp": mean_ci([b - a for a, b in zip(change["old"], change["new"])])}
         rows.append(row)
     return rows
 
@@ -144,9 +135,10 @@ def fmt(entry: Mapping, signed: bool = True) -> str:
     if not entry or entry.get("mean") is None:
         return "-"
     spec = "+.2f" if signed else ".2f"
-    if "ci_low" not in entry:
+    if entry.get("ci95") is None:
         return f"{entry['mean']:{spec}}"
-    return f"{entry['mean']:{spec}} [{entry['ci_low']:{spec}}, {entry['ci_high']:{spec}}]"
+    low, high = entry["ci95"]
+    return f"{entry['mean']:{spec}} [{low:{spec}}, {high:{spec}}]"
 
 
 def section_text(doc: Mapping, title: str) -> str:
