@@ -26,6 +26,7 @@ from ecolc_eval.ci import half_width, mean_std
 METRICS = ("energy_road_load_J", "energy_road_load_dissipated_J", "energy_mmpevem_J", "fuel_hbefa4_petrol_g",
            "energy_all_road_load_J_per_m", "travel_time_s")
 BASELINES = ("krauss", "glosa")
+DEFAULT_PARAM = "mpc.pace_weight"   # the parameter of the Pareto and tuning studies
 
 
 def ci95(values: Sequence[float]) -> dict:
@@ -194,11 +195,21 @@ def figure(doc: Mapping, path: Path) -> Path:
     return path
 
 
+def write_outputs(doc: Mapping, stem: Path) -> Path:
+    """``<stem>.json``, ``.md`` and ``.png`` of a summary; returns the figure's path."""
+    from ecolc_eval.metrics import write_json_atomic
+
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(stem.with_suffix(".json"), doc)
+    stem.with_suffix(".md").write_text(markdown(doc))
+    return figure(doc, stem.with_suffix(".png"))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("outcomes", type=Path, nargs="+", help="sweep --output JSON file(s)")
     parser.add_argument("--out", type=Path, required=True, help="output stem (writes .json, .png, .md)")
-    parser.add_argument("--param", default="mpc.pace_weight")
+    parser.add_argument("--param", default=DEFAULT_PARAM)
     args = parser.parse_args(argv)
     outcomes = []
     for f in args.outcomes:
@@ -209,10 +220,7 @@ def main(argv=None) -> int:
             return 2
     doc = summarise(outcomes, args.param)
     doc["sources"] = [str(f) for f in args.outcomes]
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps(doc, indent=1))
-    args.out.with_suffix(".md").write_text(markdown(doc))
-    figure(doc, args.out.with_suffix(".png"))
+    write_outputs(doc, args.out)
     print(markdown(doc))
     return 0
 

@@ -59,7 +59,6 @@ RUN_FILE = "reproduce_run.json"
 ACCURACY_MODULE = "ecolc_eval.accuracy"
 ACCURACY_TIMEOUT_S = 4 * 3600.0
 ACCURACY_FILE = "accuracy.json"
-PARETO_PARAM = "mpc.pace_weight"   # the parameter of the Pareto and tuning studies
 
 
 def default_results_dir() -> Path:
@@ -272,7 +271,7 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
         if info["accuracy_run"]["error"]:
             stream.write(f"reproduce: accuracy evaluation failed: {info['accuracy_run']['error']}\n")
     info["wall_time_s"] = time.monotonic() - start
-    write_report(with_earlier_documents(docs, results_dir, grid_dir), info, results_dir)
+    write_report(docs, info, results_dir, grid_dir)
     return info
 
 
@@ -280,19 +279,17 @@ def write_table_study(e: Experiment, outcomes: Sequence, results_dir: Path, quic
     """A study of a table kind: ``<name>_runs.json`` (the runs, as ``sweep --output``
     writes them) and, for a Pareto or tuning study, ``<name>.json/.md/.png``
     (:mod:`ecolc_eval.pareto`); returns the figures' file names."""
-    from ecolc_eval.pareto import figure, markdown, summarise
+    from ecolc_eval.pareto import DEFAULT_PARAM, summarise, write_outputs
 
     stem = results_dir / e.name
     runs_path = results_dir / f"{e.name}_runs.json"
     runs_path.write_text(json.dumps([o.to_dict() for o in outcomes], indent=2, default=float) + "\n")
     if e.kind == "runs":
         return []
-    doc = summarise([o.to_dict() for o in outcomes], PARETO_PARAM)
+    doc = summarise([o.to_dict() for o in outcomes], DEFAULT_PARAM)
     doc["sources"] = [str(_relative(runs_path))]
     doc["command"] = f"python -m ecolc_eval.reproduce{' --quick' if quick else ''} --only {e.name}"
-    write_json_atomic(stem.with_suffix(".json"), doc)
-    stem.with_suffix(".md").write_text(markdown(doc))
-    return [figure(doc, stem.with_suffix(".png")).name]
+    return [write_outputs(doc, stem).name]
 
 
 def with_earlier_documents(docs: dict, results_dir: Path, grid_dir: Path | None = None) -> dict:
@@ -312,15 +309,17 @@ def with_earlier_documents(docs: dict, results_dir: Path, grid_dir: Path | None 
     return out
 
 
-def write_report(docs: dict, info: dict, results_dir: Path) -> None:
-    """REPORT.md and reproduce_run.json from the documents and the run facts."""
+def write_report(docs: dict, info: dict, results_dir: Path, grid_dir: Path | None = None) -> None:
+    """REPORT.md and reproduce_run.json from the documents and the run facts; a reported
+    study without a document here keeps the one of an earlier run (:func:`with_earlier_documents`)."""
     from ecolc_eval.markdown import keep_hand_written
     from ecolc_eval.report import build_report
 
     accuracy_path = results_dir / ACCURACY_FILE
     accuracy = read_accuracy(accuracy_path)
     info["accuracy_present"] = accuracy is not None
-    report = build_report(docs, info, accuracy, accuracy_path=_relative(accuracy_path))
+    report = build_report(with_earlier_documents(docs, results_dir, grid_dir), info, accuracy,
+                          accuracy_path=_relative(accuracy_path))
     path = results_dir / REPORT_FILE
     if path.is_file():    # sections written by hand or by other commands survive a rerun
         report = keep_hand_written(path.read_text(), report)
@@ -328,7 +327,8 @@ def write_report(docs: dict, info: dict, results_dir: Path) -> None:
     write_json_atomic(results_dir / RUN_FILE, info)
 
 
-def render_only(experiments: Sequence[Experiment], results_dir: Path, stream=None) -> dict:
+def render_only(experiments: Sequence[Experiment], results_dir: Path, stream=None,
+                grid_dir: Path | None = None) -> dict:
     """Figures and REPORT.md again from the results JSON files of an earlier run.
 
     The run facts (command, wall time, run counts) are those the earlier run recorded in
@@ -350,7 +350,7 @@ def render_only(experiments: Sequence[Experiment], results_dir: Path, stream=Non
         info = {"command": "?"}
     info["figures"] = figures
     info["rendered_at"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-    write_report(docs, info, results_dir)
+    write_report(docs, info, results_dir, grid_dir)
     return info
 
 
@@ -405,7 +405,7 @@ def main(argv=None) -> int:
     command = "python -m ecolc_eval.reproduce" + "".join(" " + shlex.quote(a) for a in argv_text)
     results_dir = args.results or default_results_dir()
     if args.render_only:
-        render_only(experiments, results_dir)
+        render_only(experiments, results_dir, grid_dir=args.experiments)
         print(f"reproduce: figures and {REPORT_FILE} redrawn in {results_dir}")
         return 0
     info = reproduce(experiments, quick=args.quick, results_dir=results_dir,
