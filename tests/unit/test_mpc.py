@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from scipy.optimize import approx_fprime, check_grad, linprog
 
-from ecolc_controller import mpc as mpc_module
 from ecolc_controller.mpc import STATUS_BAD_INPUT, STATUS_NOT_SOLVED, STATUS_TIMEOUT, EcoMpc
 from ecolc_controller.mpc_types import MpcInput
 from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_model.signal import GREEN, RED, YELLOW, PhaseInterval, SpatInfo
 from ecolc_controller.mpc_params import MpcParams
+from helpers.control_cases import patch_solver
 from ecolc_controller.mpc_problem import build_problem
 from ecolc_controller.plan_check import PlanCheckParams
 from ecolc_model.ego import EgoState
@@ -441,7 +441,7 @@ def test_timeout_is_reported(monkeypatch):
 def test_solver_exception_is_caught(monkeypatch, solver):
     def boom(*args, **kwargs):
         raise FloatingPointError("synthetic")
-    monkeypatch.setattr(mpc_module, {"slsqp": "minimize", "sqp": "solve_sqp"}[solver], boom)
+    patch_solver(monkeypatch, solver, lambda real: boom)
     res = EcoMpc(dataclasses.replace(PT, solver=solver)).solve(MpcInput(0.0, 0.0, 15.0, 0.0))
     assert not res.success and "synthetic" in res.message
 
