@@ -129,19 +129,9 @@ def reference_step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellMode
             np.nan_to_num(rho, copy=False, nan=0.0)
             np.nan_to_num(v, copy=False, nan=0.0)
         _clamp(v, 0.0, p.v0_mps)
-    n = cm.substeps_for(dt_s, p) if n_substeps is None else int(n_substeps)
-    if n < 1:
-        raise ValueError("n_substeps must be >= 1")
+    n = cm.substep_count(dt_s, p, n_substeps)
     h = dt_s / n
-    q_lc = None
-    if rho_lc is not None:
-        rho_lc = np.asarray(rho_lc, dtype=float)
-        if v_lc is None:
-            raise ValueError("v_lc is required with rho_lc")
-        v_lc = np.asarray(v_lc, dtype=float)
-        q_lc = rho_lc * v_lc
-        if not np.any(q_lc):
-            q_lc = None          # identical to the standard PW model
+    q_lc, v_lc = cm.lane_change_terms(rho_lc, v_lc)
     n_cells = rho.shape[-1]
     for i in range(n):
         red_cell = None

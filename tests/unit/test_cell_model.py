@@ -223,3 +223,18 @@ def test_signal_timing_at_stop_line_from_a_spat():
     assert cm.SignalTiming.at_stop_line(500.0, [(13.0, 40.0)], 30.0, 15.0).stop_line_cell == 31
     # a stop line on a cell boundary is the end of the cell before it
     assert cm.SignalTiming.at_stop_line(495.0, (), 0.0, 15.0) == cm.SignalTiming(32, ())
+
+
+def test_substep_count_and_lane_change_terms_shared_with_the_reference():
+    from ecolc_model.cell_model import lane_change_terms, substep_count
+
+    p = CellModelParams()
+    assert substep_count(0.5, p, 3) == 3 and substep_count(0.5, p) == cm.substeps_for(0.5, p)
+    with pytest.raises(ValueError):
+        substep_count(0.5, p, 0)
+    q, v = lane_change_terms(np.array([0.0, 0.02]), [5.0, 10.0])
+    assert q.tolist() == [0.0, 0.2] and v.dtype == float        # rho_LC V_LC, V_LC as floats
+    assert lane_change_terms(np.zeros(2), np.ones(2))[0] is None   # no flow: the standard PW step
+    assert lane_change_terms(None, None) == (None, None)
+    with pytest.raises(ValueError, match="v_lc"):
+        lane_change_terms(np.ones(2), None)

@@ -183,6 +183,28 @@ def equilibrium_speed_mps(rho: np.ndarray, params: CellModelParams,
     return ve
 
 
+def substep_count(dt_s: float, params: CellModelParams, n_substeps: Optional[int] = None) -> int:
+    """The sub-steps of one step: ``n_substeps`` if given (>= 1, else ValueError), else
+    :func:`substeps_for`."""
+    n = substeps_for(dt_s, params) if n_substeps is None else int(n_substeps)
+    if n < 1:
+        raise ValueError("n_substeps must be >= 1")
+    return n
+
+
+def lane_change_terms(rho_lc, v_lc) -> Tuple[Optional[np.ndarray], Optional[np.ndarray]]:
+    """(q_lc, v_lc) of a step: the lane-change flow rho_LC V_LC of eqmodifyrho per cell,
+    None when there is none (all zero: the step is the standard PW model's), and V_LC as
+    a float array; ValueError for rho_lc without v_lc."""
+    if rho_lc is None:
+        return None, v_lc
+    if v_lc is None:
+        raise ValueError("v_lc is required with rho_lc")
+    v_lc = np.asarray(v_lc, dtype=float)
+    q_lc = np.asarray(rho_lc, dtype=float) * v_lc
+    return (q_lc if np.any(q_lc) else None), v_lc
+
+
 def _broadcast_boundary(value, like: np.ndarray) -> np.ndarray:
     """Boundary value broadcast to the shape of ``like[..., 0]`` (one value per lane)."""
     return np.broadcast_to(np.asarray(value, dtype=float), like.shape[:-1])
@@ -350,19 +372,9 @@ def step(rho: np.ndarray, v: np.ndarray, dt_s: float, params: CellModelParams = 
     v = np.array(v, dtype=float)         # them valid first (clip_state, or NaN -> 0 and V in [0, v0])
     if rho.shape != v.shape:
         rho, v = (np.array(a) for a in np.broadcast_arrays(rho, v))
-    n = substeps_for(dt_s, p) if n_substeps is None else int(n_substeps)
-    if n < 1:
-        raise ValueError("n_substeps must be >= 1")
+    n = substep_count(dt_s, p, n_substeps)
     h = dt_s / n
-    q_lc = None
-    if rho_lc is not None:
-        rho_lc = np.asarray(rho_lc, dtype=float)
-        if v_lc is None:
-            raise ValueError("v_lc is required with rho_lc")
-        v_lc = np.asarray(v_lc, dtype=float)
-        q_lc = rho_lc * v_lc
-        if not np.any(q_lc):
-            q_lc = None          # identical to the standard PW model
+    q_lc, v_lc = lane_change_terms(rho_lc, v_lc)
     n_cells = rho.shape[-1]
     red_cell = -1
     red = np.zeros(n, dtype=bool)
