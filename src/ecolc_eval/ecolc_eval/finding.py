@@ -52,8 +52,9 @@ def interventions_text(doc: Mapping | None, controllers=("eco-nolc", "eco-lc")) 
     return ", ".join(parts) if parts else "not measured"
 
 
-def finding_section(docs: Mapping[str, Mapping]) -> str:
-    """The paragraph, or a line saying which results it needs."""
+def finding_section(docs: Mapping[str, Mapping], worlds: Mapping | None = None) -> str:
+    """The paragraph, or a line saying which results it needs; with the world study's
+    document (``results/worlds.json``), its sentence on the ceiling per world."""
     shipped = docs.get(SHIPPED)
     nolc_krauss = change_entry(shipped, "eco-nolc", "krauss", RAW)
     if nolc_krauss is None:
@@ -82,4 +83,7 @@ def finding_section(docs: Mapping[str, Mapping]) -> str:
             f"vs Krauss is {fmt_ci(i_entry)} (n = {i_entry['n'] if i_entry else 0}; the paper "
             f"{paper_values.SPEED_CONTROL_VS_KRAUSS_PCT.text}) and eco-lc vs eco-nolc at 1300 "
             f"veh/h/lane {fmt_ci(iii_entry)} (n = {iii_entry['n'] if iii_entry else 0}).")
+    if worlds:
+        from ecolc_eval.world_study import summary_sentence
+        text += summary_sentence(worlds)
     return text + "\n"

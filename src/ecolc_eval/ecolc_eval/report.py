@@ -556,6 +556,17 @@ def _lc_sections() -> list:
     return [lc_prediction_section(calibration), oracle_section(load_docs())]
 
 
+def _worlds_doc() -> Mapping | None:
+    """The world study's document (ecolc_eval.world_study), if it was made."""
+    import json
+    from pathlib import Path
+
+    from ecolc_eval.world_study import DOC_FILE
+
+    path = Path("results") / DOC_FILE
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
 def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping | None = None,
                  accuracy_path: str = "results/accuracy.json",
                  discussion: str = "") -> str:
@@ -563,7 +574,10 @@ def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping |
     from ecolc_eval.discussion import differences_section
     from ecolc_eval.finding import finding_section
 
-    parts = [header_section(info, finding_section(docs)), main_section(docs, accuracy),
+    from ecolc_eval.world_study import section as world_section
+
+    worlds = _worlds_doc()
+    parts = [header_section(info, finding_section(docs, worlds)), main_section(docs, accuracy),
              differences_section(docs, info) if not discussion else discussion,
              "## Experiments\n"]
     parts += [experiment_section(doc) for doc in docs.values()]
@@ -571,7 +585,7 @@ def build_report(docs: Mapping[str, Mapping], info: Mapping, accuracy: Mapping |
               "GLOSA (SUMO's device on the CAV) and Krauss appear as peers in (i), (iii) and (iv) "
               "above (comparisons marked *peer*).\n",
               lc_precision_section(docs.get("mpr_sweep")), accuracy_section(accuracy, accuracy_path),
-              *_lc_sections()]
+              *_lc_sections(), world_section(worlds)]
     figures = info.get("figures") or []
     if figures:
         parts += ["## Figures\n"] + [f"![{f}]({f})" for f in figures] + [""]
