@@ -93,7 +93,9 @@ def test_the_pre_declared_world_grids_use_fresh_seeds_and_their_world(world):
     other = {c.seed for p in EXPERIMENTS.glob("*.yaml") if not p.name.startswith("worlds_")
              for c in load_grid(p)}
     for configs in (shipped, paper):
-        assert {c.seed for c in configs} == set(range(401, 501)) and not other & set(range(401, 501))
+        # fresh seeds from 401: at least 100 pairs, more where the power check asked for them
+        seeds = {c.seed for c in configs}
+        assert seeds == set(range(401, 401 + len(seeds))) and len(seeds) >= 100 and not other & seeds
         assert {c.controller for c in configs} == {"krauss", "eco-nolc", "eco-lc"}
         assert {Path(c.scenario_path).name for c in configs} == {f"{world}.yaml"}
     assert all(not c.node_params for c in shipped)

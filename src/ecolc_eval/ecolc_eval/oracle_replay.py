@@ -369,7 +369,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--runs-dir", help="default runs/oracle (shipped) or runs/oracle_<setting>")
     ap.add_argument("--out", help="default results/oracle.json (shipped) or results/oracle_<setting>.json")
-    ap.add_argument("--report", default="results/REPORT.md", help="whose oracle section is replaced")
+    ap.add_argument("--report", default="results/REPORT.md",
+                    help="whose oracle section is replaced ('' for none: a world study's oracle has its own)")
     args = ap.parse_args(argv)
     if args.passes < 1:
         ap.error("--passes must be >= 1")
@@ -418,7 +419,8 @@ def main(argv=None) -> int:
         out = out_path(args.out, suffix, mode)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(doc, indent=1) + "\n")
-        write_report_section(out.parent, Path(args.report))
+        if args.report:
+            write_report_section(out.parent, Path(args.report))
         _print_series(series, mode)
         print(f"wrote {out} ({doc['wall_time_s']} s)")
     return 0
