@@ -114,7 +114,10 @@ def oracle_facts(doc: Mapping | None) -> dict | None:
     if not series:
         return None
     last = series["readings"]["last_pass"]
-    out = {"seeds": len(last.get("seeds", [])), "convergence": series.get("convergence"),
+    conv = series.get("convergence") or {}
+    out = {"seeds": len(last.get("seeds", [])),
+           "convergence": {k: conv.get(k) for k in ("converged_seeds", "n_seeds", "passes_run")}
+           | {"passes_mean": (conv.get("passes_to_convergence") or {}).get("mean")},
            "command": doc.get("command"), "cut_ins_in_front_per_run": doc.get("cut_ins_in_front_per_run"),
            "oracle_cut_ins_per_run": last.get("cut_ins_in_front_per_run")}
     for key in MEASURES:
@@ -167,13 +170,14 @@ def build(results: Path, read_track=None) -> dict:
 
 
 # -- report ----------------------------------------------------------------------------------
-def fmt(change: Mapping | None) -> str:
+def fmt(change: Mapping | None, digits: int = 1) -> str:
     """``-1.2 % [-2.0, -0.4] (n 100)``, or a dash."""
     if not change or change.get("mean") is None:
         return "—"
     bounds = interval(change)
-    ci = "" if bounds is None else f" [{bounds[0]:+.1f}, {bounds[1]:+.1f}]"
-    return f"{change['mean']:+.1f} %{ci} (n {change.get('n')})"
+    spec = f"+.{digits}f"
+    ci = "" if bounds is None else f" [{bounds[0]:{spec}}, {bounds[1]:{spec}}]"
+    return f"{change['mean']:{spec}} %{ci} (n {change.get('n')})"
 
 
 def _mean(x: Mapping | None, spec: str = ".2f", scale: float = 1.0) -> str:
@@ -187,7 +191,7 @@ def summary_sentence(doc: Mapping) -> str:
         return ""
     sig = [(e, significant_ceiling(e)) for e in entries]
     sig = [(e, m) for e, m in sig if m]
-    parts = "; ".join(f"{e['world'].replace('_', ' ')} ({e['setting']}) {fmt(e['oracle'][RAW]['ceiling'])}"
+    parts = "; ".join(f"{e['world'].replace('_', ' ')} ({e['setting']}) {fmt(e['oracle'][RAW]['ceiling'], 2)}"
                       for e in entries)
     cuts = ", ".join(f"{e['world'].replace('_', ' ')} {_mean(e['cut_ins']['eco-nolc']['cut_ins_per_run'])}"
                      for e in entries if e.get("cut_ins") and e["setting"] == "shipped")
@@ -199,6 +203,16 @@ def summary_sentence(doc: Mapping) -> str:
                 + ", ".join(f"{e['world'].replace('_', ' ')} ({e['setting']})" for e, _ in sig))
     tail = f"; eco-nolc meets {cuts} cut-ins in front per run there" if cuts else ""
     return f" {head}: {parts}{tail} (section \"{SECTION_HEAD[3:]}\")."
+
+
+def _convergence_text(conv: Mapping) -> str:
+    """``100 of 100 seeds told = lived, 1.0 passes on average (1 run)``."""
+    if not conv or conv.get("n_seeds") is None:
+        return "—"
+    mean = conv.get("passes_mean")
+    return (f"{conv.get('converged_seeds')} of {conv.get('n_seeds')} seeds told = lived"
+            + (f", {mean:.1f} passes on average" if mean is not None else "")
+            + f" ({conv.get('passes_run')} run)")
 
 
 def section(doc: Mapping | None) -> str:
@@ -225,7 +239,7 @@ def section(doc: Mapping | None) -> str:
             rows.append([f"{e['world']} ({e['setting']})", name,
                          fmt((comp.get("eco-nolc_vs_krauss") or {}).get(k)),
                          fmt((comp.get("eco-lc_vs_eco-nolc") or {}).get(k)),
-                         fmt((o.get(k) or {}).get("ceiling")), fmt((o.get(k) or {}).get("eco_lc")),
+                         fmt((o.get(k) or {}).get("ceiling"), 2), fmt((o.get(k) or {}).get("eco_lc")),
                          "—" if cap is None else f"{cap:.2f}"])
     text += md_table(["world (controller)", "energy", "eco-nolc vs Krauss", "eco-lc vs eco-nolc",
                       "ceiling: oracle vs eco-nolc", "eco-lc vs eco-nolc (oracle seeds)", "capture"], rows)
@@ -241,7 +255,7 @@ def section(doc: Mapping | None) -> str:
                          _mean(f.get("braking_per_cut_in_J"), ".1f", 1000.0),
                          _mean(f.get("braking_per_run_J"), ".1f", 1000.0),
                          _mean(o.get("oracle_cut_ins_per_run")) if name == "eco-nolc" else "",
-                         json.dumps(conv, sort_keys=True) if name == "eco-nolc" and conv else ""])
+                         _convergence_text(conv) if name == "eco-nolc" else ""])
     text += ("\n\nCut-ins in front of the CAV (sweep seeds) and the CAV's braking energy in the "
              f"{doc.get('reaction_window_s', REACTION_WINDOW_S):g} s after each (a window ends at the "
              "next cut-in; from the recorded tracks):\n\n")
