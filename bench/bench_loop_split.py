@@ -2,7 +2,7 @@
 """Where the CPU time of one evaluation run's lockstep loop goes: cores, node code,
 SUMO, executor.
 
-Runs ``ecolc_eval.single_run.run`` in this process ``--runs`` times (default eco-lc,
+Runs ``ecolc_eval.runner.single_run.run`` in this process ``--runs`` times (default eco-lc,
 seed 1, the default scenario: 70 % MPR, 1300 veh/h/lane, threshold 2.5) with thin
 wrappers that add each call's *thread* CPU time (``time.thread_time``) to a row: the
 algorithm cores (estimator cycle, predictor cycle, controller step), the nodes'
@@ -131,8 +131,8 @@ def main() -> int:
     from _util import machine_line
 
     spin = instrument()
-    from ecolc_eval import single_run
-    from ecolc_eval.run_config import RunConfig
+    from ecolc_eval.runner import single_run
+    from ecolc_eval.runner.run_config import RunConfig
     from sumo_bridge.scenario import default_scenario_path
 
     node_params = {"PredictorNode": {"lane_change.threshold": 2.5}} if args.controller == "eco-lc" else {}

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Where one evaluation run's wall time goes: imports, files, netconvert, nodes, SUMO, loop.
 
-Runs ``ecolc_eval.single_run.run`` in this process ``--runs`` times on one configuration
+Runs ``ecolc_eval.runner.single_run.run`` in this process ``--runs`` times on one configuration
 (default: eco-lc, seed 1, the default scenario: 70 % MPR, 1300 veh/h/lane, threshold
 2.5) with timing wrappers around the steps of a run (they call the original, nothing
 else), and prints one column per run. Run 1 is what a fresh process per run pays
@@ -189,8 +189,8 @@ def main() -> int:
     c0 = time.process_time()
     imports_s = instrument()
     imports_cpu_s = time.process_time() - c0
-    from ecolc_eval import single_run
-    from ecolc_eval.run_config import RunConfig
+    from ecolc_eval.runner import single_run
+    from ecolc_eval.runner.run_config import RunConfig
     from sumo_bridge.scenario import default_scenario_path
 
     node_params = ({"PredictorNode": {"lane_change.threshold": 2.5}}

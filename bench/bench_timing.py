@@ -106,7 +106,7 @@ def controller_times(repeats: int, wait_s: float = 1.0) -> dict:
 
 
 def cached_sweep_time() -> dict:
-    from ecolc_eval.run_config import RunConfig
+    from ecolc_eval.runner.run_config import RunConfig
     from ecolc_eval.sweep import run_sweep
     from sumo_bridge.scenario import default_scenario_path
 

@@ -7,7 +7,7 @@ study:
   kind: pareto
   command: >-
     python -m ecolc_eval.sweep experiments/combined_default.yaml --workers 2 --output results/combined_default_runs.json &&
-    python -m ecolc_eval.pareto results/combined_default_runs.json --out results/combined_default
+    python -m ecolc_eval.studies.pareto results/combined_default_runs.json --out results/combined_default
 scenario: default
 controllers: [eco-nolc, eco-lc, krauss, glosa]
 seeds: 20

@@ -6,14 +6,14 @@
 # The main grid is the shipped defaults (pace weight 10, no node parameter set), the same
 # runs as experiments/combined_default.yaml (one cache entry each); more_seeds adds the
 # other weights for the two MPC controllers only (Krauss and GLOSA do not read it).
-# ecolc_eval.pareto reads a run without mpc.pace_weight as the shipped default.
+# ecolc_eval.studies.pareto reads a run without mpc.pace_weight as the shipped default.
 name: pace_pareto
 description: "energy vs travel time over the pace weight, seeds 1-20"
 study:
   kind: pareto
   command: >-
     python -m ecolc_eval.sweep experiments/pace_pareto.yaml --workers 2 --output results/pace_pareto_runs.json &&
-    python -m ecolc_eval.pareto results/pace_pareto_runs.json --out results/pace_pareto
+    python -m ecolc_eval.studies.pareto results/pace_pareto_runs.json --out results/pace_pareto
 scenario: default
 controllers: [eco-nolc, eco-lc, krauss, glosa]
 seeds: 20

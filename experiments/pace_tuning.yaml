@@ -10,7 +10,7 @@ study:
   kind: tuning
   command: >-
     python -m ecolc_eval.sweep experiments/pace_tuning.yaml --workers 2 --output results/pace_tuning_runs.json &&
-    python -m ecolc_eval.pareto results/pace_tuning_runs.json --out results/pace_tuning
+    python -m ecolc_eval.studies.pareto results/pace_tuning_runs.json --out results/pace_tuning
 scenario: default
 controllers: [eco-nolc, krauss]
 seeds: [201, 202, 203, 204, 205, 206, 207, 208, 209, 210]

@@ -25,7 +25,7 @@ volumes_vphpl: [1300]
 node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: replace, mpc.pace_weight: 0.0, mpc.queue_aware_arrival: false}}
 # The headline comparison, eco-nolc vs Krauss, on 100 seed pairs: its paired spread
 # (sd 16 pp over 20 pairs) gives a 95 % CI of about +-3.2 pp at 100 pairs, +-7.5 at 20
-# (`python -m ecolc_eval.power`). GLOSA stays at 20 seeds. Not under QUICK.
+# (`python -m ecolc_eval.stats.power`). GLOSA stays at 20 seeds. Not under QUICK.
 more_seeds:
   - {seeds: 100, controllers: [eco-nolc, krauss]}
 quick:

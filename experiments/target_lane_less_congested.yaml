@@ -11,7 +11,7 @@ study:
   kind: pareto
   command: >-
     python -m ecolc_eval.sweep experiments/target_lane_less_congested.yaml --workers 2 --output results/target_lane_less_congested_runs.json &&
-    python -m ecolc_eval.pareto results/target_lane_less_congested_runs.json --out results/target_lane_less_congested
+    python -m ecolc_eval.studies.pareto results/target_lane_less_congested_runs.json --out results/target_lane_less_congested
 scenario: default
 controllers: [krauss, glosa, eco-nolc, eco-lc]
 seeds: 20

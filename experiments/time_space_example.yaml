@@ -8,7 +8,7 @@ study:
   kind: runs
   command: >-
     python -m ecolc_eval.sweep experiments/time_space_example.yaml --workers 2 --output /tmp/time_space_runs.json &&
-    python -m ecolc_eval.plot_run results/cache/<hash of the eco-lc run> --out results/time_space_eco_lc_seed1.png
+    python -m ecolc_eval.report.plot_run results/cache/<hash of the eco-lc run> --out results/time_space_eco_lc_seed1.png
 scenario: default
 controllers: [eco-lc, eco-nolc]
 seeds: [1]

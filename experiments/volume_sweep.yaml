@@ -28,7 +28,7 @@ node_params: {ControllerNode: {mpc.energy_objective: paper, mpc.cut_in_mode: rep
               PredictorNode: {lane_change.variant: paper, lane_change.threshold: 2.5}}   # the paper's LC model
 # The headline comparison, eco-lc vs eco-nolc at 1300 veh/h/lane, on 100 seed pairs:
 # its paired spread (sd 12.5 pp over 20 pairs) gives a 95 % CI of about +-2.5 pp at
-# 100 pairs, +-5.9 at 20 (`python -m ecolc_eval.power`). Not under QUICK.
+# 100 pairs, +-5.9 at 20 (`python -m ecolc_eval.stats.power`). Not under QUICK.
 more_seeds:
   - {seeds: 100, controllers: [eco-lc, eco-nolc], volumes_vphpl: [1300]}
 quick:

@@ -3,7 +3,7 @@
 #   the shipped controller and LC model (the code's defaults).
 # Fixed before any run of this file: 70 % MPR, the world's own volumes, fresh seeds 401-500
 # that no other shipped grid uses; calibration of the predictor for this world, if any, on
-# seeds 601-640 only, and the power check (`python -m ecolc_eval.power` on those seeds) decides
+# seeds 601-640 only, and the power check (`python -m ecolc_eval.stats.power` on those seeds) decides
 # whether 100 pairs resolve a 2 % change of either energy measure (raw segment traction and
 # the energy at equal boundary states); if not, seeds from 501 on are added before the runs.
 # Compared on identical seeds: eco-nolc vs krauss, eco-lc vs eco-nolc; the ceiling (eco-oracle
@@ -13,8 +13,8 @@ description: "pre-declared, not yet run: the slow lane ends 150 m before the sig
 study:
   kind: pre_declared
   command: >-
-    python -m ecolc_eval.oracle_replay --scenario scenarios/lane_drop.yaml --oracle-mode cut_ins --seeds $(seq 401 500) &&
-    python -m ecolc_eval.oracle_replay --scenario scenarios/lane_drop.yaml --seeds $(seq 401 500) &&
+    python -m ecolc_eval.studies.oracle_replay --scenario scenarios/lane_drop.yaml --oracle-mode cut_ins --seeds $(seq 401 500) &&
+    python -m ecolc_eval.studies.oracle_replay --scenario scenarios/lane_drop.yaml --seeds $(seq 401 500) &&
     python -m ecolc_eval.sweep experiments/worlds_lane_drop_shipped.yaml --workers 2 --output results/worlds_lane_drop_shipped_runs.json
 scenario: scenarios/lane_drop.yaml
 controllers: [krauss, eco-nolc, eco-lc]

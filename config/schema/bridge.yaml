@@ -116,4 +116,4 @@ sumo_bridge:
     description: 'evaluation only (eco-oracle): publish the true lane changes of the next this many seconds (0 = off)'
   oracle_events_file:
     type: string
-    description: 'evaluation only (eco-oracle): the lane_changes.json of a previous lockstep run the oracle answers from (needed when oracle_horizon_s > 0; ecolc_eval.oracle_replay)'
+    description: 'evaluation only (eco-oracle): the lane_changes.json of a previous lockstep run the oracle answers from (needed when oracle_horizon_s > 0; ecolc_eval.studies.oracle_replay)'

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from ecolc_eval.metrics import METRICS_FILE
-from ecolc_eval.run_config import RunConfig
+from ecolc_eval.runner.metrics import METRICS_FILE
+from ecolc_eval.runner.run_config import RunConfig
 from sumo_bridge.scenario import default_scenario_path
 
 #: Few vehicles (400 veh/h/lane over 10 s), stop at 120 s (the CAV is done by ~70 s).

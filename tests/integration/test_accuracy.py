@@ -14,7 +14,7 @@ def _finite(x) -> bool:
 
 
 def test_accuracy_command_writes_a_sane_json(tmp_path):
-    from ecolc_eval.accuracy import main
+    from ecolc_eval.studies.accuracy import main
 
     out = tmp_path / "accuracy.json"
     argv = ["--seeds", "1", "--end-s", "60", "--volumes", "1500", "--thresholds", "1.5", "2.5",
@@ -22,7 +22,7 @@ def test_accuracy_command_writes_a_sane_json(tmp_path):
             "--out", str(out), "--quiet"]
     assert main(argv) == 0   # (how long it takes is not checked here: 82 s on a loaded box)
     doc = json.loads(out.read_text())
-    assert doc["command"] == "python -m ecolc_eval.accuracy " + " ".join(argv)
+    assert doc["command"] == "python -m ecolc_eval.studies.accuracy " + " ".join(argv)
     assert doc["mode"] == "custom" and doc["full"] is False and doc["wall_time_s"] > 0.0
     assert set(doc["definitions"]) >= {"truth_density", "truth_speed", "all_cells", "lc_cells", "lc_match"}
 

@@ -89,14 +89,14 @@ def test_reproduce(tmp_path):
 
 
 def test_accuracy(tmp_path):
-    proc = run(py("ecolc_eval.accuracy", "--skip-table", "--mprs", "1.5", "--quiet", "--out", str(tmp_path / "a.json")),
+    proc = run(py("ecolc_eval.studies.accuracy", "--skip-table", "--mprs", "1.5", "--quiet", "--out", str(tmp_path / "a.json")),
                tmp_path)
     assert_user_error(proc, "demand.mpr: 1.5 is out of range [0, 1]")
     assert not (tmp_path / "a.json").exists()
 
 
 def test_single_run(tmp_path):
-    proc = run(py("ecolc_eval.single_run", '{"seed": 1}', str(tmp_path / "out"), "--no-log-file"), tmp_path)
+    proc = run(py("ecolc_eval.runner.single_run", '{"seed": 1}', str(tmp_path / "out"), "--no-log-file"), tmp_path)
     assert_user_error(proc, "error: config: ")
 
 

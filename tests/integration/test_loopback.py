@@ -19,9 +19,9 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float32, String
 
-from ecolc_eval import single_run
-from ecolc_eval.metrics import METRICS_FILE
-from ecolc_eval.run_config import RunConfig
+from ecolc_eval.runner import single_run
+from ecolc_eval.runner.metrics import METRICS_FILE
+from ecolc_eval.runner.run_config import RunConfig
 from ecolc_system.loopback import LoopbackError, LoopbackGraph
 from helpers.tiny_runs import summary_of, tiny
 

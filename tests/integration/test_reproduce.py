@@ -125,7 +125,7 @@ def test_a_table_study_named_by_only_writes_its_runs_and_table_and_keeps_the_rep
     grids = root / "experiments"
     (grids / "tiny_pareto.yaml").write_text(
         "controllers: [krauss, glosa]\nseeds: 2\nvolumes_vphpl: [400]\n" + TINY
-        + "study: {kind: pareto, command: 'by hand: python -m ecolc_eval.pareto'}\n")
+        + "study: {kind: pareto, command: 'by hand: python -m ecolc_eval.studies.pareto'}\n")
     try:
         assert reproduce_module.main(args + ["--only", "tiny_pareto"]) == 0
         results = root / "results"

@@ -16,12 +16,12 @@ import time
 
 import pytest
 
-from ecolc_eval import code_version as code_version_module
-from ecolc_eval import execute as execute_module
+from ecolc_eval.runner import code_version as code_version_module
+from ecolc_eval.runner import execute as execute_module
 from ecolc_eval import sweep as sweep_module
 from ecolc_system.domain_lease import PREFERRED_DOMAINS, lease_domain
-from ecolc_eval.metrics import LOG_FILE, METRICS_FILE
-from ecolc_eval.run_config import RunConfig
+from ecolc_eval.runner.metrics import LOG_FILE, METRICS_FILE
+from ecolc_eval.runner.run_config import RunConfig
 from ecolc_eval.sweep import run_sweep
 from helpers.tiny_runs import tiny
 

@@ -16,9 +16,9 @@ import time
 
 import pytest
 
-from ecolc_eval.execute import WorkerPool, execute_run
-from ecolc_eval.metrics import LOG_FILE, METRICS_FILE
-from ecolc_eval.run_config import RunConfig
+from ecolc_eval.runner.execute import WorkerPool, execute_run
+from ecolc_eval.runner.metrics import LOG_FILE, METRICS_FILE
+from ecolc_eval.runner.run_config import RunConfig
 from helpers.tiny_runs import summary_of, tiny
 
 pytestmark = [pytest.mark.sumo, pytest.mark.dds]
@@ -84,7 +84,7 @@ def test_the_events_executor_gives_the_runners_metrics(config, tmp_path):
     """The evaluation runner's default (``single_run.EXECUTOR``, the loopback of
     test_loopback.py) and the DDS graph on rclpy's ``EventsExecutor`` (what
     ``ECOLC_RUN_EXECUTOR=events`` selects) give the same results, run by a worker."""
-    from ecolc_eval import single_run
+    from ecolc_eval.runner import single_run
 
     assert single_run.EXECUTOR == "loopback"
     with WorkerPool() as pool:
@@ -101,7 +101,7 @@ def test_the_events_executor_gives_the_runners_metrics(config, tmp_path):
 
 
 def test_the_executor_comes_from_the_environment_and_a_wrong_one_fails_the_run(tmp_path, monkeypatch):
-    from ecolc_eval import single_run
+    from ecolc_eval.runner import single_run
 
     monkeypatch.setenv("ECOLC_RUN_EXECUTOR", "events")
     assert single_run.default_executor() == "events"

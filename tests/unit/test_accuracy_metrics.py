@@ -1,11 +1,11 @@
-"""Hand-made checks of the accuracy helpers (ecolc_eval.accuracy_metrics)."""
+"""Hand-made checks of the accuracy helpers (ecolc_eval.studies.accuracy_metrics)."""
 import math
 from types import SimpleNamespace as V
 
 import numpy as np
 import pytest
 
-from ecolc_eval.accuracy_metrics import (LaneChangeDetector, MatchTolerance, PredictedLaneChange,
+from ecolc_eval.studies.accuracy_metrics import (LaneChangeDetector, MatchTolerance, PredictedLaneChange,
                                          SquaredError, improvement_pct, lane_change_cells,
                                          match_lane_changes, mean_population_std, signal_red_intervals,
                                          truth_on_cells)

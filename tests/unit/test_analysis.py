@@ -1,11 +1,11 @@
-"""ecolc_eval.analysis: paired changes over identical seeds."""
+"""ecolc_eval.stats.analysis: paired changes over identical seeds."""
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from ecolc_eval.analysis import paired_change
+from ecolc_eval.stats.analysis import paired_change
 
 
 def test_paired_change_hand_computed():

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from ecolc_eval import calibrate_mandatory as cal
-from ecolc_eval.lc_replay import CycleInputs, RecordedRun, in_front_scores
+from ecolc_eval.studies import calibrate_mandatory as cal
+from ecolc_eval.studies.lc_replay import CycleInputs, RecordedRun, in_front_scores
 from ecolc_model.ego import EgoState
 from ecolc_model.grid import CellGrid
 from ecolc_model.reports import V2VReport

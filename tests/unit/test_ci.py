@@ -1,11 +1,11 @@
-"""ecolc_eval.ci: the Student-t half-width of a mean's confidence interval."""
+"""ecolc_eval.stats.ci: the Student-t half-width of a mean's confidence interval."""
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from ecolc_eval.ci import half_width, t_quantile
+from ecolc_eval.stats.ci import half_width, t_quantile
 
 
 def test_half_width_hand_computed():
@@ -19,7 +19,7 @@ def test_half_width_of_one_value_is_unbounded():
 
 
 def test_interval_and_mean_ci_share_the_half_width():
-    from ecolc_eval.ci import interval, mean_ci, mean_std
+    from ecolc_eval.stats.ci import interval, mean_ci, mean_std
 
     # 1, 2, 3: mean 2, sd 1, t(0.975, 2) = 4.302653 -> half-width 4.302653 / sqrt 3 = 2.48414
     entry = mean_ci([1.0, 2.0, 3.0])

@@ -1,6 +1,6 @@
 """Every module, object and file that docs/*.md and the README name exists.
 
-Five forms are checked: a full dotted name (`ecolc_eval.oracle_replay`,
+Five forms are checked: a full dotted name (`ecolc_eval.studies.oracle_replay`,
 `ecolc_model.ego.EgoState`), a module-qualified one in backticks (`sim.SumoSession`,
 `run_graph.run_scenario`: some module of that name holds it), a file name in backticks
 (`predictor_cycle.py`) or a repository path (`src/ecolc_model/ecolc_model/vehicle.py`,
@@ -22,6 +22,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+
+from helpers.source_modules import module_files
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = sorted(p.name for p in (ROOT / "src").iterdir() if (p / "package.xml").is_file())
@@ -49,10 +51,8 @@ def doc_files() -> list[Path]:
 def module_stems() -> dict[str, list[str]]:
     """Module stem -> the dotted modules of that name (``sim`` -> ``['sumo_bridge.sim']``)."""
     stems: dict[str, list[str]] = {}
-    for pkg in PACKAGES:
-        for path in sorted((ROOT / "src" / pkg / pkg).glob("*.py")):
-            if path.stem != "__init__":
-                stems.setdefault(path.stem, []).append(f"{pkg}.{path.stem}")
+    for module in module_files():
+        stems.setdefault(module.rsplit(".", 1)[1], []).append(module)
     return stems
 
 
@@ -109,7 +109,7 @@ def defined_names() -> frozenset[str]:
     import builtins
 
     names = {p.stem for p in (ROOT / "msg").rglob("*.msg")} | set(dir(builtins))
-    for path in (ROOT / "src").glob("*/*/*.py"):
+    for path in module_files(inits=True).values():
         tree = ast.parse(path.read_text(encoding="utf-8"))
         names |= {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))}
         for node in tree.body:
@@ -167,7 +167,7 @@ def architecture_table_stale(text: str) -> list[str]:
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("`ecolc_model.ego.EgoState` and `ecolc_eval.oracle_replay`", []),
+    ("`ecolc_model.ego.EgoState` and `ecolc_eval.studies.oracle_replay`", []),
     ("the predictor's `cycle.PredictorCycle`", ["cycle.PredictorCycle"]),
     ("`ecolc_predictor.cycle.PredictorCycle`", ["ecolc_predictor.cycle.PredictorCycle"]),
     ("`plan_check.EgoState`, `ecolc_controller.plan_check.EgoState`",
@@ -208,7 +208,7 @@ PENDING_REFERENCES: set = set()
 
 def test_every_full_cross_reference_in_the_docstrings_exists():
     stale = []
-    for path in sorted((ROOT / "src").glob("*/*/*.py")):
+    for path in module_files(inits=True).values():
         rel = path.relative_to(ROOT).as_posix()
         for lineno, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             for name in ROLE.findall(line):

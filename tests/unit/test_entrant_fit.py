@@ -1,4 +1,4 @@
-"""ecolc_eval.entrant_fit: the entries measured from ground truth and the ramp they ask for,
+"""ecolc_eval.studies.entrant_fit: the entries measured from ground truth and the ramp they ask for,
 at hand-computed values."""
 import math
 from collections import defaultdict
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ecolc_model.lane_change_truth import TrueLaneChange
-from ecolc_eval.entrant_fit import REFUSED_SEEDS, entries_of_run, fit, fit_accel_mps2, main, ramp_needed_s
+from ecolc_eval.studies.entrant_fit import REFUSED_SEEDS, entries_of_run, fit, fit_accel_mps2, main, ramp_needed_s
 
 
 def test_constant_acceleration_from_displacements():

@@ -3,8 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from ecolc_eval.sweep_file import load_grid
-from ecolc_eval.run_config import canonical_json
+from ecolc_eval.runner.sweep_file import load_grid
+from ecolc_eval.runner.run_config import canonical_json
 
 EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 PAPER_CONTROLLER = {"mpc.energy_objective": "paper", "mpc.cut_in_mode": "replace",
@@ -26,7 +26,7 @@ def test_the_paper_experiments_run_the_papers_controller(name):
 
 
 def test_energy_objective_differs_from_volume_sweep_at_1300_only_in_the_objective():
-    from ecolc_eval.experiments import by_name, load_configs
+    from ecolc_eval.studies.experiments import by_name, load_configs
 
     objective = load_configs(by_name()["energy_objective"])
     volume = {canonical_json(c.to_dict()) for c in load_configs(by_name()["volume_sweep"])}
@@ -65,7 +65,7 @@ def test_target_lane_less_congested_gives_the_cavs_lane_60_percent_of_the_other(
 def test_pace_pareto_default_runs_are_the_combined_default_runs():
     from ecolc_controller.mpc_params import MpcParams
 
-    from ecolc_eval.pareto import shipped_default
+    from ecolc_eval.studies.pareto import shipped_default
 
     pareto = _configs("pace_pareto")
     combined = {canonical_json(c.to_dict()) for c in _configs("combined_default")}
@@ -101,7 +101,7 @@ def test_the_pre_declared_world_grids_use_fresh_seeds_and_their_world(world):
 
 
 def test_every_sweep_file_declares_its_study_and_the_registry_is_one_list():
-    from ecolc_eval.experiments import OTHER_KINDS, REPORT_KINDS, registry, reproduced
+    from ecolc_eval.studies.experiments import OTHER_KINDS, REPORT_KINDS, registry, reproduced
 
     studies = registry()
     assert {e.name for e in studies} == {p.stem for p in EXPERIMENTS.glob("*.yaml")}
@@ -118,7 +118,7 @@ def test_every_sweep_file_declares_its_study_and_the_registry_is_one_list():
 
 
 def test_a_malformed_study_block_is_a_user_error_naming_the_file(tmp_path):
-    from ecolc_eval.experiments import RegistryError, registry
+    from ecolc_eval.studies.experiments import RegistryError, registry
 
     (tmp_path / "a.yaml").write_text("name: a\ncontrollers: [krauss]\nseeds: 1\n")
     with pytest.raises(RegistryError, match="a.yaml: a 'study:' mapping is required"):

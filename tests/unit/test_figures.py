@@ -13,14 +13,14 @@ from pathlib import Path
 
 import pytest
 
-from ecolc_eval import figures
-from ecolc_eval.analysis import find_change, find_point, paired_changes
-from ecolc_eval.ci import mean_std
-from ecolc_eval.experiments import THRESHOLD_KEY, by_name, normalise
-from ecolc_eval.outcome import RunOutcome
-from ecolc_eval.report import build_report, main_rows
-from ecolc_eval.results import build_document
-from ecolc_eval.run_config import RunConfig
+from ecolc_eval.report import figures
+from ecolc_eval.stats.analysis import find_change, find_point, paired_changes
+from ecolc_eval.stats.ci import mean_std
+from ecolc_eval.studies.experiments import THRESHOLD_KEY, by_name, normalise
+from ecolc_eval.runner.outcome import RunOutcome
+from ecolc_eval.report.report_md import build_report, main_rows
+from ecolc_eval.report.results import build_document
+from ecolc_eval.runner.run_config import RunConfig
 from sumo_bridge.scenario import default_scenario_path
 
 SEEDS = (1, 2, 3)
@@ -230,7 +230,7 @@ def test_report_puts_our_numbers_beside_the_papers(tmp_path):
 def test_report_shows_raw_and_boundary_corrected_energy_side_by_side(tmp_path):
     """eco-lc's synthetic saving is all boundary kinetic energy: the raw measure shows -5 %
     at 1300, the energy at equal boundary states 0 %; rows that are not energy show "-"."""
-    from ecolc_eval.report import main_section
+    from ecolc_eval.report.report_md import main_section
 
     outcomes = volume_outcomes(tmp_path)
     for o in outcomes:
@@ -248,9 +248,9 @@ def test_report_shows_raw_and_boundary_corrected_energy_side_by_side(tmp_path):
 
 
 def test_report_reads_rmse_rows_from_the_accuracy_file(tmp_path):
-    """The layout of ``python -m ecolc_eval.accuracy``'s JSON (prediction_rmse.table)."""
+    """The layout of ``python -m ecolc_eval.studies.accuracy``'s JSON (prediction_rmse.table)."""
     stat = lambda mean: {"mean": mean, "std": 0.01, "n": 3}   # noqa: E731
-    accuracy = {"mode": "quick", "command": "python -m ecolc_eval.accuracy --quick",
+    accuracy = {"mode": "quick", "command": "python -m ecolc_eval.studies.accuracy --quick",
                 "wall_time_s": 200.0,
                 "prediction_rmse": {"table": {"density_veh_per_cell": {"all_cells": {
                     "standard_pw": stat(0.5), "modified_pw_true_lc": stat(0.45),
@@ -267,7 +267,7 @@ def test_report_reads_rmse_rows_from_the_accuracy_file(tmp_path):
 
 
 def test_cut_in_scores_match_predictions_to_true_cut_ins():
-    from ecolc_eval.trajectory import cut_in_scores
+    from ecolc_eval.report.trajectory import cut_in_scores
 
     prediction = {"cycles": 10, "lane_changes": 7, "cut_in_cycles_s": [60.0, 61.0],
                   # [issued at, predicted time, position]
@@ -281,8 +281,8 @@ def test_cut_in_scores_match_predictions_to_true_cut_ins():
 
 
 def test_a_word_axis_the_energy_objective_gets_its_figures_and_table(tmp_path):
-    from ecolc_eval.experiments import OBJECTIVE_KEY
-    from ecolc_eval.report import experiment_section
+    from ecolc_eval.studies.experiments import OBJECTIVE_KEY
+    from ecolc_eval.report.report_md import experiment_section
 
     out = []
     for objective, lc_factor in (("paper", 0.95), ("traction", 1.04)):

@@ -1,7 +1,7 @@
-"""REPORT.md's first paragraph (ecolc_eval.finding) on hand-made results documents."""
+"""REPORT.md's first paragraph (ecolc_eval.report.finding) on hand-made results documents."""
 from __future__ import annotations
 
-from ecolc_eval.finding import change_entry, finding_section, fmt_ci, interventions_text
+from ecolc_eval.report.finding import change_entry, finding_section, fmt_ci, interventions_text
 
 
 def _entry(values):

@@ -1,8 +1,8 @@
 """The LC calibration never sees the evaluation seeds; the per-event cut-in scores."""
 import pytest
 
-from ecolc_eval import calibrate_lc as cal
-from ecolc_eval.lc_replay import in_front_scores
+from ecolc_eval.studies import calibrate_lc as cal
+from ecolc_eval.studies.lc_replay import in_front_scores
 
 
 def test_calibration_and_evaluation_seeds_are_disjoint():

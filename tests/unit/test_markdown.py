@@ -1,9 +1,9 @@
-"""ecolc_eval.markdown: the report's tables, numbers and section replacement."""
+"""ecolc_eval.report.markdown: the report's tables, numbers and section replacement."""
 from __future__ import annotations
 
 import math
 
-from ecolc_eval.markdown import fmt_num, md_table, replace_section
+from ecolc_eval.report.markdown import fmt_num, md_table, replace_section
 
 
 def test_md_table_escapes_pipes_and_newlines():
@@ -24,7 +24,7 @@ def test_replace_section_replaces_up_to_the_next_heading_of_its_level_or_appends
 
 
 def test_a_regenerated_report_keeps_the_sections_it_does_not_write():
-    from ecolc_eval.markdown import KEPT_HEAD, keep_hand_written
+    from ecolc_eval.report.markdown import KEPT_HEAD, keep_hand_written
 
     old = ("# R\n\n## Experiments\nold numbers\n### (i) x\nold\n## Controller (by hand)\ntext\n"
            "### Pareto\nmore\n## Figures\n### LC\ngen\n### Shipped together (by hand)\nmine\n")

@@ -7,6 +7,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from helpers.source_modules import module_files
+
 ROOT = Path(__file__).resolve().parents[2]
 MAX_NODE_LINES = 250
 
@@ -46,7 +48,7 @@ def node_classes(tree: ast.Module) -> list[str]:
 def node_modules() -> dict[str, tuple[list[str], int]]:
     """Module path (relative to the repository) -> (its node classes, its line count)."""
     out = {}
-    for path in sorted((ROOT / "src").glob("*/*/*.py")):
+    for path in module_files(inits=True).values():
         text = path.read_text(encoding="utf-8")
         classes = node_classes(ast.parse(text, str(path)))
         if classes:

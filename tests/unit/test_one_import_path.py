@@ -6,17 +6,21 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from helpers.source_modules import module_files, module_name
+
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {p.name for p in (ROOT / "src").iterdir() if (p / "package.xml").is_file()}
 
 def project_modules() -> dict[str, Path]:
-    return {f"{p.parent.name}.{p.stem}": p for p in (ROOT / "src").glob("*/*/*.py") if p.stem != "__init__"}
+    """Every module of src/, subpackages and their ``__init__`` included (a package that
+    imports a name would be a second path to it too)."""
+    return module_files(inits=True)
 
 
 def imported_names(path: Path, module: str) -> dict[str, str]:
     """Name -> the project module it is imported from, for the top-level imports of ``path``."""
     names = {}
-    pkg = module.split(".")[0]
+    pkg = module if path.stem == "__init__" else module.rsplit(".", 1)[0]
     for node in ast.parse(path.read_text(encoding="utf-8")).body:
         if isinstance(node, ast.ImportFrom) and node.module:
             source = f"{pkg}.{node.module}" if node.level else node.module
@@ -47,7 +51,7 @@ def test_no_module_imports_a_name_through_a_module_that_only_imported_it():
                 continue
             source = node.module
             if node.level:
-                source = f"{path.parent.name}.{node.module}"
+                source = f"{module_name(path.parent / '__init__.py')}.{node.module}"   # src/ only
             for alias in node.names:
                 home = imported.get(source, {}).get(alias.name)
                 if home is not None:
@@ -66,7 +70,7 @@ def test_no_dunder_all_lists_an_imported_name():
 
 def test_no_module_gives_a_class_or_function_of_ours_a_second_name():
     """An alias (``PrecedingPrediction = PrecedingTrajectory``) is a second path to one type."""
-    files = sorted((ROOT / "src").glob("*/*/*.py"))
+    files = sorted(module_files(inits=True).values())
     trees = {p: ast.parse(p.read_text(encoding="utf-8")) for p in files}
     ours = {n.name for t in trees.values() for n in t.body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
     aliases = []

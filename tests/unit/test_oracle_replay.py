@@ -1,10 +1,10 @@
-"""ecolc_eval.oracle_replay: how an oracle run's foresight is scored and compared."""
+"""ecolc_eval.studies.oracle_replay: how an oracle run's foresight is scored and compared."""
 from __future__ import annotations
 
 
 import pytest
 
-from ecolc_eval.oracle_replay import (capture_ratio, compare, convergence, first_exact_pass, foresight,
+from ecolc_eval.studies.oracle_replay import (capture_ratio, compare, convergence, first_exact_pass, foresight,
                                       in_front_exact, last_pass_per_seed, matched, out_path, pass_totals)
 
 
@@ -93,7 +93,7 @@ def test_compare_uses_only_seeds_all_three_completed():
 def test_the_clean_oracle_mode_reaches_the_oracle_runs_predictor_and_its_own_folders(tmp_path, monkeypatch):
     import json
 
-    from ecolc_eval import lc_runs, oracle_replay
+    from ecolc_eval.studies import lc_runs, oracle_replay
 
     assert oracle_replay.series_dir("eco-nolc", 2) == "oracle_from_eco-nolc_p2"
     assert oracle_replay.series_dir("eco-nolc", 2, "cut_ins") == "oracle_from_eco-nolc_cut_ins_p2"

@@ -1,7 +1,7 @@
-"""ecolc_eval.oracle_report: REPORT.md's oracle section from results/oracle.json."""
+"""ecolc_eval.report.oracle_report: REPORT.md's oracle section from results/oracle.json."""
 from __future__ import annotations
 
-from ecolc_eval.oracle_report import ORACLE_SECTION_HEAD, oracle_section, verdict
+from ecolc_eval.report.oracle_report import ORACLE_SECTION_HEAD, oracle_section, verdict
 
 
 def _change(mean, lo, hi, n=20):
@@ -25,7 +25,7 @@ def test_section_renders_passes_and_readings():
     p = {"pass": 1, "told_by": "eco-lc", "identical_seeds": 3, "in_front_exact_seeds": 12, "n_seeds": 20,
          "lane_change_recall_mean": 0.8, "lane_change_precision_mean": 0.85, "cut_ins_foreseen": 30,
          "cut_ins_lived": 40, "cut_ins_told_that_happened": 31, "cut_ins_told": 42}
-    doc = {"command": "python -m ecolc_eval.oracle_replay", "wall_time_s": 900.0, "seeds": list(range(1, 21)),
+    doc = {"command": "python -m ecolc_eval.studies.oracle_replay", "wall_time_s": 900.0, "seeds": list(range(1, 21)),
            "volume_vphpl": 1300.0, "mpr": 0.7, "method": "record and replay",
            "series": {"eco-lc": {"passes": [p],
                                  "readings": {"last_pass": _reading(_change(-4, -6, -2), _change(1, -1, 3))}}},

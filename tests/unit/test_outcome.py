@@ -1,12 +1,12 @@
-"""ecolc_eval.outcome: a run's outcome from its metrics document, and its lockstep count."""
+"""ecolc_eval.runner.outcome: a run's outcome from its metrics document, and its lockstep count."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
 
-from ecolc_eval.outcome import RunOutcome, lockstep_timeouts_of
-from ecolc_eval.run_config import RunConfig
+from ecolc_eval.runner.outcome import RunOutcome, lockstep_timeouts_of
+from ecolc_eval.runner.run_config import RunConfig
 from sumo_bridge.scenario import default_scenario_path
 
 

@@ -1,7 +1,7 @@
-"""ecolc_eval.pareto: per-seed pairing with the baselines and the 95 % interval."""
+"""ecolc_eval.studies.pareto: per-seed pairing with the baselines and the 95 % interval."""
 import pytest
 
-from ecolc_eval.pareto import ci95, markdown, summarise
+from ecolc_eval.studies.pareto import ci95, markdown, summarise
 
 
 def _o(ctrl, seed, e, tt, w=None):

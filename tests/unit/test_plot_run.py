@@ -1,5 +1,5 @@
 """plot_run: lane runs of a vehicle and a figure from plain data (no bag needed)."""
-from ecolc_eval.plot_run import _lane_segments, plot
+from ecolc_eval.report.plot_run import _lane_segments, plot
 
 
 def test_lane_segments_break_at_each_lane_change():
@@ -21,7 +21,7 @@ def test_plot_writes_a_png(tmp_path):
 
 
 def test_title_names_controller_seed_energy_and_travel_time():
-    from ecolc_eval.plot_run import title_text
+    from ecolc_eval.report.plot_run import title_text
 
     assert title_text("eco-lc", 1, {"energy_road_load_J": 211829.9, "travel_time_s": 53.37}) == \
         "eco-lc, seed 1: 211.8 kJ road load, travel time 53.4 s"
@@ -29,7 +29,7 @@ def test_title_names_controller_seed_energy_and_travel_time():
 
 
 def test_predicted_cut_ins_sit_on_the_entrants_own_path():
-    from ecolc_eval.plot_run import _predicted_points
+    from ecolc_eval.report.plot_run import _predicted_points
 
     run = {"vehicles": {"hv0": {"type": 0, "t": [0, 1, 2], "x": [30, 40, 50], "lane": [0, 1, 1], "v": [10] * 3}},
            "predicted": [(0.5, 99.0, 1, "hv0", 0.4), (1.5, 70.0, 1, "ghost", 0.3), (1.0, 60.0, 1)]}
@@ -40,7 +40,7 @@ def test_predicted_cut_ins_sit_on_the_entrants_own_path():
 
 
 def test_position_axis_stays_on_the_road():
-    from ecolc_eval.plot_run import position_limits
+    from ecolc_eval.report.plot_run import position_limits
 
     cav = {"x": [10.0, 880.0]}
     assert position_limits(cav, {"road_m": (0.0, 900.0)}) == (0.0, 900.0)
@@ -51,7 +51,7 @@ def test_road_marks_from_the_run_folder(tmp_path):
     import shutil
     from pathlib import Path
 
-    from ecolc_eval.plot_run import road_marks
+    from ecolc_eval.report.plot_run import road_marks
 
     (tmp_path / "sumo").mkdir()
     shutil.copy(Path(__file__).resolve().parents[2] / "scenarios" / "default.yaml", tmp_path / "sumo" / "scenario.yaml")
@@ -63,7 +63,7 @@ def test_plot_run_takes_a_bag_stored_elsewhere(tmp_path, capsys):
     from rclpy.serialization import serialize_message
 
     from ecolc_bag.bag_writer import BagWriter
-    from ecolc_eval.plot_run import main
+    from ecolc_eval.report.plot_run import main
     from ecolc_msgs.msg import GroundTruth, VehicleTruth
 
     bag = tmp_path / "elsewhere" / "bag"
@@ -83,6 +83,6 @@ def test_plot_run_takes_a_bag_stored_elsewhere(tmp_path, capsys):
     assert main(["--bag", str(bag)]) == 0 and (bag.parent / "time_space.png").is_file()
     assert main(["--bag", str(tmp_path / "none")]) == 2
     assert "no recorded bag" in capsys.readouterr().err
-    from ecolc_eval.plot_run import controller_of
+    from ecolc_eval.report.plot_run import controller_of
 
     assert controller_of(run_dir, {"cav_mode": "krauss"}, bag) == "krauss"

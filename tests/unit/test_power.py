@@ -1,7 +1,7 @@
-"""ecolc_eval.power: seed pairs needed per comparison, from the measured paired spreads."""
+"""ecolc_eval.stats.power: seed pairs needed per comparison, from the measured paired spreads."""
 from __future__ import annotations
 
-from ecolc_eval.power import rows
+from ecolc_eval.stats.power import rows
 
 
 def _doc(x):

@@ -1,9 +1,9 @@
-"""The old-vs-new comparison of the same runs (ecolc_eval.reference_change), hand-made runs."""
+"""The old-vs-new comparison of the same runs (ecolc_eval.studies.reference_change), hand-made runs."""
 from __future__ import annotations
 
 import json
 
-from ecolc_eval.reference_change import comparison_changes, controller_changes, index_runs, main, setting_of
+from ecolc_eval.studies.reference_change import comparison_changes, controller_changes, index_runs, main, setting_of
 
 PAPER = {"ControllerNode": {"mpc.energy_objective": "paper"}}
 

@@ -1,7 +1,7 @@
-"""ecolc_eval.report: the run-facts header's lockstep line."""
+"""ecolc_eval.report.report_md: the run-facts header's lockstep line."""
 from __future__ import annotations
 
-from ecolc_eval.report import header_section, lockstep_lines
+from ecolc_eval.report.report_md import header_section, lockstep_lines
 
 
 def test_no_line_for_run_facts_written_before_lockstep_was_recorded():

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from helpers.source_modules import module_files
+
 ROOT = Path(__file__).resolve().parents[2]
 
 # Built from parts so that this file does not match itself.
@@ -55,13 +57,10 @@ def _module_imports() -> dict[str, set[str]]:
     (at any depth: a function-level import is still a dependency)."""
     import ast
 
-    mods = {}
-    for path in (ROOT / "src").glob("*/*/*.py"):
-        pkg = path.parent.name
-        mods[pkg if path.stem == "__init__" else f"{pkg}.{path.stem}"] = path
+    mods = module_files(inits=True)
     edges = {m: set() for m in mods}
     for mod, path in mods.items():
-        pkg = mod.split(".")[0]
+        pkg = mod if path.stem == "__init__" else mod.rsplit(".", 1)[0]
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, ast.ImportFrom):
                 base = pkg if node.level else ""

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from ecolc_eval import code_version as code_version_module
-from ecolc_eval.sweep_file import GridError, expand_grid
-from ecolc_eval.run_config import RunConfig, canonical_json
+from ecolc_eval.runner import code_version as code_version_module
+from ecolc_eval.runner.sweep_file import GridError, expand_grid
+from ecolc_eval.runner.run_config import RunConfig, canonical_json
 from sumo_bridge.scenario import default_scenario_path, load_scenario
 
 DEFAULT = str(default_scenario_path())
@@ -213,7 +213,7 @@ def test_grid_more_seeds_adds_seeds_where_the_entry_says_and_not_under_quick():
 
 
 def test_experiment_files_give_headline_comparisons_100_seed_pairs_and_quick_stays_small():
-    from ecolc_eval.experiments import by_name, load_configs
+    from ecolc_eval.studies.experiments import by_name, load_configs
 
     def pairs(name, treatment, baseline, quick=False, **match):
         configs = load_configs(by_name()[name], quick=quick)

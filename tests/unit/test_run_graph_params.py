@@ -63,7 +63,7 @@ def test_graph_nodes_follow_the_launch_file_for_each_controller():
 
 
 def test_the_runner_and_the_sweep_agree_on_the_timed_out_exit_code():
-    from ecolc_eval import single_run
+    from ecolc_eval.runner import single_run
     from ecolc_system import run_graph
 
     assert single_run.EXIT_TIMEOUT == run_graph.EXIT_TIMED_OUT == 3

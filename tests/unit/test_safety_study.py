@@ -1,7 +1,7 @@
-"""ecolc_eval.safety_study on hand-made runs: interventions, clean share, paired changes."""
+"""ecolc_eval.studies.safety_study on hand-made runs: interventions, clean share, paired changes."""
 import pytest
 
-from ecolc_eval.safety_study import format_study, study
+from ecolc_eval.studies.safety_study import format_study, study
 
 
 def run(ctrl, seed, energy, interventions=0, cut_ins=0, causes=None, travel=60.0):

@@ -54,7 +54,7 @@ class UKFParams:
     """Noise, measurement and sigma-point settings of :class:`TrafficUKF` (tunable from YAML).
 
     Defaults calibrated against SUMO (default scenario, Krauss drivers, 70 % MPR;
-    ``python -m ecolc_eval.accuracy`` and docs/method.md, "Unscented Kalman filter", give the numbers);
+    ``python -m ecolc_eval.studies.accuracy`` and docs/method.md, "Unscented Kalman filter", give the numbers);
     :meth:`paper` gives the paper's measurement equations verbatim.
 
     Process noise Q (diagonal, per second of prediction, scaled by dt):

@@ -7,7 +7,7 @@ registry, its JSON, figures and REPORT.md.
                                    [--ignore-code-changes] [--no-progress] [--no-accuracy]
                                    [--render-only] [--list]
 
-The runs of all selected studies (:mod:`ecolc_eval.experiments`, the sweep files in
+The runs of all selected studies (:mod:`ecolc_eval.studies.experiments`, the sweep files in
 ``experiments/`` and their ``study:`` blocks; ``--list`` prints them) go through one
 :func:`~ecolc_eval.sweep.run_sweep`: identical runs of several studies run once,
 finished runs come from the cache (``results/cache``), a failed run is reported and
@@ -15,18 +15,18 @@ left out. Then, into ``--results`` (default ``results/``):
 
 * per reported study (kinds pair, sweep, travel_time, trajectory) ``<name>.json`` —
   per grid point mean, std, n and per-seed values; per identical-seed pair the relative
-  change, mean ± std (:mod:`ecolc_eval.results`) — and its PNG figures
-  (:mod:`ecolc_eval.figures`);
+  change, mean ± std (:mod:`ecolc_eval.report.results`) — and its PNG figures
+  (:mod:`ecolc_eval.report.figures`);
 * per table study (kinds pareto, tuning, runs) ``<name>_runs.json`` (its runs) and, for
-  pareto and tuning, ``<name>.json/.md/.png`` (:mod:`ecolc_eval.pareto`);
+  pareto and tuning, ``<name>.json/.md/.png`` (:mod:`ecolc_eval.studies.pareto`);
 * ``REPORT.md`` — its first paragraph, the paper's numbers beside ours, the command, the
   wall time and, in QUICK mode, the estimated wall time of the full grid
-  (:mod:`ecolc_eval.report`); a study not run now keeps its section from its earlier
+  (:mod:`ecolc_eval.report.report_md`); a study not run now keeps its section from its earlier
   results document.
 
 ``--quick`` uses each grid's ``quick:`` variant (3 seeds, coarse sweeps) and, unless
 ``--only`` names them, runs the reported studies only. The RMSE
-table (vii) comes from ``python -m ecolc_eval.accuracy [--quick]``, run after the sweep
+table (vii) comes from ``python -m ecolc_eval.studies.accuracy [--quick]``, run after the sweep
 into ``<results>/accuracy.json`` (``--no-accuracy``: only read that file if it exists;
 the report says when it is missing). ``--render-only``
 redraws figures and report from the JSON files of an earlier run. Exit code 0 when
@@ -48,15 +48,15 @@ from pathlib import Path
 from typing import Sequence
 
 from ecolc_common.cli import debug_requested, entry_point, print_user_error
-from ecolc_eval.analysis import config_key
-from ecolc_eval.ci import mean_std
-from ecolc_eval.experiments import Experiment, by_name, experiments_dir, load_configs, reproduced
-from ecolc_eval.metrics import write_json_atomic
+from ecolc_eval.stats.analysis import config_key
+from ecolc_eval.stats.ci import mean_std
+from ecolc_eval.studies.experiments import Experiment, by_name, experiments_dir, load_configs, reproduced
+from ecolc_eval.runner.metrics import write_json_atomic
 from ecolc_eval.sweep import DEFAULT_TIMEOUT_S, default_cache_dir, run_sweep
 
 REPORT_FILE = "REPORT.md"
 RUN_FILE = "reproduce_run.json"
-ACCURACY_MODULE = "ecolc_eval.accuracy"
+ACCURACY_MODULE = "ecolc_eval.studies.accuracy"
 ACCURACY_TIMEOUT_S = 4 * 3600.0
 ACCURACY_FILE = "accuracy.json"
 
@@ -88,7 +88,7 @@ def select(names: Sequence[str] | None, directory: Path | None = None,
 
 def registry_text(directory: Path | None = None) -> str:
     """One line per study: name, kind, and what runs it."""
-    from ecolc_eval.experiments import registry
+    from ecolc_eval.studies.experiments import registry
 
     lines = []
     for e in registry(directory):
@@ -158,7 +158,7 @@ def read_accuracy(path: Path) -> dict | None:
 
 def run_accuracy(out_path: Path, quick: bool, jobs: int, log_path: Path,
                  timeout_s: float = ACCURACY_TIMEOUT_S) -> dict:
-    """Run ``python -m ecolc_eval.accuracy`` (experiment (vii)) into ``out_path``.
+    """Run ``python -m ecolc_eval.studies.accuracy`` (experiment (vii)) into ``out_path``.
 
     Returns its facts (command, exit code, wall time, error); a missing module, a failure
     or a timeout is reported there and leaves (vii) to whatever ``out_path`` holds.
@@ -186,7 +186,7 @@ def run_accuracy(out_path: Path, quick: bool, jobs: int, log_path: Path,
 
 def code_versions() -> dict[str, str]:
     """The code version of every controller's runs, computed afresh from the sources."""
-    from ecolc_eval import code_version as cv
+    from ecolc_eval.runner import code_version as cv
     from ecolc_system.run_graph import CONTROLLERS
 
     cv.clear_cache()
@@ -195,7 +195,7 @@ def code_versions() -> dict[str, str]:
 
 def render_figures(doc: dict, results_dir: Path, stream) -> list[str]:
     """Draw an experiment's figures; a failing figure is reported, not fatal."""
-    from ecolc_eval.figures import render
+    from ecolc_eval.report.figures import render
 
     try:
         return [p.name for p in render(doc, results_dir)]
@@ -210,7 +210,7 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
               ignore_code_changes: bool = False, command: str = "", accuracy: bool = True,
               stream=None) -> dict:
     """Run the experiments and write their outputs; returns the report's run facts."""
-    from ecolc_eval.results import build_document
+    from ecolc_eval.report.results import build_document
 
     stream = stream or sys.stderr
     start = time.monotonic()
@@ -278,8 +278,8 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
 def write_table_study(e: Experiment, outcomes: Sequence, results_dir: Path, quick: bool) -> list[str]:
     """A study of a table kind: ``<name>_runs.json`` (the runs, as ``sweep --output``
     writes them) and, for a Pareto or tuning study, ``<name>.json/.md/.png``
-    (:mod:`ecolc_eval.pareto`); returns the figures' file names."""
-    from ecolc_eval.pareto import DEFAULT_PARAM, summarise, write_outputs
+    (:mod:`ecolc_eval.studies.pareto`); returns the figures' file names."""
+    from ecolc_eval.studies.pareto import DEFAULT_PARAM, summarise, write_outputs
 
     stem = results_dir / e.name
     runs_path = results_dir / f"{e.name}_runs.json"
@@ -312,8 +312,8 @@ def with_earlier_documents(docs: dict, results_dir: Path, grid_dir: Path | None 
 def write_report(docs: dict, info: dict, results_dir: Path, grid_dir: Path | None = None) -> None:
     """REPORT.md and reproduce_run.json from the documents and the run facts; a reported
     study without a document here keeps the one of an earlier run (:func:`with_earlier_documents`)."""
-    from ecolc_eval.markdown import keep_hand_written
-    from ecolc_eval.report import build_report
+    from ecolc_eval.report.markdown import keep_hand_written
+    from ecolc_eval.report.report_md import build_report
 
     accuracy_path = results_dir / ACCURACY_FILE
     accuracy = read_accuracy(accuracy_path)

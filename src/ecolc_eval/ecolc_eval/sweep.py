@@ -4,12 +4,12 @@
                                [--quick] [--timeout-s S] [--ignore-code-changes]
                                [--output RESULTS.json] [--no-progress] [--fresh-process]
 
-``CONFIG.yaml`` describes a grid (:mod:`ecolc_eval.sweep_file`). Every run goes to a
-persistent worker process (:func:`ecolc_eval.execute.execute_run`, :mod:`ecolc_eval.worker`:
+``CONFIG.yaml`` describes a grid (:mod:`ecolc_eval.runner.sweep_file`). Every run goes to a
+persistent worker process (:func:`ecolc_eval.runner.execute.execute_run`, :mod:`ecolc_eval.worker`:
 imports once, runs one run after another; ``--fresh-process`` starts a child process
 per run instead) and writes ``CACHE/<config hash>/metrics.json``; a run whose folder already holds a successful
 ``metrics.json`` is not run again, and since the hash covers the configuration, the
-scenario file's content and the code involved (:mod:`ecolc_eval.run_config`), a changed
+scenario file's content and the code involved (:mod:`ecolc_eval.runner.run_config`), a changed
 parameter reruns exactly the runs it changes. ``--ignore-code-changes`` also accepts
 runs made by other code. A failed run (exception, non-zero exit, timeout) is reported
 with its configuration and the tail of its log at the end, and the sweep goes on.
@@ -35,12 +35,12 @@ from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
 from ecolc_common.cli import debug_requested, entry_point, print_user_error
-from ecolc_eval.cache import finished_document, index_by_run_key, run_dir
-from ecolc_eval.execute import WorkerPool, execute_run
-from ecolc_eval.outcome import RunOutcome, log_tail
-from ecolc_eval.progress import ProgressBar
-from ecolc_eval.run_config import RunConfig
-from ecolc_eval.table import format_table
+from ecolc_eval.runner.cache import finished_document, index_by_run_key, run_dir
+from ecolc_eval.runner.execute import WorkerPool, execute_run
+from ecolc_eval.runner.outcome import RunOutcome, log_tail
+from ecolc_eval.runner.progress import ProgressBar
+from ecolc_eval.runner.run_config import RunConfig
+from ecolc_eval.stats.table import format_table
 
 DEFAULT_TIMEOUT_S = 3600.0
 MAX_DETAILED_FAILURES = 10
@@ -240,7 +240,7 @@ def run_sweep(configs: Iterable[RunConfig], cache_dir: str | Path, workers: int 
 @entry_point
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("config", type=Path, help="sweep YAML file (see ecolc_eval.sweep_file)")
+    parser.add_argument("config", type=Path, help="sweep YAML file (see ecolc_eval.runner.sweep_file)")
     parser.add_argument("--workers", type=int, default=None,
                         help="parallel local runs (default: CPU count)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -261,7 +261,7 @@ def main(argv=None) -> int:
                         help="a child process per run instead of persistent workers")
     args = parser.parse_args(argv)
 
-    from ecolc_eval.sweep_file import GridError, load_grid
+    from ecolc_eval.runner.sweep_file import GridError, load_grid
 
     try:
         configs = load_grid(args.config, quick=args.quick)

@@ -1,11 +1,11 @@
 """A persistent run worker: one process that imports once and runs many runs in turn.
 
-    python -m ecolc_eval.worker        (started by :class:`ecolc_eval.execute.RunWorker`)
+    python -m ecolc_eval.worker        (started by :class:`ecolc_eval.runner.execute.RunWorker`)
 
 A fresh process per run pays the interpreter, rclpy, the node packages and libsumo
 again every time (about 1.5 s of an eco run's 5 s). libsumo allows one SUMO session per
 process *at a time*, not one per process lifetime, so one process can run the runs one
-after another: each run is still :func:`ecolc_eval.single_run.run` — its own rclpy
+after another: each run is still :func:`ecolc_eval.runner.single_run.run` — its own rclpy
 context on a leased DDS domain, new nodes, a new SUMO session — only the process is
 reused.
 
@@ -54,7 +54,7 @@ class _Output:
         os.dup2(self.between, 1)    # a stray print can never corrupt the answers
 
     def to_file(self, path) -> None:
-        from ecolc_eval.single_run import capture_output
+        from ecolc_eval.runner.single_run import capture_output
         capture_output(path)     # the same redirection a child per run makes
 
     def restore(self) -> None:
@@ -67,8 +67,8 @@ class _Output:
 def _run_one(request: dict) -> int:
     from pathlib import Path
 
-    from ecolc_eval.single_run import run
-    from ecolc_eval.run_config import RunConfig
+    from ecolc_eval.runner.single_run import run
+    from ecolc_eval.runner.run_config import RunConfig
 
     config = RunConfig.from_dict(request["config"])
     return run(config, Path(request["out_dir"]), config_hash=request.get("config_hash"),
@@ -97,7 +97,7 @@ def serve(max_runs: int = DEFAULT_MAX_RUNS, preload: bool = True) -> int:
         if not line.strip():
             continue
         request = json.loads(line)
-        from ecolc_eval.metrics import LOG_FILE
+        from ecolc_eval.runner.metrics import LOG_FILE
 
         out_dir = request["out_dir"]
         os.makedirs(out_dir, exist_ok=True)

@@ -2,9 +2,9 @@
 
 The one type for every true lane change of the project: the bridge's record of each lane
 change on the corridor (``sumo_bridge.sim.SumoSession.lane_changes``), the run's
-``lane_changes.json`` that an oracle replay reads back (``ecolc_eval.oracle_replay``), the
-lane changes read from a recorded ground truth (``ecolc_eval.accuracy_metrics``,
-``ecolc_eval.lc_diagnose``). A *predicted* lane change is
+``lane_changes.json`` that an oracle replay reads back (``ecolc_eval.studies.oracle_replay``), the
+lane changes read from a recorded ground truth (``ecolc_eval.studies.accuracy_metrics``,
+``ecolc_eval.studies.lc_diagnose``). A *predicted* lane change is
 :class:`ecolc_model.lane_change.LaneChangeEvent`.
 
 The JSON file is a list of objects with the keys ``time_s``, ``vehicle_id``,

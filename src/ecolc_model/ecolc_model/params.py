@@ -49,7 +49,7 @@ class CellModelParams:
         (linear stability needs c0 >= c rho_jam / rho, up to v0 + c = 25 m/s)
         but raises saturation flow to ~0.75 veh/s, needs two sub-steps at 0.5 s
         and oscillates at 625. Re-calibrate against SUMO with the accuracy
-        command (``python -m ecolc_eval.accuracy``).
+        command (``python -m ecolc_eval.studies.accuracy``).
     epsilon_veh_per_m:
         Epsilon [veh/m] added to rho_j in the denominators of eq. (eqmodifyv)
         ("a small value to avoid a zero denominator"). The paper gives no value;
@@ -192,7 +192,7 @@ class LaneChangeParams:
     speed_gain, speed_gain_right:
         LC2013's lcSpeedGain and lcSpeedGainRight (SUMO defaults 1.0 and 0.1; our
         scenario's vehicle types use lcSpeedGain 1.0). ``speed_gain`` is fitted by
-        ``python -m ecolc_eval.calibrate_lc`` (1.0 fitted).
+        ``python -m ecolc_eval.studies.calibrate_lc`` (1.0 fitted).
     relgain_min_speed_mps:
         LC2013's RELGAIN_NORMALIZATION_MIN_SPEED (10 m/s).
     follower_reaction_time_s:
@@ -206,7 +206,7 @@ class LaneChangeParams:
         our vehicles use) for the predicted steps after the first (``assertive_first_step``
         is the first's); 3.0 fitted on seeds 101-130: the gaps the model predicts open
         later than SUMO's do (SUMO itself accepted its true changes at >= 0.95 follower and
-        >= 1.24 leader secure gaps with lcAssertive 1, ``python -m ecolc_eval.lc_diagnose``
+        >= 1.24 leader secure gaps with lcAssertive 1, ``python -m ecolc_eval.studies.lc_diagnose``
         truth check on seeds 101-109).
     blocked_holdoff_s:
         "lc2013" only: a vehicle predicted to change "now" (first step) that the next
@@ -285,7 +285,7 @@ class LaneChangeParams:
     transfer: Literal["paper", "one_vehicle"] = "paper"
     reset_carried_memory_on_change: bool = False
     gap_check: Literal["paper", "safe_speed"] = "paper"
-    # default variant and the lc2013 values: fitted by `python -m ecolc_eval.calibrate_lc`
+    # default variant and the lc2013 values: fitted by `python -m ecolc_eval.studies.calibrate_lc`
     # on seeds 101-130 (model, event probabilities), variant and min_probability chosen on
     # the held-out 131-140 (results/lc_calibration.json); the evaluation seeds 1-20 were
     # never used
@@ -307,7 +307,7 @@ class LaneChangeParams:
     accel_mps2: float = 2.6
     mandatory_strategic: float = 1.0
     lookahead_left: float = 2.0
-    # the mandatory model's values: fitted by `python -m ecolc_eval.calibrate_mandatory` on
+    # the mandatory model's values: fitted by `python -m ecolc_eval.studies.calibrate_mandatory` on
     # lane_drop.yaml, seeds 601-630 (held out 631-640; results/mandatory_calibration.json),
     # the one shipped world with a lane that ends on the vehicle side's cells
     mandatory_gap_relief: float = 2.0

@@ -1,5 +1,5 @@
 """One predictor cycle from plain inputs (no rclpy): the glue the predictor node and the
-evaluation (``ecolc_eval.accuracy_run``, ``ecolc_eval.calibrate_lc``) share, so that the
+evaluation (``ecolc_eval.studies.accuracy_run``, ``ecolc_eval.studies.calibrate_lc``) share, so that the
 evaluation runs exactly the vehicle's code path.
 
 :meth:`PredictorCycle.run` does, in this order:

@@ -17,7 +17,7 @@ Controllers (docs/method.md, Evaluation protocol):
 * ``eco-oracle`` — evaluation only: eco-lc whose predictor gets the true lane changes of
   the lane-change horizon (``LaneChangeParams.horizon_s``) instead of predicting them, from a previous lockstep run's
   ``lane_changes.json`` (node parameter ``SumoBridge.oracle_events_file``; made and
-  iterated by ``python -m ecolc_eval.oracle_replay``).
+  iterated by ``python -m ecolc_eval.studies.oracle_replay``).
 """
 from __future__ import annotations
 

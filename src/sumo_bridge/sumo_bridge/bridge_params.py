@@ -43,7 +43,7 @@ class BridgeParams:
     auth_key_file: str = ""                # per-launch HMAC key file; "" = no authentication
     # evaluation only (eco-oracle): publish the true lane changes of the next
     # oracle_horizon_s seconds on /eval/future_lane_changes (0 = off), read from a
-    # previous lockstep run's lane_changes.json (ecolc_eval.oracle_replay)
+    # previous lockstep run's lane_changes.json (ecolc_eval.studies.oracle_replay)
     oracle_horizon_s: float = 0.0
     oracle_events_file: str = ""
 

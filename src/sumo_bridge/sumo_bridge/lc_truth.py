@@ -15,7 +15,7 @@ change in which the vehicle wanted this change: the direction's saved state has 
 bit, or its LP/RP >= 1; the change's own step if no wish was seen before it),
 ``blocked_s`` (time in that run with a ``LCA_BLOCKED`` bit of that direction set),
 ``time_s`` (middle of the step in which the lane index changed, as
-``ecolc_eval.accuracy_metrics.LaneChangeDetector``) and ``wish_to_change_s``.
+``ecolc_eval.studies.accuracy_metrics.LaneChangeDetector``) and ``wish_to_change_s``.
 """
 from __future__ import annotations
 

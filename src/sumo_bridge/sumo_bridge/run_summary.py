@@ -1,7 +1,7 @@
 """The run folder's ``summary.json`` and ``lane_changes.json`` (no rclpy import).
 
 ``lane_changes.json`` holds every lane change on the corridor (the truth); an oracle
-replay (``ecolc_eval.oracle_replay``) gives a later run a previous run's file to answer
+replay (``ecolc_eval.studies.oracle_replay``) gives a later run a previous run's file to answer
 from (:func:`oracle_events`).
 
 When a run ends (the CAV left the segment, end time, a signal or a SUMO error) the
@@ -78,7 +78,7 @@ def oracle_events(horizon_s: float, events_file: str) -> Optional[List[TrueLaneC
         return None
     if not events_file:
         raise ValueError("oracle_horizon_s > 0 needs oracle_events_file (a previous run's "
-                         "lane_changes.json; python -m ecolc_eval.oracle_replay makes them)")
+                         "lane_changes.json; python -m ecolc_eval.studies.oracle_replay makes them)")
     return lane_changes_from_json(Path(events_file).read_text())
 
 

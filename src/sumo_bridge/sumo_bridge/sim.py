@@ -455,7 +455,7 @@ class SumoSession:
         """Evaluation only (the ``eco-oracle`` controller): the lane changes of the session's
         ``oracle_events`` in (now, now + ``horizon_s``], each a
         :class:`~ecolc_model.lane_change_truth.TrueLaneChange` as :attr:`lane_changes` holds them. Exact for a
-        run whose traffic is the recorded run's; ``ecolc_eval.oracle_replay`` iterates runs
+        run whose traffic is the recorded run's; ``ecolc_eval.studies.oracle_replay`` iterates runs
         towards that and scores how far each got. (Rolling SUMO ahead from
         ``simulation.saveState`` and restoring it is not exact: ``loadState`` does not give
         back the per-lane random draws nor the junction's approach state.)"""
