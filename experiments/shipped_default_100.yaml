@@ -8,6 +8,7 @@ description: "shipped defaults, eco-lc vs eco-nolc, Krauss and GLOSA, seeds 1-10
 study:
   kind: pair
   roman: S
+  runs_file: true     # results/shipped_default_100_runs.json, which the safety study reads
   order: 8
   title: "The shipped controller, eco-lc vs eco-nolc, Krauss and GLOSA (beyond the paper), 70 % MPR, 1300 veh/h/lane, 100 seed pairs"
   comparisons:

@@ -89,9 +89,13 @@ def test_shipped_default_100_is_combined_default_with_100_seeds():
 
 @pytest.mark.parametrize("world", ["lane_drop", "bus_stop", "on_ramp"])
 def test_the_pre_declared_world_grids_use_fresh_seeds_and_their_world(world):
+    from ecolc_eval.studies.experiments import registry
+
     shipped, paper = _configs(f"worlds_{world}_shipped"), _configs(f"worlds_{world}_paper")
-    other = {c.seed for p in EXPERIMENTS.glob("*.yaml") if not p.name.startswith("worlds_")
-             for c in load_grid(p)}
+    studies = [e for e in registry() if not e.name.startswith("worlds_")]
+    other = {c.seed for e in studies if not e.runs_a_command for c in load_grid(EXPERIMENTS / f"{e.name}.yaml")}
+    other |= {int(s) for e in studies for k, v in e.arguments if k == "seeds" and isinstance(v, tuple) for s in v}
+    assert 1 in other and 601 in other       # the grids' seeds and the command studies' seed lists
     for configs in (shipped, paper):
         assert {c.seed for c in configs} == set(range(401, 501)) and not other & set(range(401, 501))
         assert {c.controller for c in configs} == {"krauss", "eco-nolc", "eco-lc"}
@@ -106,8 +110,8 @@ def test_every_sweep_file_declares_its_study_and_the_registry_is_one_list():
     studies = registry()
     assert {e.name for e in studies} == {p.stem for p in EXPERIMENTS.glob("*.yaml")}
     assert all(e.kind in REPORT_KINDS + OTHER_KINDS for e in studies)
-    assert all(e.command for e in studies if not e.reproduced)      # each says how it runs
-    assert {e.name for e in studies if not e.reproduced} == {p.stem for p in EXPERIMENTS.glob("worlds_*.yaml")}
+    assert all(e.command for e in studies if not e.runnable)        # each says how it runs
+    assert {e.name for e in studies if not e.runnable} == {p.stem for p in EXPERIMENTS.glob("worlds_*.yaml")}
     names = [e.name for e in reproduced()]
     assert names[:6] == ["speed_control_vs_krauss", "lc_threshold_sweep", "volume_sweep",
                          "mpr_sweep", "travel_time", "trajectory"]     # the paper's (i)-(vi)

@@ -5,7 +5,11 @@ registry, its JSON, figures and REPORT.md.
                                    [--only NAME ...] [--cache DIR] [--results DIR]
                                    [--experiments DIR] [--timeout-s S]
                                    [--ignore-code-changes] [--no-progress] [--no-accuracy]
-                                   [--render-only] [--list]
+                                   [--render-only] [--list] [--all]
+
+One of the package's three entry points (with :mod:`ecolc_eval.sweep` and
+:mod:`ecolc_eval.worker`): every result of ``results/`` comes from a study of the registry
+this command runs.
 
 The runs of all selected studies (:mod:`ecolc_eval.studies.experiments`, the sweep files in
 ``experiments/`` and their ``study:`` blocks; ``--list`` prints them) go through one
@@ -19,19 +23,26 @@ left out. Then, into ``--results`` (default ``results/``):
   (:mod:`ecolc_eval.report.figures`);
 * per table study (kinds pareto, tuning, runs) ``<name>_runs.json`` (its runs) and, for
   pareto and tuning, ``<name>.json/.md/.png`` (:mod:`ecolc_eval.studies.pareto`);
+* per study of a command kind (accuracy, safety, filter, lc_calibration, lc_closed_loop,
+  mandatory_calibration, entrant_fit, oracle; :mod:`ecolc_eval.studies.command_studies`)
+  its results file, written by its command in a child process after the sweep, with the
+  arguments of its ``study:`` block;
 * ``REPORT.md`` — its first paragraph, the paper's numbers beside ours, the command, the
   wall time and, in QUICK mode, the estimated wall time of the full grid
   (:mod:`ecolc_eval.report.report_md`); a study not run now keeps its section from its earlier
   results document.
 
-``--quick`` uses each grid's ``quick:`` variant (3 seeds, coarse sweeps) and, unless
-``--only`` names them, runs the reported studies only. The RMSE
-table (vii) comes from ``python -m ecolc_eval.studies.accuracy [--quick]``, run after the sweep
-into ``<results>/accuracy.json`` (``--no-accuracy``: only read that file if it exists;
-the report says when it is missing). ``--render-only``
-redraws figures and report from the JSON files of an earlier run. Exit code 0 when
-every run succeeded, 1 when some failed (the outputs are written anyway), 2 on a bad
-experiment selection.
+Without ``--only``, the studies ``make reproduce`` runs: every grid study and, of the
+command kinds, the cheap ones and those it always ran (accuracy, safety); the long
+calibration, filter and oracle studies run with ``--only NAME`` (or all of them with
+``--all``, hours of CPU); ``pre_declared`` studies never. ``--quick`` uses each grid's
+``quick:`` variant (3 seeds, coarse sweeps) and, unless ``--only`` names them, runs the
+reported studies and the accuracy study (its own ``--quick``) only. The RMSE table (vii)
+is the study ``accuracy`` (``--no-accuracy``: do not run it, only read
+``<results>/accuracy.json`` if it exists; the report says when it is missing).
+``--render-only`` redraws figures and report from the JSON files of an earlier run. Exit
+code 0 when every run and study succeeded, 1 when some failed (the outputs are written
+anyway), 2 on a bad experiment selection.
 """
 from __future__ import annotations
 
@@ -50,14 +61,14 @@ from typing import Sequence
 from ecolc_common.cli import debug_requested, entry_point, print_user_error
 from ecolc_eval.stats.analysis import config_key
 from ecolc_eval.stats.ci import mean_std
-from ecolc_eval.studies.experiments import Experiment, by_name, experiments_dir, load_configs, reproduced
+from ecolc_eval.studies.command_studies import COMMAND_KINDS, run_study
+from ecolc_eval.studies.experiments import (Experiment, by_name, experiments_dir, load_configs, reproduced,
+                                            runnable)
 from ecolc_eval.runner.metrics import write_json_atomic
 from ecolc_eval.sweep import DEFAULT_TIMEOUT_S, default_cache_dir, run_sweep
 
 REPORT_FILE = "REPORT.md"
 RUN_FILE = "reproduce_run.json"
-ACCURACY_MODULE = "ecolc_eval.studies.accuracy"
-ACCURACY_TIMEOUT_S = 4 * 3600.0
 ACCURACY_FILE = "accuracy.json"
 
 
@@ -67,33 +78,49 @@ def default_results_dir() -> Path:
     return (project_root() or Path.cwd()) / "results"
 
 
+def runs_under_quick(e: Experiment) -> bool:
+    """``make reproduce QUICK=1`` (no ``--only``) runs it: a reported study, or a command
+    study with a quick variant of its own (accuracy)."""
+    return e.reported or (e.runs_a_command and COMMAND_KINDS[e.kind].quick_flag is not None)
+
+
 def select(names: Sequence[str] | None, directory: Path | None = None,
-           quick: bool = False) -> list[Experiment]:
-    """The studies named (when ``names`` is empty: all that ``make reproduce`` runs, and
-    under ``quick`` only the reported ones, the pipeline's smoke test); ValueError for an
-    unknown one or one of a kind it does not run."""
+           quick: bool = False, everything: bool = False) -> list[Experiment]:
+    """The studies named (when ``names`` is empty: all that ``make reproduce`` runs, under
+    ``quick`` only :func:`runs_under_quick`, the pipeline's smoke test; ``everything``: every
+    study but the pre-declared ones); ValueError for an unknown one or a pre-declared one."""
     wanted = [n for item in names or [] for n in item.split(",") if n]
     known = by_name(directory)
-    runnable = [e.name for e in reproduced(directory)]
+    can_run = [e.name for e in runnable(directory)]
     unknown = [n for n in wanted if n not in known]
     if unknown:
-        raise ValueError(f"unknown experiment(s) {unknown}; known: {', '.join(runnable)}")
-    other = [f"{n} (a {known[n].kind} study: {known[n].command})" for n in wanted if n not in runnable]
+        raise ValueError(f"unknown experiment(s) {unknown}; known: {', '.join(can_run)}")
+    other = [f"{n} (a {known[n].kind} study: {known[n].command})" for n in wanted if n not in can_run]
     if other:
         raise ValueError(f"not run by this command: {'; '.join(other)}")
+    if everything:
+        return list(runnable(directory))
     if not wanted:
-        return [e for e in reproduced(directory) if e.reported or not quick]
-    return [e for e in reproduced(directory) if e.name in wanted]
+        return [e for e in reproduced(directory) if runs_under_quick(e) or not quick]
+    return [e for e in runnable(directory) if e.name in wanted]
 
 
 def registry_text(directory: Path | None = None) -> str:
-    """One line per study: name, kind, and what runs it."""
+    """One line per study: name, kind, what runs it and, for a command study, its results
+    file and its cost."""
     from ecolc_eval.studies.experiments import registry
 
     lines = []
     for e in registry(directory):
-        runner = "make reproduce" if e.reproduced else " ".join(e.command.split())
-        lines.append(f"{e.name:32s} {e.kind:13s} {runner}")
+        if e.kind == "pre_declared":
+            runner = " ".join(e.command.split())
+        elif e.reproduced:
+            runner = "make reproduce" + ("" if runs_under_quick(e) else " (not QUICK)")
+        else:
+            runner = f"python -m ecolc_eval.reproduce --only {e.name}"
+        if e.runs_a_command:
+            runner += f" -> results/{e.output}; {COMMAND_KINDS[e.kind].cost}"
+        lines.append(f"{e.name:32s} {e.kind:21s} {runner}")
     return "\n".join(lines)
 
 
@@ -156,34 +183,6 @@ def read_accuracy(path: Path) -> dict | None:
     return data if isinstance(data, dict) else {"data": data}
 
 
-def run_accuracy(out_path: Path, quick: bool, jobs: int, log_path: Path,
-                 timeout_s: float = ACCURACY_TIMEOUT_S) -> dict:
-    """Run ``python -m ecolc_eval.studies.accuracy`` (experiment (vii)) into ``out_path``.
-
-    Returns its facts (command, exit code, wall time, error); a missing module, a failure
-    or a timeout is reported there and leaves (vii) to whatever ``out_path`` holds.
-    """
-    import importlib.util
-
-    command = [sys.executable, "-m", ACCURACY_MODULE, "--out", str(out_path), "--jobs", str(jobs)]
-    command += ["--quick"] if quick else []
-    text = " ".join(["python"] + command[1:])
-    if importlib.util.find_spec(ACCURACY_MODULE) is None:
-        return {"command": text, "exit_code": None, "wall_time_s": 0.0,
-                "error": f"module {ACCURACY_MODULE} not found"}
-    start = time.monotonic()
-    log_path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        with open(log_path, "wb") as log:
-            code = subprocess.run(command, stdin=subprocess.DEVNULL, stdout=log,
-                                  stderr=subprocess.STDOUT, timeout=timeout_s).returncode
-        error = None if code == 0 else f"exit code {code} (log: {log_path})"
-    except subprocess.TimeoutExpired:
-        code, error = None, f"timed out after {timeout_s:g} s (log: {log_path})"
-    return {"command": text, "exit_code": code, "wall_time_s": time.monotonic() - start,
-            "error": error, "log": str(log_path)}
-
-
 def code_versions() -> dict[str, str]:
     """The code version of every controller's runs, computed afresh from the sources."""
     from ecolc_eval.runner import code_version as cv
@@ -209,7 +208,12 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
               scheduler=None, progress: bool = True, timeout_s: float = DEFAULT_TIMEOUT_S,
               ignore_code_changes: bool = False, command: str = "", accuracy: bool = True,
               stream=None) -> dict:
-    """Run the experiments and write their outputs; returns the report's run facts."""
+    """Run the experiments and write their outputs; returns the report's run facts.
+
+    The grid studies' runs go through one sweep; then the command studies run one after
+    another in the registry's order (``accuracy``: not when ``accuracy`` is false). When
+    only command studies are chosen, the report keeps the run facts of the earlier run
+    (``reproduce_run.json``) and adds theirs."""
     from ecolc_eval.report.results import build_document
 
     stream = stream or sys.stderr
@@ -217,11 +221,21 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
     grid_dir = Path(grid_dir or experiments_dir())
     results_dir = Path(results_dir)
     results_dir.mkdir(parents=True, exist_ok=True)
-    chosen = [e for e in experiments if (grid_dir / f"{e.name}.yaml").is_file()]
+    present = [e for e in experiments if (grid_dir / f"{e.name}.yaml").is_file()]
     for e in experiments:
-        if e not in chosen:
+        if e not in present:
             stream.write(f"reproduce: {e.name}: no grid file {grid_dir / (e.name + '.yaml')}, "
                          f"skipped\n")
+    commands = [e for e in present if e.runs_a_command and (accuracy or e.kind != "accuracy")]
+    chosen = [e for e in present if not e.runs_a_command]
+    parallel = workers or os.cpu_count() or 1
+    if not chosen:
+        info = earlier_run_facts(results_dir)
+        ran = run_command_studies(commands, results_dir, quick, parallel, Path(cache_dir), stream)
+        info["study_runs"] = {**(info.get("study_runs") or {}), **ran.pop("study_runs")}
+        info.update(ran)
+        write_report({}, info, results_dir, grid_dir)
+        return info
     configs = {e.name: load_configs(e, quick=quick, directory=grid_dir) for e in chosen}
     all_configs = unique(c for e in chosen for c in configs[e.name])
     stream.write(f"reproduce: {len(chosen)} experiments, {len(all_configs)} distinct runs "
@@ -242,12 +256,13 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
             figures += write_table_study(e, [by_key[config_key(c)] for c in configs[e.name]],
                                          results_dir, quick)
             continue
+        if e.runs_file:
+            write_runs_file(e, [by_key[config_key(c)] for c in configs[e.name]], results_dir)
         doc = build_document(e, [by_key[config_key(c)] for c in configs[e.name]], quick)
         doc["command"] = f"python -m ecolc_eval.reproduce{' --quick' if quick else ''} --only {e.name}"
         write_json_atomic(results_dir / f"{e.name}.json", doc)
         docs[e.name] = doc
         figures += render_figures(doc, results_dir, stream)
-    parallel = workers or os.cpu_count() or 1
     per_controller = wall_by_controller(outcomes)
     full_configs = unique(c for e in chosen for c in load_configs(e, quick=False, directory=grid_dir))
     info = {
@@ -264,15 +279,45 @@ def reproduce(experiments: Sequence[Experiment], *, quick: bool, results_dir: Pa
         "finished_at": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
     info["git_commit"], info["git_dirty"] = git_facts()
-    if accuracy:
-        stream.write(f"reproduce: (vii) {ACCURACY_MODULE} -> {results_dir / ACCURACY_FILE}\n")
-        info["accuracy_run"] = run_accuracy(results_dir / ACCURACY_FILE, quick, parallel,
-                                            Path(cache_dir) / "accuracy.log")
-        if info["accuracy_run"]["error"]:
-            stream.write(f"reproduce: accuracy evaluation failed: {info['accuracy_run']['error']}\n")
+    info.update(run_command_studies(commands, results_dir, quick, parallel, Path(cache_dir), stream))
     info["wall_time_s"] = time.monotonic() - start
     write_report(docs, info, results_dir, grid_dir)
     return info
+
+
+def run_command_studies(studies: Sequence[Experiment], results_dir: Path, quick: bool, workers: int,
+                        log_dir: Path, stream) -> dict:
+    """Run each command study (:func:`~ecolc_eval.studies.command_studies.run_study`); the run
+    facts for the report: ``accuracy_run`` for the accuracy study (experiment (vii)),
+    ``study_runs`` (name -> facts) for the others, ``n_studies_failed``."""
+    facts: dict = {"study_runs": {}, "n_studies_failed": 0}
+    for e in studies:
+        stream.write(f"reproduce: {e.name} ({e.kind}) -> {results_dir / e.output} "
+                     f"(log: {log_dir / (e.name + '.log')})\n")
+        ran = run_study(e, results_dir, quick=quick, workers=workers, log_dir=log_dir)
+        if ran["error"]:
+            stream.write(f"reproduce: {e.name} failed: {ran['error']}\n")
+            facts["n_studies_failed"] += 1
+        if e.kind == "accuracy":
+            facts["accuracy_run"] = ran
+        else:
+            facts["study_runs"][e.name] = ran
+    return facts
+
+
+def earlier_run_facts(results_dir: Path) -> dict:
+    """The run facts an earlier run recorded (``reproduce_run.json``)."""
+    try:
+        return json.loads((Path(results_dir) / RUN_FILE).read_text())
+    except (OSError, ValueError):
+        return {"command": "?"}
+
+
+def write_runs_file(e: Experiment, outcomes: Sequence, results_dir: Path) -> Path:
+    """``<name>_runs.json``: a study's runs, as ``sweep --output`` writes them."""
+    runs_path = results_dir / f"{e.name}_runs.json"
+    runs_path.write_text(json.dumps([o.to_dict() for o in outcomes], indent=2, default=float) + "\n")
+    return runs_path
 
 
 def write_table_study(e: Experiment, outcomes: Sequence, results_dir: Path, quick: bool) -> list[str]:
@@ -282,8 +327,7 @@ def write_table_study(e: Experiment, outcomes: Sequence, results_dir: Path, quic
     from ecolc_eval.studies.pareto import DEFAULT_PARAM, summarise, write_outputs
 
     stem = results_dir / e.name
-    runs_path = results_dir / f"{e.name}_runs.json"
-    runs_path.write_text(json.dumps([o.to_dict() for o in outcomes], indent=2, default=float) + "\n")
+    runs_path = write_runs_file(e, outcomes, results_dir)
     if e.kind == "runs":
         return []
     doc = summarise([o.to_dict() for o in outcomes], DEFAULT_PARAM)
@@ -337,17 +381,14 @@ def render_only(experiments: Sequence[Experiment], results_dir: Path, stream=Non
     stream = stream or sys.stderr
     results_dir = Path(results_dir)
     docs, figures = {}, []
-    for e in experiments:
+    for e in (e for e in experiments if not e.runs_a_command):
         path = results_dir / f"{e.name}.json"
         if not e.reported and e.kind != "runs" and (results_dir / f"{e.name}.png").is_file():
             figures.append(f"{e.name}.png")       # a table study's figure, drawn by its run
         if e.reported and path.is_file():
             docs[e.name] = json.loads(path.read_text())
             figures += render_figures(docs[e.name], results_dir, stream)
-    try:
-        info = json.loads((results_dir / RUN_FILE).read_text())
-    except (OSError, ValueError):
-        info = {"command": "?"}
+    info = earlier_run_facts(results_dir)
     info["figures"] = figures
     info["rendered_at"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     write_report(docs, info, results_dir, grid_dir)
@@ -383,11 +424,14 @@ def main(argv=None) -> int:
                         help="reuse cached runs made by other code")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-accuracy", action="store_true",
-                        help=f"do not run {ACCURACY_MODULE} for (vii); read an existing "
+                        help=f"do not run the accuracy study for (vii); read an existing "
                              f"<results>/{ACCURACY_FILE} if there is one")
     parser.add_argument("--list", action="store_true",
-                        help="print the registry (every study of experiments/, its kind and, "
-                             "for one this command does not run, its own command) and exit")
+                        help="print the registry (every study of experiments/, its kind, what "
+                             "runs it and, for a command study, its results file and cost) and exit")
+    parser.add_argument("--all", action="store_true",
+                        help="every study but the pre-declared ones, the long calibration, filter "
+                             "and oracle studies too (hours of CPU)")
     parser.add_argument("--render-only", action="store_true",
                         help="run nothing: redraw the figures and REPORT.md from the results "
                              "JSON files of an earlier run")
@@ -396,7 +440,7 @@ def main(argv=None) -> int:
         if args.list:
             print(registry_text(args.experiments))
             return 0
-        experiments = select(args.only, args.experiments, quick=args.quick)
+        experiments = select(args.only, args.experiments, quick=args.quick, everything=args.all)
     except ValueError as exc:
         if debug_requested():
             raise
@@ -414,13 +458,21 @@ def main(argv=None) -> int:
                      progress=not args.no_progress, timeout_s=args.timeout_s,
                      ignore_code_changes=args.ignore_code_changes, command=command,
                      accuracy=not args.no_accuracy)
+    commands = [e for e in experiments if e.runs_a_command and (e.kind != "accuracy" or not args.no_accuracy)]
+    for e in commands:
+        facts = info.get("accuracy_run") if e.kind == "accuracy" else (info.get("study_runs") or {}).get(e.name)
+        if facts:
+            print(f"reproduce: study {e.name}: {'failed: ' + facts['error'] if facts['error'] else 'ok'} "
+                  f"in {facts['wall_time_s']:.0f} s ({facts['command']})")
+    if all(e.runs_a_command for e in experiments):
+        return 1 if info.get("n_studies_failed") else 0
     report = (Path(results_dir) / REPORT_FILE).read_text()
     main_table = report.split("## Paper vs ours", 1)[-1].split("\n## ", 1)[0]
     print("## Paper vs ours" + main_table)
     print(f"reproduce: {info['n_configs']} runs ({info['n_executed']} executed, {info['n_cached']} "
           f"cached, {info['n_failed']} failed) in {info['wall_time_s']:.0f} s; outputs in "
           f"{results_dir}")
-    return 1 if info["n_failed"] else 0
+    return 1 if info["n_failed"] or info.get("n_studies_failed") else 0
 
 
 if __name__ == "__main__":

@@ -326,6 +326,10 @@ def header_section(info: Mapping, finding: str = "") -> str:
         lines.append(f"- (vii) accuracy evaluation, run by this command after the sweep: "
                      f"`{acc.get('command')}`, {fmt_duration(acc.get('wall_time_s'))} "
                      + (f"(failed: {acc['error']})" if acc.get("error") else "(ok)"))
+    for name, ran in sorted((info.get("study_runs") or {}).items()):
+        lines.append(f"- Study {name}, run by its own command: `{ran.get('command')}`, "
+                     f"{fmt_duration(ran.get('wall_time_s'))} "
+                     + (f"(failed: {ran['error']})" if ran.get("error") else "(ok)"))
     if info.get("rendered_at"):
         lines.append(f"- Figures and this report redrawn from the results JSON at "
                      f"{info['rendered_at']} (`python -m ecolc_eval.reproduce --render-only`); "
@@ -429,7 +433,7 @@ def accuracy_section(accuracy: Mapping | None, path_text: str) -> str:
     """(vii): the prediction RMSE table and the LC prediction scores of the accuracy JSON."""
     head = "### (vii) Prediction RMSE and lane-change prediction scores\n\n"
     if accuracy is None:
-        return head + (f"Missing: `{path_text}` does not exist (`python -m ecolc_eval.studies.accuracy "
+        return head + (f"Missing: `{path_text}` does not exist (`python -m ecolc_eval.reproduce --only accuracy "
                        "[--quick]` writes it); no numbers are given rather than invented. The "
                        "paper's values are in the main table.\n")
     parts = [head + f"From `{path_text}` (mode {accuracy.get('mode', '?')}, command "

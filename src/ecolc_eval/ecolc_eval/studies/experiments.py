@@ -1,13 +1,19 @@
 """The registry of studies: every sweep file ``experiments/<name>.yaml``, and how to read it.
 
 Each file is a grid (the format of :mod:`ecolc_eval.runner.sweep_file`, with a ``quick:`` variant)
-and a ``study:`` block that says what it is and what to compare::
+and a ``study:`` block that says what it is and what to compare, or, for a study that runs a
+command of its own (the kinds of :data:`~ecolc_eval.studies.command_studies.COMMAND_KINDS`:
+accuracy, safety, filter, lc_calibration, lc_closed_loop, mandatory_calibration,
+entrant_fit, oracle), only a ``study:`` block with that command's ``arguments``
+(:mod:`ecolc_eval.studies.command_studies` describes them)::
 
     study:
       kind: sweep                 # pair | sweep | travel_time | trajectory: make reproduce
                                   # runs it and reports it in REPORT.md; pareto | tuning |
                                   # runs: make reproduce runs it and writes its runs file
-                                  # (and Pareto table); pre_declared: fixed, not yet run
+                                  # (and Pareto table); a command kind: reproduce --only
+                                  # NAME runs it (make reproduce too for accuracy and
+                                  # safety); pre_declared: fixed, not yet run
       roman: iii                  # its label in the tables
       title: "Energy benefit of LC prediction vs traffic volume, ..."
       order: 3                    # its place in REPORT.md
@@ -16,10 +22,13 @@ and a ``study:`` block that says what it is and what to compare::
         - {treatment: eco-lc, baseline: eco-nolc}               # the paper reports it
         - {treatment: glosa, baseline: krauss, paper: false}    # a peer
       plot_seed: 1                # trajectory: the seed whose runs are drawn
+      runs_file: true             # a reported study also writes results/<name>_runs.json
+                                  # (the runs, as sweep --output writes them) for other studies
       command: "python -m ..."    # how the study runs by hand (pre_declared: required)
 
 :func:`registry` reads them all; :func:`reproduced` are the ones ``make reproduce`` runs
-(every kind but ``pre_declared``).
+(the grid kinds and the command kinds marked ``in_reproduce``); :func:`runnable` those
+``--only NAME`` and ``--all`` run (every kind but ``pre_declared``).
 
 Configurations are *normalised* before they run (:func:`normalise`): parameters a
 controller does not read are dropped (Krauss and GLOSA run no vehicle nodes; eco-nolc's
@@ -28,8 +37,9 @@ experiments (eco-nolc at 70 % MPR and 1300 veh/h/lane appears in (i)-(v)) have o
 cache key and run once. ``python -m ecolc_eval.sweep experiments/<name>.yaml`` runs the
 grid without this step; its numbers are the same, only the cache entries differ.
 
-Experiment (vii), the prediction RMSE table, has no grid here: it is read from
-``results/accuracy.json`` (written by the accuracy evaluation) when that file exists.
+Experiment (vii), the prediction RMSE table, has no grid: it is the study
+``experiments/accuracy.yaml`` (kind accuracy), whose ``results/accuracy.json`` REPORT.md
+reads when that file exists.
 """
 from __future__ import annotations
 
@@ -40,6 +50,7 @@ from pathlib import Path
 import yaml
 
 from ecolc_common.cli import UserError
+from ecolc_eval.studies.command_studies import COMMAND_KINDS
 from ecolc_eval.runner.sweep_file import load_grid
 from ecolc_eval.runner.run_config import RunConfig, canonical_json
 
@@ -77,8 +88,11 @@ REPORT_KINDS = ("pair", "sweep", "travel_time", "trajectory")
 #: tuning seeds), runs kept as a runs file for other studies.
 TABLE_KINDS = ("pareto", "tuning", "runs")
 #: ``pre_declared``: fixed before any run and not run yet; its ``study.command`` says how.
-OTHER_KINDS = TABLE_KINDS + ("pre_declared",)
-STUDY_KEYS = ("kind", "roman", "title", "order", "x", "comparisons", "plot_seed", "command")
+OTHER_KINDS = TABLE_KINDS + tuple(COMMAND_KINDS) + ("pre_declared",)
+STUDY_KEYS = ("kind", "roman", "title", "order", "x", "comparisons", "plot_seed", "command",
+              "runs_file", "arguments", "output", "report_section")
+#: Keys of a study block that only a command kind takes.
+COMMAND_KEYS = ("arguments", "output", "report_section")
 X_KEYS = ("key", "label", "scale")
 
 
@@ -89,7 +103,10 @@ class Experiment:
     ``kind``: one of :data:`REPORT_KINDS` or :data:`OTHER_KINDS`; ``roman``: its label in
     the tables ((i)-(vi) are the paper's experiments); ``order``: its place in REPORT.md;
     ``x_key``: the grid axis the comparisons run over (``sweep`` and ``travel_time``);
-    ``command``: how a study of another kind is run.
+    ``command``: how a study of another kind is run; ``arguments`` (name, value pairs),
+    ``output`` (its results file under ``results/``) and ``report_section`` (an oracle
+    study rewrites its section of REPORT.md): a command kind's call
+    (:func:`ecolc_eval.studies.command_studies.command_line`).
     """
     name: str
     roman: str
@@ -102,15 +119,30 @@ class Experiment:
     plot_seed: int = 1            # trajectory: the seed whose runs are drawn
     order: int = 100
     command: str = ""
+    runs_file: bool = False       # a reported study: also results/<name>_runs.json
+    arguments: tuple = ()
+    output: str = ""
+    report_section: bool = True
 
     @property
     def grid_file(self) -> str:
         return f"experiments/{self.name}.yaml"
 
     @property
+    def runs_a_command(self) -> bool:
+        """It runs a command of its own (no grid; :mod:`ecolc_eval.studies.command_studies`)."""
+        return self.kind in COMMAND_KINDS
+
+    @property
+    def runnable(self) -> bool:
+        """``reproduce --only NAME`` (and ``--all``) runs it: every kind but ``pre_declared``."""
+        return self.kind != "pre_declared"
+
+    @property
     def reproduced(self) -> bool:
         """``make reproduce`` runs it."""
-        return self.kind in REPORT_KINDS + TABLE_KINDS
+        return self.kind in REPORT_KINDS + TABLE_KINDS or (
+            self.runs_a_command and COMMAND_KINDS[self.kind].in_reproduce)
 
     @property
     def reported(self) -> bool:
@@ -148,7 +180,31 @@ def study_from_spec(name: str, study) -> Experiment:
     return Experiment(name, str(study.get("roman", "")), str(study.get("title", name)), kind,
                       x.get("key"), str(x.get("label", "")), float(x.get("scale", 1.0)),
                       tuple(comparisons), int(study.get("plot_seed", 1)), int(study.get("order", 100)),
-                      str(study.get("command", "")))
+                      str(study.get("command", "")), bool(study.get("runs_file", False)),
+                      *command_call(name, kind, study))
+
+
+def command_call(name: str, kind: str, study: dict) -> tuple[tuple, str, bool]:
+    """(arguments, output, report_section) of a command kind's study block; () for the others,
+    which must not set them."""
+    if kind not in COMMAND_KINDS:
+        extra = sorted(set(study) & set(COMMAND_KEYS))
+        if extra:
+            raise RegistryError(f"experiments/{name}.yaml: study.{extra[0]} is for the command kinds "
+                                f"({', '.join(COMMAND_KINDS)}), not {kind}")
+        return (), "", True
+    arguments = study.get("arguments") or {}
+    scalar = (str, int, float, bool)
+    if not (isinstance(arguments, dict) and all(
+            isinstance(k, str) and (isinstance(v, scalar) or isinstance(v, list) and all(isinstance(i, scalar) for i in v))
+            for k, v in arguments.items())):
+        raise RegistryError(f"experiments/{name}.yaml: study.arguments is a mapping of option names to "
+                            f"values or lists of values, got {arguments!r}")
+    output = str(study.get("output", f"{name}.json"))
+    if Path(output).is_absolute() or ".." in Path(output).parts:
+        raise RegistryError(f"experiments/{name}.yaml: study.output is a file under results/, got {output!r}")
+    args = tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in arguments.items())
+    return args, output, bool(study.get("report_section", True))
 
 
 def registry(directory: Path | None = None) -> tuple[Experiment, ...]:
@@ -164,6 +220,11 @@ def registry(directory: Path | None = None) -> tuple[Experiment, ...]:
 def reproduced(directory: Path | None = None) -> tuple[Experiment, ...]:
     """The studies ``make reproduce`` runs, in order."""
     return tuple(e for e in registry(directory) if e.reproduced)
+
+
+def runnable(directory: Path | None = None) -> tuple[Experiment, ...]:
+    """The studies ``reproduce --only NAME`` and ``--all`` run, in order."""
+    return tuple(e for e in registry(directory) if e.runnable)
 
 
 def by_name(directory: Path | None = None) -> dict[str, Experiment]:
