@@ -32,7 +32,9 @@ test: setup
 lint: setup
 	@$(ENV) ruff check --no-cache .
 
-# The paper's numerical results into results/ (JSON, PNG, REPORT.md); QUICK=1: 3 seeds, coarse sweeps.
+# The paper's numerical results into results/ (JSON, PNG, REPORT.md): the studies of experiments/*.yaml
+# that `python -m ecolc_eval.reproduce --list` marks "make reproduce"; QUICK=1: 3 seeds, coarse sweeps.
+# One study: python -m ecolc_eval.reproduce --only NAME (the long calibration and oracle studies too).
 reproduce: setup
 	@$(ENV) python -m ecolc_eval.reproduce $(if $(QUICK),--quick,)
 

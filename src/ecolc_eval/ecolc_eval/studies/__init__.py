@@ -15,5 +15,11 @@
 * :mod:`ecolc_eval.studies.entrant_fit` — how SUMO's drivers enter a lane, the ramped entrant;
 * :mod:`ecolc_eval.studies.oracle_replay` — the ceiling of lane-change prediction (told the truth);
 * :mod:`ecolc_eval.studies.safety_study` — the controller's safety interventions;
-* :mod:`ecolc_eval.studies.reference_change` — the same runs made by two versions of the code.
+* :mod:`ecolc_eval.studies.reference_change` — the same runs made by two versions of the code;
+* :mod:`ecolc_eval.studies.command_studies` — the registry's studies that run one of the commands
+  above, and their command lines.
+
+A module above with a command line of its own is run as a study of the registry
+(``python -m ecolc_eval.reproduce --only NAME``, the arguments in ``experiments/NAME.yaml``);
+its ``python -m`` line is what the registry calls.
 """
