@@ -14,6 +14,9 @@
 * :mod:`ecolc_eval.studies.calibrate_mandatory` — the mandatory lane-change model per world;
 * :mod:`ecolc_eval.studies.entrant_fit` — how SUMO's drivers enter a lane, the ramped entrant;
 * :mod:`ecolc_eval.studies.oracle_replay` — the ceiling of lane-change prediction (told the truth);
+* :mod:`ecolc_eval.studies.world_study` — the worlds with mandatory lane changes: the oracle's
+  ceiling and eco-lc's gain per world, from the pre-declared ``worlds_*`` studies' results;
+  with :mod:`ecolc_eval.studies.cut_in_braking` (the CAV's braking energy after each cut-in);
 * :mod:`ecolc_eval.studies.safety_study` — the controller's safety interventions;
 * :mod:`ecolc_eval.studies.reference_change` — the same runs made by two versions of the code;
 * :mod:`ecolc_eval.studies.command_studies` — the registry's studies that run one of the commands
