@@ -58,7 +58,7 @@ class Parsed(Exception):
 @pytest.mark.parametrize("name", sorted(e.name for e in registry() if e.runs_a_command))
 def test_every_command_study_is_a_call_its_command_accepts(name, monkeypatch, tmp_path):
     (e,) = [e for e in registry() if e.name == name]
-    argv = command_line(e, tmp_path / "results", quick=False, workers=2, log_dir=tmp_path / "logs")
+    argv = command_line(e, tmp_path / "results", quick=False, workers=2)
     assert argv[:3] == [sys.executable, "-m", COMMAND_KINDS[e.kind].module]
     parse = argparse.ArgumentParser.parse_args
 
@@ -90,16 +90,15 @@ def _study(name, **block):
 
 def test_command_line_adds_output_workers_quick_and_report(tmp_path):
     accuracy = _study("accuracy", kind="accuracy")
-    argv = command_line(accuracy, tmp_path, quick=True, workers=3, log_dir=tmp_path / "logs")
+    argv = command_line(accuracy, tmp_path, quick=True, workers=3)
     assert argv[1:] == ["-m", "ecolc_eval.studies.accuracy", "--out", str(tmp_path / "accuracy.json"),
                         "--jobs", "3", "--quick"]
     oracle = _study("o", kind="oracle", output="sub/o.json", arguments={"workers": 1, "seeds": [601]})
-    argv = command_line(oracle, tmp_path, quick=True, workers=3, log_dir=tmp_path / "logs")
+    argv = command_line(oracle, tmp_path, quick=True, workers=3)
     assert argv[3:] == ["--workers", "1", "--seeds", "601", "--out", str(tmp_path / "sub/o.json"),
                         "--report", str(tmp_path / "REPORT.md")]       # its workers; no --quick of its own
     quiet = _study("q", kind="oracle", report_section=False)
-    assert command_line(quiet, tmp_path, quick=False, workers=2, log_dir=tmp_path / "logs")[-1] == \
-        str(tmp_path / "logs" / "q_REPORT.md")
+    assert command_line(quiet, tmp_path, quick=False, workers=2)[-2:] == ["--report", ""]
 
 
 def test_a_malformed_command_study_is_a_registry_error():

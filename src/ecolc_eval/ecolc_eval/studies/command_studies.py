@@ -20,7 +20,7 @@ into ``<results>/<output>``::
 
 :func:`command_line` adds the results file (the kind's ``output_flag``), the worker count
 of ``reproduce --workers`` (``workers_flag``, unless the arguments set it), the kind's quick
-flag under ``--quick`` and the REPORT.md whose section the command rewrites. The command
+flag under ``--quick`` and the REPORT.md whose section the command rewrites (``''``: none, for ``report_section: false``). The command
 checks its arguments itself (argparse): a misspelt one fails the study with exit code 2 and
 its log says which.
 """
@@ -102,7 +102,7 @@ def _option_key(flag: str) -> str:
     return flag.lstrip("-").replace("-", "_")
 
 
-def command_line(experiment, results_dir: Path, *, quick: bool, workers: int, log_dir: Path) -> list[str]:
+def command_line(experiment, results_dir: Path, *, quick: bool, workers: int) -> list[str]:
     """The argument list that runs ``experiment`` (a study of a command kind)."""
     kind = COMMAND_KINDS[experiment.kind]
     arguments = dict(experiment.arguments)
@@ -114,9 +114,7 @@ def command_line(experiment, results_dir: Path, *, quick: bool, workers: int, lo
     if quick and kind.quick_flag:
         argv.append(kind.quick_flag)
     if kind.report_flag:
-        report = (Path(results_dir) / "REPORT.md" if experiment.report_section
-                  else Path(log_dir) / f"{experiment.name}_REPORT.md")
-        argv += [kind.report_flag, str(report)]
+        argv += [kind.report_flag, str(Path(results_dir) / "REPORT.md") if experiment.report_section else ""]
     return argv
 
 
@@ -127,7 +125,7 @@ def run_study(experiment, results_dir: Path, *, quick: bool, workers: int, log_d
     reported there and leaves the results file as it was (or as far as the command got).
     """
     kind = COMMAND_KINDS[experiment.kind]
-    argv = command_line(experiment, results_dir, quick=quick, workers=workers, log_dir=log_dir)
+    argv = command_line(experiment, results_dir, quick=quick, workers=workers)
     text = " ".join(["python"] + argv[1:])
     log_path = Path(log_dir) / f"{experiment.name}.log"
     log_path.parent.mkdir(parents=True, exist_ok=True)
