@@ -6,9 +6,7 @@ name: time_space_example
 description: "eco-lc and eco-nolc seed 1, shipped controller, recorded, for the time-space diagram"
 study:
   kind: runs
-  command: >-
-    python -m ecolc_eval.sweep experiments/time_space_example.yaml --workers 2 --output /tmp/time_space_runs.json &&
-    python -m ecolc_eval.report.plot_run results/cache/<hash of the eco-lc run> --out results/time_space_eco_lc_seed1.png
+  time_space: true    # results/time_space_eco_lc_seed1.png, time_space_eco_nolc_seed1.png
 scenario: default
 controllers: [eco-lc, eco-nolc]
 seeds: [1]

@@ -320,15 +320,32 @@ def write_runs_file(e: Experiment, outcomes: Sequence, results_dir: Path) -> Pat
     return runs_path
 
 
+def time_space_figures(outcomes: Sequence, results_dir: Path) -> list[str]:
+    """``time_space_<controller>_seed<seed>.png`` of each finished run with a bag
+    (:func:`ecolc_eval.report.plot_run.draw_run`); the figures' file names."""
+    from ecolc_eval.report.plot_run import draw_run
+
+    names = []
+    for o in outcomes:
+        if o.ok and (Path(o.out_dir) / "bag").exists():
+            name = f"time_space_{o.config.controller.replace('-', '_')}_seed{o.config.seed}.png"
+            names.append(draw_run(Path(o.out_dir), out=results_dir / name).name)
+    return names
+
+
 def write_table_study(e: Experiment, outcomes: Sequence, results_dir: Path, quick: bool) -> list[str]:
     """A study of a table kind: ``<name>_runs.json`` (the runs, as ``sweep --output``
     writes them) and, for a Pareto or tuning study, ``<name>.json/.md/.png``
-    (:mod:`ecolc_eval.studies.pareto`); returns the figures' file names."""
+    (:mod:`ecolc_eval.studies.pareto`); a runs study with ``time_space``: the time-space
+    diagram of each recorded run (:func:`time_space_figures`). Returns the file names of
+    the figures REPORT.md lists under "Figures" (the Pareto plot)."""
     from ecolc_eval.studies.pareto import DEFAULT_PARAM, summarise, write_outputs
 
     stem = results_dir / e.name
     runs_path = write_runs_file(e, outcomes, results_dir)
     if e.kind == "runs":
+        if e.time_space:       # REPORT.md's kept sections show them; not listed under "Figures"
+            time_space_figures(outcomes, results_dir)
         return []
     doc = summarise([o.to_dict() for o in outcomes], DEFAULT_PARAM)
     doc["sources"] = [str(_relative(runs_path))]

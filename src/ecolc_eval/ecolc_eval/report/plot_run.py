@@ -257,6 +257,26 @@ def _predicted_points(run: dict, lane: int) -> list[tuple]:
     return points
 
 
+def draw_run(run_dir: Path | None, bag: Path | None = None, out: Path | None = None,
+             t_from: float | None = None, t_to: float | None = None) -> Path:
+    """The time-space diagram of one recorded run (its folder, its bag, or both) into ``out``
+    (default ``RUN_DIR/time_space.png``, or beside the bag), titled from its summary and
+    configuration; FileNotFoundError when there is no bag."""
+    bag = Path(bag) if bag is not None else Path(run_dir) / "bag"
+    if not bag.exists():
+        raise FileNotFoundError(f"{bag}: no recorded bag (run with record: true, or name it with --bag)")
+    summary_path = Path(run_dir) / "summary.json" if run_dir is not None else None
+    summary = json.loads(summary_path.read_text()) if summary_path and summary_path.is_file() else {}
+    config_path = Path(run_dir) / "config.json" if run_dir is not None else None
+    seed = (summary.get("scenario") or {}).get("seed", summary.get("seed", "?"))
+    if config_path is not None and config_path.is_file():
+        seed = json.loads(config_path.read_text()).get("seed", seed)
+    title = title_text(controller_of(run_dir, summary, bag), seed, summary)
+    default_out = (Path(run_dir) if run_dir is not None else bag.parent) / "time_space.png"
+    return plot(read_run(bag), summary, out or default_out, t_from, t_to, title,
+                road=road_marks(run_dir, summary))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path, nargs="?", default=None)
@@ -267,20 +287,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.run_dir is None and args.bag is None:
         parser.error("give RUN_DIR, --bag BAG or both")
-    bag = args.bag or args.run_dir / "bag"
-    if not bag.exists():
-        print(f"error: {bag}: no recorded bag (run with record: true, or name it with --bag)", file=sys.stderr)
+    try:
+        out = draw_run(args.run_dir, args.bag, args.out, args.t_from, args.t_to)
+    except FileNotFoundError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
-    summary_path = args.run_dir / "summary.json" if args.run_dir is not None else None
-    summary = json.loads(summary_path.read_text()) if summary_path and summary_path.is_file() else {}
-    config_path = args.run_dir / "config.json" if args.run_dir is not None else None
-    seed = (summary.get("scenario") or {}).get("seed", summary.get("seed", "?"))
-    if config_path is not None and config_path.is_file():
-        seed = json.loads(config_path.read_text()).get("seed", seed)
-    title = title_text(controller_of(args.run_dir, summary, bag), seed, summary)
-    default_out = (args.run_dir if args.run_dir is not None else Path(bag).parent) / "time_space.png"
-    out = plot(read_run(bag), summary, args.out or default_out, args.t_from, args.t_to, title,
-               road=road_marks(args.run_dir, summary))
     print(out)
     return 0
 

@@ -24,6 +24,8 @@ entrant_fit, oracle), only a ``study:`` block with that command's ``arguments``
       plot_seed: 1                # trajectory: the seed whose runs are drawn
       runs_file: true             # a reported study also writes results/<name>_runs.json
                                   # (the runs, as sweep --output writes them) for other studies
+      time_space: true            # runs: a time-space PNG per recorded run,
+                                  # results/time_space_<controller>_seed<seed>.png
       command: "python -m ..."    # how the study runs by hand (pre_declared: required)
 
 :func:`registry` reads them all; :func:`reproduced` are the ones ``make reproduce`` runs
@@ -90,7 +92,7 @@ TABLE_KINDS = ("pareto", "tuning", "runs")
 #: ``pre_declared``: fixed before any run and not run yet; its ``study.command`` says how.
 OTHER_KINDS = TABLE_KINDS + tuple(COMMAND_KINDS) + ("pre_declared",)
 STUDY_KEYS = ("kind", "roman", "title", "order", "x", "comparisons", "plot_seed", "command",
-              "runs_file", "arguments", "output", "report_section")
+              "runs_file", "time_space", "arguments", "output", "report_section")
 #: Keys of a study block that only a command kind takes.
 COMMAND_KEYS = ("arguments", "output", "report_section")
 X_KEYS = ("key", "label", "scale")
@@ -120,6 +122,7 @@ class Experiment:
     order: int = 100
     command: str = ""
     runs_file: bool = False       # a reported study: also results/<name>_runs.json
+    time_space: bool = False      # a runs study: the time-space diagram of each recorded run
     arguments: tuple = ()
     output: str = ""
     report_section: bool = True
@@ -181,6 +184,7 @@ def study_from_spec(name: str, study) -> Experiment:
                       x.get("key"), str(x.get("label", "")), float(x.get("scale", 1.0)),
                       tuple(comparisons), int(study.get("plot_seed", 1)), int(study.get("order", 100)),
                       str(study.get("command", "")), bool(study.get("runs_file", False)),
+                      bool(study.get("time_space", False)),
                       *command_call(name, kind, study))
 
 
