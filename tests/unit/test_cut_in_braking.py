@@ -1,7 +1,7 @@
-"""The braking energy after a cut-in, on hand-made tracks (ecolc_eval.cut_in_braking)."""
+"""The braking energy after a cut-in, on hand-made tracks (ecolc_eval.studies.cut_in_braking)."""
 import pytest
 
-from ecolc_eval.cut_in_braking import braking_after_cut_ins_j, braking_energy_j
+from ecolc_eval.studies.cut_in_braking import braking_after_cut_ins_j, braking_energy_j
 from ecolc_model.vehicle import VehicleParams
 
 #: no aero, no rolling resistance, k_m = 1: the power is m a v, so braking is easy to sum by hand

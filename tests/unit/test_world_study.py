@@ -1,9 +1,9 @@
-"""The world study's tables from hand-made sweep runs and oracle documents (ecolc_eval.world_study)."""
+"""The world study's tables from hand-made sweep runs and oracle documents (ecolc_eval.studies.world_study)."""
 import json
 
 import pytest
 
-from ecolc_eval import world_study as ws
+from ecolc_eval.studies import world_study as ws
 
 
 def _run(controller, seed, raw, fair, travel=60.0, cut_ins=(), out_dir="/nonexistent"):
@@ -28,7 +28,7 @@ def _oracle(ceiling_pct):
     reading = {"seeds": [401, 402], "cut_ins_in_front_per_run": {"mean": 0.5, "std": 0.7, "n": 2}}
     for k in ws.MEASURES:
         reading[k] = {"eco-oracle_vs_eco-nolc": change, "eco-lc_vs_eco-nolc": change, "capture_ratio": None}
-    return {"command": "python -m ecolc_eval.oracle_replay ...",
+    return {"command": "python -m ecolc_eval.studies.oracle_replay ...",
             "series": {"eco-nolc": {"convergence": {"converged": 2}, "readings": {"last_pass": reading}}}}
 
 
