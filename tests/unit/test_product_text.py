@@ -3,7 +3,8 @@
 A reader has the code, the docs and the results, not the tracker nor the history of the
 work: the docs, README, REPORT.md and the package sources name a study or a behaviour,
 never an issue number, and read as a description, never as a work diary ("this morning",
-"today", "the previous session").
+"today", "the previous session") nor as the work's bookkeeping (the branch or the developer
+a change came from, a rebase).
 """
 from __future__ import annotations
 
@@ -14,10 +15,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
-#: An issue number of this project: "issue 9", "issues 3 and 6", "#13". A reference into
+#: An issue number of this project: "issue 9", "issue-9", "issues 3 and 6", "#13". A reference into
 #: another project's tracker (``ros2/rclpy#1547``) is a citation a reader can follow, and a
 #: quoted "#..." in code is a string (a colour, an anchor), not prose.
-ISSUE = re.compile(r"\bissues? ?#?\d+|(?<![\w/#&'\"])#\d+\b", re.IGNORECASE)
+ISSUE = re.compile(r"\bissues?[ -]?#?\d+|(?<![\w/#&'\"])#\d+\b", re.IGNORECASE)
 
 #: Words of a diary: when the text was written, relative to work nobody can see. A SUMO or
 #: libsumo "session" is a thing of the product ("this session" in the bridge is the libsumo
@@ -25,6 +26,12 @@ ISSUE = re.compile(r"\bissues? ?#?\d+|(?<![\w/#&'\"])#\d+\b", re.IGNORECASE)
 DIARY = re.compile(r"\b(?:today|tonight|yesterday|this (?:morning|afternoon|evening|week)"
                    r"|(?:previous|last|next|earlier|later) session"
                    r"|(?:third|fourth|fifth|sixth|seventh|eighth|ninth|tenth) pass)\b", re.IGNORECASE)
+
+#: Words of the work's bookkeeping: the git branch a change was made on, the developer who
+#: made it, a rebase. A branch of an algorithm ("the right branch" of SUMO's lane changer)
+#: or git's "main" as a commit reference is a thing a reader can look up, so neither matches.
+WORKFLOW = re.compile(r"\b(?:(?:this|our|my) |(?:on|of) (?:the )?)branch\b|\b(?:branch|helper) h\d+\b"
+                      r"|/tmp/h\d+_|\b(?:after )?the rebase\b", re.IGNORECASE)
 
 
 #: (file, word) pairs whose text is rewritten with a change under way elsewhere; each goes
@@ -41,7 +48,7 @@ def product_files() -> list[Path]:
 def offending_lines(text: str) -> list[tuple[int, str]]:
     found = []
     for lineno, line in enumerate(text.splitlines(), 1):
-        for m in list(ISSUE.finditer(line)) + list(DIARY.finditer(line)):
+        for m in list(ISSUE.finditer(line)) + list(DIARY.finditer(line)) + list(WORKFLOW.finditer(line)):
             found.append((lineno, m.group(0)))
     return found
 
@@ -60,6 +67,14 @@ def offending_lines(text: str) -> list[tuple[int, str]]:
     ("apply_accel needs cav_mode 'external' (this session was started with", []),
     ("a second pass for the metadata; every seed's last pass", []),
     ("libsumo allows one session per process", []),
+    ("closed loop in the issue-9 section below", ["issue-9"]),
+    ("code of branch h10 = main f1d05ef", ["of branch"]),
+    ("the helper h10 measured it", ["helper h10"]),
+    ("ran on main f1d05ef (+ this branch)", ["this branch"]),
+    ("seeds 12-20 after the rebase onto main bbdae66", ["after the rebase"]),
+    ("--results /tmp/h10_eo --no-accuracy", ["/tmp/h10_"]),
+    ("up to the right branch accruing negative gains", []),
+    ("the runs of commit 1723519 on main", []),
 ])
 def test_the_patterns_find_issue_numbers_and_diary_words_and_nothing_else(line, expected):
     assert [word for _, word in offending_lines(line)] == expected
