@@ -13,7 +13,8 @@ entrant_fit, oracle), only a ``study:`` block with that command's ``arguments``
                                   # runs: make reproduce runs it and writes its runs file
                                   # (and Pareto table); a command kind: reproduce --only
                                   # NAME runs it (make reproduce too for accuracy and
-                                  # safety); pre_declared: fixed, not yet run
+                                  # safety); pre_declared: fixed before its first run,
+                                  # run by its own command
       roman: iii                  # its label in the tables
       title: "Energy benefit of LC prediction vs traffic volume, ..."
       order: 3                    # its place in REPORT.md
@@ -89,7 +90,8 @@ REPORT_KINDS = ("pair", "sweep", "travel_time", "trajectory")
 #: (``ecolc_eval.studies.pareto``) over a controller parameter, a tuning grid (the same table, on
 #: tuning seeds), runs kept as a runs file for other studies.
 TABLE_KINDS = ("pareto", "tuning", "runs")
-#: ``pre_declared``: fixed before any run and not run yet; its ``study.command`` says how.
+#: ``pre_declared``: fixed before its first run (seeds, comparisons, power check), and run by
+#: its own ``study.command`` (hours of CPU), never by ``reproduce``.
 OTHER_KINDS = TABLE_KINDS + tuple(COMMAND_KINDS) + ("pre_declared",)
 STUDY_KEYS = ("kind", "roman", "title", "order", "x", "comparisons", "plot_seed", "command",
               "runs_file", "time_space", "arguments", "output", "report_section")
