@@ -14,6 +14,7 @@ ecolc_predictor:
     cell.v0_mps: 15.0
     dt_s: 1.0
     horizon_s: 10.0
+    input_wait_s: 0.05
     lane_change.accel_mps2: 2.6
     lane_change.assertive: 3.0
     lane_change.assertive_first_step: 1.0

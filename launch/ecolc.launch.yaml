@@ -14,7 +14,7 @@
 # krauss / glosa (SUMO drives the CAV): vehicle_nodes:=false cav_mode:=krauss|glosa.
 # Real time instead of lockstep: clock_mode:=realtime (then the wall-clock limits
 # below should be the nodes' own, e.g. prediction_wait_s:=0.5 mpc_timeout_s:=0.5
-# lockstep_timeout_s:=1.0 ego_wait_s:=0.05).
+# lockstep_timeout_s:=1.0 ego_wait_s:=0.05 input_wait_s:=0.05).
 launch:
   - arg: {name: scenario, default: "", description: "scenario YAML; empty: the shipped scenarios/default.yaml"}
   - arg: {name: run_dir, default: "", description: "run folder; empty: runs/<UTC time>-<scenario>-<cav_mode>"}
@@ -33,6 +33,7 @@ launch:
   - arg: {name: lockstep_timeout_s, default: "60.0", description: "bridge: wall seconds to wait for a step's answers"}
   - arg: {name: prediction_wait_s, default: "10.0", description: "controller: wall seconds to wait for a step's prediction"}
   - arg: {name: mpc_timeout_s, default: "30.0", description: "controller: wall-time limit of one MPC solve"}
+  - arg: {name: input_wait_s, default: "5.0", description: "predictor: wall seconds to hold an estimate for the /ego/state and /v2v of its step (processes: DDS does not order them)"}
   - arg: {name: ego_wait_s, default: "5.0", description: "estimator: wall seconds to hold a /v2v array for the ego state of its step (processes: DDS does not order the two)"}
   - arg: {name: start_delay_s, default: "3.0", description: "bridge: wall seconds before the first step (discovery of the other processes)"}
 
@@ -64,6 +65,7 @@ launch:
         - {from: $(dirname)/../config/predictor.yaml}
         - {name: lane_change_model, value: $(var lane_change_model)}
         - {name: horizon_s, value: $(var horizon_s)}
+        - {name: input_wait_s, value: $(var input_wait_s)}
         - {name: auth_key_file, value: $(var auth_key_file)}
 
   - node:

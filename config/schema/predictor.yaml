@@ -2,6 +2,12 @@
 # values for it): ROS type, unit (1: dimensionless), allowed range [min, max].
 # tests/unit/test_config_schema.py checks every parameter file and the launch file against it.
 ecolc_predictor:
+  input_wait_s:
+    type: double
+    unit: s
+    min: 0
+    max: 60
+    description: wall time a due estimate waits for the /ego/state and /v2v of its step
   cell.c0_sq_m2_per_s2:
     type: double
     unit: m^2/s^2

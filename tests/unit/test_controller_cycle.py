@@ -8,7 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ecolc_controller.controller_core import ControllerCore, ControlStep
-from ecolc_controller.controller_cycle import REPLAN, STEP, WAIT, ControllerCycle, PredictionInput
+from ecolc_controller.controller_cycle import REPLAN, STEP, WAIT, WAIT_STEP, ControllerCycle, PredictionInput
 from ecolc_model.preceding import PrecedingTrajectory
 from ecolc_model.signal import RED, PhaseInterval, SpatInfo
 from ecolc_controller.supervisor import FALLBACK, ControlDecision
@@ -49,6 +49,23 @@ def test_replans_on_the_grid_once_per_period_waiting_for_the_prediction_of_the_s
     cyc.answer(ego(11.0), replan=True)
     assert cyc.last_replan_s == 11.0 and cyc.ego_action(11.0) == STEP   # that period is planned
     assert cyc.ego_action(12.0) == WAIT
+
+
+def test_between_re_plans_an_ego_state_waits_for_its_periods_prediction_when_it_is_in_flight():
+    # The CAV's first ego state at 48.5 s may reach the controller before the prediction of
+    # 48.0 s (two writers: DDS does not order them); answering with the one of 47.0 s would
+    # make the command depend on which came first.
+    cyc = ControllerCycle(RecordingCore(), replan_period_s=1.0)
+    cyc.on_prediction(PredictionInput(47.0))
+    assert cyc.period_stamp_s(48.5) == 48.0 and not cyc.prediction_answers(48.5)
+    assert cyc.ego_action(48.5) == WAIT_STEP            # the predictor is alive: 48.0 is coming
+    cyc.on_prediction(PredictionInput(48.0))
+    assert cyc.prediction_answers(48.5) and cyc.ego_action(48.5) == STEP
+    # a predictor that fell silent is not waited for between re-plans (the age rules answer)
+    assert cyc.ego_action(50.5) == STEP
+    # and a prediction newer than the step's period (a restarted clock) is not either
+    cyc.on_prediction(PredictionInput(60.0))
+    assert cyc.ego_action(50.5) == STEP
 
 
 def test_input_ages_are_taken_at_the_ego_stamp():

@@ -46,3 +46,16 @@ def test_ego_freshness_and_override():
     out = c.run(_est(3.0), ego=_ego(3.0), lane_change_override=given)
     assert [e.vehicle_id for e in out.prediction.events] == ["x"]      # beyond the 6 s LC horizon: dropped
     assert out.prediction.in_front_of_ego == [True]                   # 90 m: between CAV (50) and leader (80+)
+
+
+def test_a_due_estimate_waits_only_for_the_inputs_of_its_step_that_are_flowing():
+    from ecolc_predictor.predictor_cycle import inputs_in_flight
+    # the previous step's ego state and V2V array are in: both of 49.0 are on their way
+    assert inputs_in_flight(49.0, 48.5, 48.5, 1.0) == ("ego", "v2v")
+    assert inputs_in_flight(49.0, 49.0, 48.5, 1.0) == ("v2v",)
+    assert inputs_in_flight(49.0, 49.0, 49.0, 1.0) == ()
+    # no CAV yet (no ego state ever) or a stream silent for longer than the window: no wait
+    assert inputs_in_flight(49.0, None, 49.0, 1.0) == ()
+    assert inputs_in_flight(49.0, 47.5, 49.0, 1.0) == ()
+    # an input newer than the estimate is not in flight either
+    assert inputs_in_flight(49.0, 49.5, 49.0, 1.0) == ()

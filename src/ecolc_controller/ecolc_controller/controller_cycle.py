@@ -4,7 +4,11 @@
   plans are made on the ``replan_period_s`` grid of ROS time only (where the predictor
   publishes), once per period; at such a step the ego state waits for the prediction
   of its own stamp (:meth:`ControllerCycle.prediction_answers`) unless that is in hand;
-  between re-plans the supervisor holds the accepted plan;
+  between re-plans the supervisor holds the accepted plan, and an ego state whose
+  period's prediction is in flight (the one of the period before is in hand: the
+  predictor is alive, and DDS does not order its messages against the bridge's ego
+  state) waits for it too, so the answer does not depend on which message came first;
+  a prediction older than that is not waited for (the supervisor's age rules answer);
 * safety rules of one answer (:meth:`ControllerCycle.answer`):
 
   - a SPaT that is malformed or contradicts itself leaves the signal there with no known
@@ -24,7 +28,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from ecolc_common.schedule import is_due, on_grid
+from ecolc_common.schedule import TIME_EPS_S, is_due, on_grid, period_index
 from ecolc_controller.controller_core import ControllerCore, ControlStep
 from ecolc_controller.queue_arrival import LaneDensity, vehicles_between
 from ecolc_model.preceding import PrecedingTrajectory
@@ -32,8 +36,10 @@ from ecolc_model.signal import SpatInfo
 from ecolc_controller.supervisor import InputAges
 from ecolc_model.ego import EgoState
 
-#: What an ego state asks for (:meth:`ControllerCycle.ego_action`).
-STEP, REPLAN, WAIT = "step", "replan", "wait"
+#: What an ego state asks for (:meth:`ControllerCycle.ego_action`): answer now without or
+#: with a re-plan, or wait for the prediction of its period and then re-plan (WAIT) or not
+#: (WAIT_STEP).
+STEP, REPLAN, WAIT, WAIT_STEP = "step", "replan", "wait", "wait_step"
 
 
 @dataclass(frozen=True)
@@ -106,17 +112,33 @@ class ControllerCycle:
         self.prediction = prediction
         return True
 
+    def period_stamp_s(self, t_s: float) -> float:
+        """The stamp of the prediction an ego state of ``t_s`` is answered with: the grid
+        point ``n * replan_period_s`` at or before it."""
+        return period_index(t_s, self.replan_period_s) * self.replan_period_s
+
     def prediction_answers(self, ego_stamp_s: float) -> bool:
-        """The prediction in hand is the one of this ego state's step."""
-        return self.prediction is not None and self.prediction.stamp_s == ego_stamp_s
+        """The prediction in hand is the one of this ego state's period (on the grid: of
+        its own stamp)."""
+        return self.prediction is not None and \
+            abs(self.prediction.stamp_s - self.period_stamp_s(ego_stamp_s)) <= TIME_EPS_S
 
     def ego_action(self, t_s: float) -> str:
-        """``STEP`` (no re-plan: hold or safe law), ``REPLAN`` (now) or ``WAIT`` (for the
-        prediction of ``t_s``, at most the node's wall-clock ``prediction_wait_s``)."""
+        """``STEP`` (no re-plan: hold or safe law), ``REPLAN`` (now), ``WAIT`` (for the
+        prediction of ``t_s``, then re-plan) or ``WAIT_STEP`` (for the prediction of its
+        period, then no re-plan); a wait lasts at most the node's wall-clock
+        ``prediction_wait_s``."""
+        replan_due = on_grid(t_s, self.replan_period_s) and is_due(t_s, self.last_replan_s,
+                                                                    self.replan_period_s)
+        if self.prediction_answers(t_s):
+            return REPLAN if replan_due else STEP
+        if replan_due:
+            return WAIT
+        previous_s = self.period_stamp_s(t_s) - self.replan_period_s
+        if self.prediction is not None and abs(self.prediction.stamp_s - previous_s) <= TIME_EPS_S:
+            return WAIT_STEP    # this period's prediction is in flight
         # before the first grid step (the CAV appeared at t = n + 0.5) the safe law answers
-        if not (on_grid(t_s, self.replan_period_s) and is_due(t_s, self.last_replan_s, self.replan_period_s)):
-            return STEP
-        return REPLAN if self.prediction_answers(t_s) else WAIT
+        return STEP
 
     def answer(self, ego: EgoState, replan: bool) -> Command:
         """The command for the step of ``ego`` (module docstring for the rules)."""

@@ -6,7 +6,8 @@ step): the acceleration to apply, the plan, the mode and the solve time.
 
 Re-planning runs on the 1 s grid of ROS time (``replan_period_s``), where an ego state
 waits for the ``/traffic/prediction`` of its stamp at most ``prediction_wait_s`` of wall
-time; between re-plans the accepted plan is held; the supervisor falls back to the safe
+time; between re-plans the accepted plan is held (an ego state whose period's prediction
+is still in flight waits for it as long); the supervisor falls back to the safe
 law of :mod:`ecolc_controller.safe_law` (mode FALLBACK) or its safety filter (mode FILTERED; reason and cause in the command and on
 ``/diagnostics``) when a plan fails or inputs are missing or stale. These decisions and
 the safety rules (a malformed SPaT or ``map_stop_line_m``: unknown phases count as red; a
@@ -33,7 +34,7 @@ from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds
 from ecolc_controller import convert
 from ecolc_controller.controller_core import ControllerCore
-from ecolc_controller.controller_cycle import REPLAN, STEP, ControllerCycle
+from ecolc_controller.controller_cycle import REPLAN, STEP, WAIT, ControllerCycle
 from ecolc_controller.mpc_params import MpcParams
 from ecolc_controller.supervisor import FALLBACK, FILTERED, OPTIMAL, SupervisorParams
 from ecolc_msgs.msg import AccelCommand, EgoState, SPaT, TrafficPrediction
@@ -64,6 +65,7 @@ class ControllerNode(Node):
         self._signer = (msg_auth.Signer(msg_auth.load_key(key_file), msg_auth.accel_command_payload)
                         if key_file else None)
         self._pending: EgoState | None = None       # ego state waiting for its prediction
+        self._pending_replan = False                # ... and whether it re-plans then
         self._wait_timer = None                      # one-shot wall-clock limit of that wait
         self.modes, self.n_commands = Counter(), 0
 
@@ -94,16 +96,16 @@ class ControllerNode(Node):
                 "horizon_s (the safe law drives meanwhile)", once=True)
             return
         if self._pending is not None and self.cycle.prediction_answers(to_seconds(self._pending.header.stamp)):
-            self._answer(self._take_pending(), replan=True)
+            self._answer_pending()
 
     def _on_ego(self, msg: EgoState) -> None:
-        if self._pending is not None:      # its prediction never came: plan with what we have
-            self._answer(self._take_pending(), replan=True)
+        if self._pending is not None:      # its prediction never came: answer with what we have
+            self._answer_pending()
         action = self.cycle.ego_action(to_seconds(msg.header.stamp))
         if action in (STEP, REPLAN):
             self._answer(msg, replan=action == REPLAN)
         else:
-            self._pending = msg
+            self._pending, self._pending_replan = msg, action == WAIT
             # Wall-clock one-shot: under use_sim_time the ROS clock stands still while we
             # wait (a 10 ms polling timer cost ~4 % of a core while idle).
             self._wait_timer = self.create_timer(self.prediction_wait_s, self._on_wait_timeout,
@@ -119,10 +121,14 @@ class ControllerNode(Node):
             self._wait_timer = None
         return pending
 
+    def _answer_pending(self) -> None:
+        replan = self._pending_replan
+        self._answer(self._take_pending(), replan=replan)
+
     def _on_wait_timeout(self) -> None:
         if self._pending is not None:   # the timer is destroyed with the wait it limits
             self.diagnostics.count("prediction_wait_timeouts")
-            self._answer(self._take_pending(), replan=True)
+            self._answer_pending()
 
     # -- control step ------------------------------------------------------------------
     def _answer(self, ego_msg: EgoState, replan: bool) -> None:

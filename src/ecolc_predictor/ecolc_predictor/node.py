@@ -6,7 +6,10 @@ period (1 s of ROS time) publishes ``/traffic/prediction``: predicted cell state
 changes, the preceding vehicle's trajectory with sigma and a predicted cut-in's.
 
 A cycle runs on the estimate stamped ``n × period_s`` (the first too), so in lockstep the
-controller knows which prediction to wait for; its stamp is the estimate's. Parameter
+controller knows which prediction to wait for; its stamp is the estimate's. A due estimate
+waits at most ``input_wait_s`` of wall time for the ``/ego/state`` and ``/v2v`` of its
+step while those are flowing but not in yet (``input_wait_timeouts`` counts the waits
+that ran out), so the cycle never takes the previous step's inputs by accident of delivery. Parameter
 ``lane_change_model`` false gives the paper's baseline (standard PW, no lane changes);
 ``lane_change.variant`` selects the LC model (``LaneChangeParams``); ``road.lane_ends``: the
 lanes that end (map data). Malformed estimates are dropped and counted on ``/diagnostics``;
@@ -23,6 +26,7 @@ from __future__ import annotations
 import sys
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ecolc_common import msg_auth
@@ -34,7 +38,8 @@ from ecolc_common.timeconv import to_seconds, to_time_msg
 from ecolc_model.params import CellModelParams, LaneChangeParams
 from ecolc_msgs.msg import AccelCommand, EgoState, SPaT, TrafficPrediction, TrafficState, V2VArray
 from ecolc_predictor import convert
-from ecolc_predictor.predictor_cycle import STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, PredictorCycle
+from ecolc_predictor.predictor_cycle import (STATUS_MALFORMED, STATUS_NEGATIVE_STAMP, STATUS_OK, PredictorCycle,
+                                             inputs_in_flight)
 from ecolc_predictor.predictor_core import PredictorSettings
 from ecolc_predictor.predictor_inputs import FutureLaneChanges, merge_v2v
 
@@ -66,8 +71,12 @@ class PredictorNode(Node):
         self.lc = LaneChangeParams(**declare_dataclass_params(self, "lane_change", LaneChangeParams, LC_PARAMS))
         self.cycle = PredictorCycle(self.cell, self.lc, settings, self.period_s, declare_road_layout(self))
         self._ego, self._v2v, self._spat, self._plan = None, None, None, None   # latest inputs
+        # wall seconds a due estimate waits for its step's /ego/state and /v2v when they are
+        # flowing but not in yet (processes: DDS does not order them against the estimate)
+        self.input_wait_s = float(self.declare_parameter("input_wait_s", 0.05).value)
+        self._held, self._hold_timer = None, None   # the estimate waiting for its inputs
 
-        group = MutuallyExclusiveCallbackGroup()
+        group = self._group = MutuallyExclusiveCallbackGroup()
         self.pub = self.create_publisher(TrafficPrediction, "/traffic/prediction", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
         self.v2v_gate = InputGate(self, self.diagnostics, "/v2v", "v2v_source_node", "sumo_bridge",
@@ -93,12 +102,35 @@ class PredictorNode(Node):
 
     def _on_ego(self, msg: EgoState) -> None:
         self._ego = convert.ego_from_msg(msg)
+        self._release_if_complete()
 
     def _on_v2v(self, msg: V2VArray) -> None:
         if self.v2v_gate.admit(msg):
             self._v2v, merged = merge_v2v(self._v2v, convert.v2v_from_msg(msg))
             if merged:   # a second array of this step from the bound source: merged, never a replacement
                 self.diagnostics.count("v2v_arrays_merged")
+            self._release_if_complete()
+
+    def _in_flight(self, t_s: float) -> tuple:
+        return inputs_in_flight(t_s, self._ego.time_s if self._ego else None,
+                                self._v2v.stamp_s if self._v2v else None, self.period_s)
+
+    def _release_if_complete(self) -> None:
+        if self._held is not None and not self._in_flight(to_seconds(self._held.header.stamp)):
+            self._cycle(self._take_held())
+
+    def _take_held(self) -> TrafficState:
+        held, self._held = self._held, None
+        if self._hold_timer is not None:
+            self._hold_timer.cancel()
+            self.destroy_timer(self._hold_timer)
+            self._hold_timer = None
+        return held
+
+    def _on_hold_timeout(self) -> None:
+        if self._held is not None:     # the timer is destroyed with the hold it limits
+            self.diagnostics.count("input_wait_timeouts")
+            self._cycle(self._take_held())
 
     def _on_spat(self, msg: SPaT) -> None:
         spat = convert.spat_from_msg(msg)
@@ -113,6 +145,19 @@ class PredictorNode(Node):
         self._plan = convert.plan_from_msg(msg)
 
     def _on_estimate(self, msg: TrafficState) -> None:
+        if self._held is not None:     # a newer estimate: the held one goes with what it has
+            self._cycle(self._take_held())
+        t_s = to_seconds(msg.header.stamp)
+        if self.cycle.due(t_s) and self._in_flight(t_s):
+            self._held = msg
+            # wall clock: under use_sim_time the ROS clock stands still while we wait
+            self._hold_timer = self.create_timer(self.input_wait_s, self._on_hold_timeout,
+                                                 callback_group=self._group,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
+        self._cycle(msg)
+
+    def _cycle(self, msg: TrafficState) -> None:
         est = convert.estimate_from_msg(msg)
         override = None
         if self.oracle and self.cycle.due(est.t_s):

@@ -18,6 +18,11 @@ evaluation runs exactly the vehicle's code path.
 6. the report filter (:class:`ecolc_model.report_filter.ReportFilter`), its drop counts
    returned in ``rejected``;
 7. :meth:`TrafficPredictorCore.predict` with the signal from the SPaT (or a given one).
+
+Before a due cycle, :func:`inputs_in_flight` says which of its inputs the node should wait
+for: across processes DDS does not order the bridge's ``/ego/state`` and ``/v2v`` of a step
+against the estimator's estimate of it, so a cycle run on arrival could take the previous
+step's and give a result that depends on the machine's load.
 """
 from __future__ import annotations
 
@@ -43,6 +48,19 @@ STATUS_OK = "ok"
 STATUS_SKIPPED = "skipped"
 STATUS_NEGATIVE_STAMP = "estimates_rejected_negative_stamp"
 STATUS_MALFORMED = "estimates_rejected_malformed"
+
+
+TIME_EPS_S = 1e-6
+
+
+def inputs_in_flight(t_s: float, ego_stamp_s: Optional[float], v2v_stamp_s: Optional[float],
+                     window_s: float) -> tuple[str, ...]:
+    """The inputs of the estimate of ``t_s`` still on their way: ``"ego"`` / ``"v2v"`` when
+    that stream is flowing (its latest message stamped within ``window_s`` before ``t_s``)
+    but its message of ``t_s`` has not come yet. A stream that never started or fell
+    silent is not waited for (the cycle's freshness rules answer)."""
+    return tuple(name for name, s in (("ego", ego_stamp_s), ("v2v", v2v_stamp_s))
+                 if s is not None and t_s - window_s - TIME_EPS_S <= s < t_s - TIME_EPS_S)
 
 
 @dataclass(frozen=True)

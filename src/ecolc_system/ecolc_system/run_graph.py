@@ -140,7 +140,7 @@ def graph_nodes(controller: str, run_dir: Path, *, scenario: str | Path | None =
 #: are generous here, so a slow machine gives the same result, only later. Solve
 #: times are still measured and reported; the real-time limits are the nodes' defaults.
 #: Taken from the launch file's defaults (the parameters of these names).
-WALL_LIMITS = ("mpc.timeout_s", "prediction_wait_s", "lockstep_timeout_s", "ego_wait_s")
+WALL_LIMITS = ("mpc.timeout_s", "prediction_wait_s", "lockstep_timeout_s", "ego_wait_s", "input_wait_s")
 
 
 _LOCKSTEP: dict = {}
