@@ -1,7 +1,7 @@
 """The braking energy after a cut-in, on hand-made tracks (ecolc_eval.studies.cut_in_braking)."""
 import pytest
 
-from ecolc_eval.studies.cut_in_braking import braking_after_cut_ins_j, braking_energy_j
+from ecolc_eval.studies.cut_in_braking import braking_after_cut_ins_j, braking_energy_j, braking_per_window_j
 from ecolc_model.vehicle import VehicleParams
 
 #: no aero, no rolling resistance, k_m = 1: the power is m a v, so braking is easy to sum by hand
@@ -51,3 +51,9 @@ def test_no_track_is_no_value_not_zero():
     assert braking_after_cut_ins_j(None, [{"time_s": 1.0}]) is None
     assert braking_after_cut_ins_j({"time_s": []}, [{"time_s": 1.0}]) is None
     assert braking_after_cut_ins_j(_track(), []) == []
+
+
+def test_the_average_window_spreads_all_braking_over_the_track():
+    # 30 samples of 0.5 s = 15 s with 20 kJ of braking: 20 kJ * 10 s / 15 s in an average 10 s
+    assert braking_per_window_j(_track(), 10.0, BARE) == pytest.approx(20000.0 * 10.0 / 15.0)
+    assert braking_per_window_j(None) is None and braking_per_window_j({"time_s": [1.0]}) is None

@@ -1,5 +1,6 @@
 """The world study's tables from hand-made sweep runs and oracle documents (ecolc_eval.studies.world_study)."""
 import json
+from pathlib import Path
 
 import pytest
 
@@ -47,7 +48,7 @@ def test_cut_in_counts_and_a_run_without_bag_gives_no_braking_value():
     f = e["cut_ins"]["eco-nolc"]
     assert f["cut_ins_per_run"]["mean"] == pytest.approx(0.25)
     assert f["runs_with_cut_ins"] == 1 and f["runs"] == 4
-    assert f["runs_without_bag"] == 1                   # seed 401 has a cut-in but no bag
+    assert f["runs_without_bag"] == 4                   # no run has a bag: no braking value at all
     assert f["braking_per_cut_in_J"] is None
 
 
@@ -89,3 +90,11 @@ def test_build_reads_the_worlds_folder_and_the_section_renders(tmp_path):
 def test_a_missing_study_says_how_to_make_it():
     assert "Missing" in ws.section(None)
     assert ws.summary_sentence({"worlds": []}) == ""
+
+
+def test_the_run_to_look_at_is_the_seed_where_eco_lc_costs_most():
+    c = ws.by_controller(_runs())
+    # eco-lc's energy 150 (1 + 0.01 * seed % 3): seed 404 has 404 % 3 = 2, the largest cost
+    assert ws.worst_seed(c["eco-nolc"], c["eco-lc"]) == 404
+    assert ws.worst_seed({}, {}) is None
+    assert ws.draw_look(Path("/nonexistent"), {"world": "w", "setting": "s"}, c["eco-nolc"], c["eco-lc"]) == []

@@ -40,6 +40,20 @@ def braking_energy_j(time_s: Sequence[float], speed_mps: Sequence[float], accel_
     return float(np.sum(braking_w[inside] * dt[inside]))
 
 
+def braking_per_window_j(track: Mapping | None, window_s: float = REACTION_WINDOW_S,
+                         params: VehicleParams = CAV) -> float | None:
+    """The CAV's braking energy [J] in an average window of ``window_s`` anywhere in its
+    track (all of its braking over the track's duration, times ``window_s``): the
+    reference a reaction window is read against, since the CAV also brakes for the signal
+    and its queue. None without a track."""
+    if track is None or len(track.get("time_s") or ()) < 2:
+        return None
+    t = track["time_s"]
+    duration_s = t[-1] - t[0] + (t[1] - t[0])
+    total = braking_energy_j(t, track["speed_mps"], track["accel_mps2"], t[0], float("inf"), params)
+    return total * window_s / duration_s
+
+
 def braking_after_cut_ins_j(track: Mapping | None, cut_ins: Sequence[Mapping],
                             window_s: float = REACTION_WINDOW_S,
                             params: VehicleParams = CAV) -> list[float] | None:

@@ -38,7 +38,7 @@ from typing import Mapping, Sequence
 
 from ecolc_eval.stats.analysis import paired_change
 from ecolc_eval.stats.ci import interval, mean_ci
-from ecolc_eval.studies.cut_in_braking import REACTION_WINDOW_S, braking_after_cut_ins_j
+from ecolc_eval.studies.cut_in_braking import REACTION_WINDOW_S, braking_after_cut_ins_j, braking_per_window_j
 from ecolc_eval.report.markdown import md_table, replace_section
 
 WORLDS = ("lane_drop", "bus_stop", "on_ramp")
@@ -80,17 +80,16 @@ def _short(change: Mapping) -> dict:
     return {k: change[k] for k in ("mean", "std", "n", "ci95", "change_pct") if k in change}
 
 
-def run_braking(run: Mapping, read_track=None) -> list[float] | None:
-    """The braking after each cut-in of one run, from its bag (None if it has none)."""
-    cut_ins = run.get("cut_ins") or []
-    if not cut_ins:
-        return []
+def run_braking(run: Mapping, read_track=None) -> tuple[list[float], float | None] | None:
+    """The braking after each cut-in of one run and in an average window of it, from its
+    bag (None if it has none)."""
     bag = Path(run.get("out_dir") or "") / "bag"
     if not bag.exists():
         return None
     if read_track is None:
         from ecolc_eval.report.trajectory import read_track
-    return braking_after_cut_ins_j(read_track(bag), cut_ins)
+    track = read_track(bag)
+    return braking_after_cut_ins_j(track, run.get("cut_ins") or []) or [], braking_per_window_j(track)
 
 
 def cut_in_facts(runs: Mapping[int, Mapping], read_track=None) -> dict:
@@ -98,11 +97,13 @@ def cut_in_facts(runs: Mapping[int, Mapping], read_track=None) -> dict:
     counts = [len(r.get("cut_ins") or []) for r in runs.values()]
     braking = [run_braking(r, read_track) for r in runs.values()]
     known = [b for b in braking if b is not None]
-    per_cut_in = [x for b in known for x in b]
+    per_cut_in = [x for b, _ in known for x in b]
+    any_window = [w for _, w in known if w is not None]
     return {"cut_ins_per_run": mean_ci(counts), "runs": len(counts),
             "runs_with_cut_ins": sum(1 for c in counts if c),
             "braking_per_cut_in_J": mean_ci(per_cut_in) if per_cut_in else None,
-            "braking_per_run_J": mean_ci([sum(b) for b in known]) if known else None,
+            "braking_per_run_J": mean_ci([sum(b) for b, _ in known]) if known else None,
+            "braking_per_window_J": mean_ci(any_window) if any_window else None,
             "runs_without_bag": sum(1 for b in braking if b is None)}
 
 
@@ -128,6 +129,33 @@ def oracle_facts(doc: Mapping | None) -> dict | None:
     return out
 
 
+def worst_seed(nolc: Mapping[int, Mapping], lc: Mapping[int, Mapping]) -> int | None:
+    """The seed where eco-lc costs most against eco-nolc (raw traction): the run to look at."""
+    change = paired_change(lc, nolc, RAW)
+    if not change["seeds"]:
+        return None
+    return max(zip(change["change_pct"], change["seeds"]))[1]
+
+
+def draw_look(results: Path, entry: Mapping, nolc: Mapping[int, Mapping], lc: Mapping[int, Mapping]) -> list[str]:
+    """Time-space diagrams of the worst seed's eco-nolc and eco-lc runs (if recorded), into
+    ``<results>/worlds/``; the file names, relative to ``results``."""
+    seed = worst_seed(nolc, lc)
+    if seed is None:
+        return []
+    from ecolc_eval.report.plot_run import draw_run
+
+    names = []
+    for name, runs in (("eco-nolc", nolc), ("eco-lc", lc)):
+        run_dir = Path(runs[seed].get("out_dir") or "")
+        if not (run_dir / "bag").exists():
+            return []
+        rel = f"worlds/{entry['world']}_{entry['setting']}_seed{seed}_{name}.png"
+        draw_run(run_dir, out=results / rel)
+        names.append(rel)
+    return names
+
+
 def world_entry(world: str, setting: str, runs: Sequence[Mapping] | None, oracle: Mapping | None,
                 oracle_full: Mapping | None = None, read_track=None) -> dict:
     """One world and setting: its comparisons, ceiling, capture and cut-in facts."""
@@ -140,6 +168,7 @@ def world_entry(world: str, setting: str, runs: Sequence[Mapping] | None, oracle
             "eco-nolc_vs_krauss": {k: _short(paired_change(nolc, krauss, k)) for k in (*MEASURES, TRAVEL)},
             "eco-lc_vs_eco-nolc": {k: _short(paired_change(lc, nolc, k)) for k in (*MEASURES, TRAVEL)}}
         entry["cut_ins"] = {name: cut_in_facts(r, read_track) for name, r in (("eco-nolc", nolc), ("eco-lc", lc))}
+        entry["worst_seed"] = worst_seed(nolc, lc)
     entry["oracle"] = oracle_facts(oracle)
     entry["oracle_full"] = oracle_facts(oracle_full)
     return entry
@@ -155,8 +184,9 @@ def _load(path: Path) -> dict | list | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def build(results: Path, read_track=None) -> dict:
-    """The study's document from the files under ``<results>/worlds/`` (module docstring)."""
+def build(results: Path, read_track=None, draw: bool = True) -> dict:
+    """The study's document from the files under ``<results>/worlds/`` (module docstring);
+    with ``draw``, the time-space diagrams of each world's worst seed too."""
     worlds = []
     for world in WORLDS:
         for setting in SETTINGS:
@@ -164,7 +194,11 @@ def build(results: Path, read_track=None) -> dict:
                           oracle_path(results, world, setting, "full"))
             if not (rp.is_file() or op.is_file()):
                 continue
-            worlds.append(world_entry(world, setting, _load(rp), _load(op), _load(fp), read_track))
+            entry = world_entry(world, setting, _load(rp), _load(op), _load(fp), read_track)
+            if draw and rp.is_file() and entry.get("cut_ins", {}).get("eco-lc", {}).get("runs_with_cut_ins"):
+                c = by_controller(_load(rp))
+                entry["figures"] = draw_look(results, entry, c.get("eco-nolc", {}), c.get("eco-lc", {}))
+            worlds.append(entry)
     return {"study": "worlds with mandatory lane changes", "mpr": 0.7,
             "reaction_window_s": REACTION_WINDOW_S, "worlds": worlds}
 
@@ -206,13 +240,13 @@ def summary_sentence(doc: Mapping) -> str:
 
 
 def _convergence_text(conv: Mapping) -> str:
-    """``100 of 100 seeds told = lived, 1.0 passes on average (1 run)``."""
+    """``100 of 100 seeds told = lived, 1.1 passes on average (at most 4 passes)``."""
     if not conv or conv.get("n_seeds") is None:
         return "—"
     mean = conv.get("passes_mean")
     return (f"{conv.get('converged_seeds')} of {conv.get('n_seeds')} seeds told = lived"
             + (f", {mean:.1f} passes on average" if mean is not None else "")
-            + f" ({conv.get('passes_run')} run)")
+            + f" (at most {conv.get('passes_run')} passes)")
 
 
 def section(doc: Mapping | None) -> str:
@@ -254,13 +288,22 @@ def section(doc: Mapping | None) -> str:
                          f"{f.get('runs_with_cut_ins', '—')} of {f.get('runs', '—')}",
                          _mean(f.get("braking_per_cut_in_J"), ".1f", 1000.0),
                          _mean(f.get("braking_per_run_J"), ".1f", 1000.0),
+                         _mean(f.get("braking_per_window_J"), ".1f", 1000.0),
                          _mean(o.get("oracle_cut_ins_per_run")) if name == "eco-nolc" else "",
                          _convergence_text(conv) if name == "eco-nolc" else ""])
+    w = doc.get("reaction_window_s", REACTION_WINDOW_S)
     text += ("\n\nCut-ins in front of the CAV (sweep seeds) and the CAV's braking energy in the "
-             f"{doc.get('reaction_window_s', REACTION_WINDOW_S):g} s after each (a window ends at the "
-             "next cut-in; from the recorded tracks):\n\n")
+             f"{w:g} s after each (a window ends at the next cut-in; from the recorded tracks), beside "
+             f"its braking in an average {w:g} s window of the same runs (the CAV also brakes for the "
+             "signal and its queue, so only the excess over that is the cut-in's):\n\n")
     text += md_table(["world (controller)", "CAV", "cut-ins/run", "runs with one", "braking per cut-in [kJ]",
-                      "braking per run [kJ]", "oracle's cut-ins/run", "oracle convergence"], crow)
+                      "braking after cut-ins per run [kJ]", "braking in any window [kJ]",
+                      "oracle's cut-ins/run", "oracle convergence"], crow)
+    looks = [(e, f) for e in doc["worlds"] for f in e.get("figures") or []]
+    if looks:
+        text += ("\n\nA look at the seed where eco-lc costs most against eco-nolc in each world "
+                 "(time-space diagrams; predicted cut-ins with their probability):\n\n")
+        text += "\n".join(f"![{e['world']} ({e['setting']}), seed {e.get('worst_seed')}]({f})" for e, f in looks)
     return text + "\n"
 
 
@@ -274,13 +317,14 @@ def main(argv=None) -> int:
     ap.add_argument("--results", default="results")
     ap.add_argument("--report", default=None, help="default <results>/REPORT.md")
     ap.add_argument("--render-only", action="store_true", help=f"rewrite the section from {DOC_FILE}")
+    ap.add_argument("--no-figures", action="store_true", help="do not draw the worst seeds' time-space diagrams")
     args = ap.parse_args(argv)
     results = Path(args.results)
     path = results / DOC_FILE
     if args.render_only:
         doc = json.loads(path.read_text())
     else:
-        doc = build(results)
+        doc = build(results, draw=not args.no_figures)
         path.write_text(json.dumps(doc, indent=1) + "\n")
     write_section(doc, Path(args.report) if args.report else results / "REPORT.md")
     for e in doc["worlds"]:
