@@ -219,24 +219,35 @@ def _mean(x: Mapping | None, spec: str = ".2f", scale: float = 1.0) -> str:
 
 
 def summary_sentence(doc: Mapping) -> str:
-    """One sentence for REPORT's first paragraph: is any ceiling significant?"""
+    """One sentence for REPORT's first paragraph: is any ceiling significant, and why not."""
     entries = [e for e in doc.get("worlds", []) if e.get("oracle")]
     if not entries:
         return ""
-    sig = [(e, significant_ceiling(e)) for e in entries]
-    sig = [(e, m) for e, m in sig if m]
-    parts = "; ".join(f"{e['world'].replace('_', ' ')} ({e['setting']}) {fmt(e['oracle'][RAW]['ceiling'], 2)}"
-                      for e in entries)
-    cuts = ", ".join(f"{e['world'].replace('_', ' ')} {_mean(e['cut_ins']['eco-nolc']['cut_ins_per_run'])}"
-                     for e in entries if e.get("cut_ins") and e["setting"] == "shipped")
+
+    def name(e: Mapping) -> str:
+        return f"{e['world'].replace('_', ' ')} ({e['setting']})"
+
+    sig = [e for e in entries if significant_ceiling(e)]
+    parts = "; ".join(f"{name(e)} {fmt(e['oracle'][RAW]['ceiling'], 2)}" for e in entries)
     if not sig:
         head = ("In none of the worlds with mandatory lane changes is the ceiling of cut-in "
                 "foresight (a clean oracle told the true cut-ins in front, vs eco-nolc) a significant saving")
     else:
-        head = ("The ceiling of cut-in foresight is a significant saving in "
-                + ", ".join(f"{e['world'].replace('_', ' ')} ({e['setting']})" for e, _ in sig))
-    tail = f"; eco-nolc meets {cuts} cut-ins in front per run there" if cuts else ""
-    return f" {head}: {parts}{tail} (section \"{SECTION_HEAD[3:]}\")."
+        head = "The ceiling of cut-in foresight is a significant saving in " + ", ".join(name(e) for e in sig)
+    shipped = [e for e in entries if e["setting"] == "shipped" and e.get("cut_ins")]
+    why = ""
+    if shipped:
+        def per_run(e, c):
+            return _mean(e["cut_ins"][c]["cut_ins_per_run"])
+
+        def lc_cost(e):
+            return fmt((e.get("comparisons") or {}).get("eco-lc_vs_eco-nolc", {}).get(RAW))
+        worlds = ", ".join(e["world"].replace("_", " ") for e in shipped)
+        why = (f". With the shipped controller ({worlds}) eco-nolc meets "
+               + " / ".join(per_run(e, "eco-nolc") for e in shipped) + " cut-ins in front per run, eco-lc "
+               + " / ".join(per_run(e, "eco-lc") for e in shipped) + ", and eco-lc's energy against eco-nolc is "
+               + " / ".join(lc_cost(e) for e in shipped))
+    return f" {head}: {parts}{why} (section \"{SECTION_HEAD[3:]}\")."
 
 
 def _convergence_text(conv: Mapping) -> str:
