@@ -21,8 +21,7 @@ study:
   kind: pre_declared
   command: >-
     python -m ecolc_eval.studies.oracle_replay --starts eco-nolc --scenario scenarios/on_ramp.yaml --setting paper --oracle-mode cut_ins --seeds $(seq 401 500) --workers 2 --out results/worlds/on_ramp_paper_oracle.json --report '' &&
-    python -m ecolc_eval.sweep experiments/worlds_on_ramp_paper.yaml --workers 2 --output results/worlds/on_ramp_paper_runs.json &&
-    python -m ecolc_eval.studies.world_study
+    python -m ecolc_eval.sweep experiments/worlds_on_ramp_paper.yaml --workers 2 --output results/worlds/on_ramp_paper_runs.json
 scenario: scenarios/on_ramp.yaml
 controllers: [krauss, eco-nolc, eco-lc]
 seeds: [401, 402, 403, 404, 405, 406, 407, 408, 409, 410, 411, 412, 413, 414, 415, 416, 417, 418, 419, 420,

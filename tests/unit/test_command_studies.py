@@ -40,6 +40,11 @@ def outputs(e) -> set[str]:
         return {f"{e.name}_runs.json"}
     if e.kind in ("pareto", "tuning"):
         return {f"{e.name}_runs.json", f"{e.name}.json"}
+    if e.kind == "pre_declared" and e.name.startswith("worlds_"):   # its command's two files
+        from ecolc_eval.studies import world_study as ws
+        world, setting = e.name[len("worlds_"):].rsplit("_", 1)
+        return {ws.runs_path(Path("."), world, setting).as_posix(),
+                ws.oracle_path(Path("."), world, setting).as_posix()}
     return set()
 
 

@@ -75,6 +75,9 @@ COMMAND_KINDS: dict[str, CommandKind] = {
                                          cost="long: 40 recorded runs per world (kept in --runs-dir), then replays"),
     "entrant_fit": CommandKind("ecolc_eval.studies.entrant_fit",
                                cost="long: one recorded run per seed (kept in --runs-dir)"),
+    "world": CommandKind("ecolc_eval.studies.world_study", report_flag="--report", workers_flag=None,
+                         cost="long: runs every pre-declared world file's command (10-25 min each), "
+                              "then reads its bags"),
     "oracle": CommandKind("ecolc_eval.studies.oracle_replay", report_flag="--report",
                           cost="long: two baselines per seed, then up to --passes oracle runs (kept in --runs-dir)"),
 }

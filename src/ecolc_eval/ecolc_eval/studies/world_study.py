@@ -2,7 +2,9 @@
 worlds with mandatory lane changes (``scenarios/lane_drop.yaml``, ``bus_stop.yaml``,
 ``on_ramp.yaml``), with the shipped controller and the paper's.
 
-    python -m ecolc_eval.studies.world_study [--results DIR] [--report FILE] [--render-only]
+    python -m ecolc_eval.studies.world_study [--run] [--results DIR] [--out FILE] [--report FILE]
+                                             [--render-only] [--no-figures]
+    python -m ecolc_eval.reproduce --only worlds        # the same with --run (experiments/worlds.yaml)
 
 Its experiments are fixed in advance (``experiments/worlds_<world>_<setting>.yaml``: 70 %
 MPR, fresh seeds from 401, the seed count from the power check written in each file).
@@ -27,12 +29,15 @@ and writes ``<results>/worlds.json`` and REPORT.md's section :data:`SECTION_HEAD
 * the cut-ins in front of the CAV per run, and the CAV's braking energy in the reaction
   window after each (:mod:`ecolc_eval.studies.cut_in_braking`, from the sweep's bags).
 
-``--render-only`` rewrites the section from ``worlds.json`` (no bags needed).
+``--run`` first runs each pre-declared file's ``study.command`` (:func:`run_world_files`: the
+oracle and the sweep, finished runs taken from their caches); ``--render-only`` rewrites the
+section from ``worlds.json`` (no bags needed).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -323,28 +328,54 @@ def write_section(doc: Mapping, report: Path) -> None:
     report.write_text(replace_section(text, SECTION_HEAD, section(doc)))
 
 
+def run_world_files(worlds: Sequence[str] = WORLDS, settings: Sequence[str] = SETTINGS) -> list[str]:
+    """Run the ``study.command`` of every pre-declared world file (a shell command line: the
+    oracle, then the sweep, into ``results/worlds/``) from the checkout's root; the names
+    of the files whose command failed."""
+    from ecolc_eval.studies.experiments import by_name, experiments_dir
+
+    known, failed = by_name(), []
+    for world in worlds:
+        for setting in settings:
+            name = f"worlds_{world}_{setting}"
+            if name not in known:
+                continue
+            print(f"{name}: {' '.join(known[name].command.split())}", flush=True)
+            code = subprocess.run(known[name].command, shell=True, cwd=experiments_dir().parent).returncode
+            if code != 0:
+                failed.append(name)
+    return failed
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m ecolc_eval.studies.world_study", description=__doc__.split("\n")[0])
+    ap.add_argument("--run", action="store_true",
+                    help="first run every pre-declared world file's command (hours of CPU; finished runs are kept)")
     ap.add_argument("--results", default="results")
-    ap.add_argument("--report", default=None, help="default <results>/REPORT.md")
+    ap.add_argument("--out", default=None, help=f"the study's document (default <results>/{DOC_FILE})")
+    ap.add_argument("--report", default=None, help="default <results>/REPORT.md ('' for none)")
     ap.add_argument("--render-only", action="store_true", help=f"rewrite the section from {DOC_FILE}")
     ap.add_argument("--no-figures", action="store_true", help="do not draw the worst seeds' time-space diagrams")
     args = ap.parse_args(argv)
     results = Path(args.results)
-    path = results / DOC_FILE
+    path = Path(args.out) if args.out else results / DOC_FILE
+    failed = run_world_files() if args.run and not args.render_only else []
     if args.render_only:
         doc = json.loads(path.read_text())
     else:
         doc = build(results, draw=not args.no_figures)
         path.write_text(json.dumps(doc, indent=1) + "\n")
-    write_section(doc, Path(args.report) if args.report else results / "REPORT.md")
+    if args.report != "":
+        write_section(doc, Path(args.report) if args.report else results / "REPORT.md")
     for e in doc["worlds"]:
         o = e.get("oracle") or {}
         print(f"{e['world']:10s} {e['setting']:8s} ceiling raw {fmt((o.get(RAW) or {}).get('ceiling'))}  "
               f"fair {fmt((o.get(FAIR) or {}).get('ceiling'))}  eco-lc vs eco-nolc "
               f"{fmt(((e.get('comparisons') or {}).get('eco-lc_vs_eco-nolc') or {}).get(RAW))}")
     print(f"wrote {path}")
-    return 0
+    if failed:
+        print(f"failed: {', '.join(failed)} (their files' commands)")
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
