@@ -234,6 +234,9 @@ def summary_sentence(doc: Mapping) -> str:
 
     sig = [e for e in entries if significant_ceiling(e)]
     parts = "; ".join(f"{name(e)} {fmt(e['oracle'][RAW]['ceiling'], 2)}" for e in entries)
+    fair = [abs(m) for e in entries if (m := e["oracle"][FAIR]["ceiling"].get("mean")) is not None]
+    if fair:
+        parts += f"; at equal boundary states every ceiling's mean lies within ±{max(fair):.2f} %"
     if not sig:
         head = ("In none of the worlds with mandatory lane changes is the ceiling of cut-in "
                 "foresight (a clean oracle told the true cut-ins in front, vs eco-nolc) a significant saving")
@@ -262,7 +265,7 @@ def _convergence_text(conv: Mapping) -> str:
     mean = conv.get("passes_mean")
     return (f"{conv.get('converged_seeds')} of {conv.get('n_seeds')} seeds told = lived"
             + (f", {mean:.1f} passes on average" if mean is not None else "")
-            + f" (at most {conv.get('passes_run')} passes)")
+            + f" (at most {conv.get('passes_run')} pass{'' if conv.get('passes_run') == 1 else 'es'})")
 
 
 def section(doc: Mapping | None) -> str:
@@ -372,7 +375,8 @@ def main(argv=None) -> int:
         print(f"{e['world']:10s} {e['setting']:8s} ceiling raw {fmt((o.get(RAW) or {}).get('ceiling'))}  "
               f"fair {fmt((o.get(FAIR) or {}).get('ceiling'))}  eco-lc vs eco-nolc "
               f"{fmt(((e.get('comparisons') or {}).get('eco-lc_vs_eco-nolc') or {}).get(RAW))}")
-    print(f"wrote {path}")
+    if not args.render_only:
+        print(f"wrote {path}")
     if failed:
         print(f"failed: {', '.join(failed)} (their files' commands)")
     return 1 if failed else 0
