@@ -81,7 +81,7 @@ def test_missing_prediction_is_waited_for_then_the_engagement_filter_answers(ros
     peer.send(10.5)                            # off the grid: answered at once, nothing waits
     assert ros_graph.spin_until(lambda: len(peer.msgs["/ego/accel_cmd"]) >= 2, 30.0)
     assert to_seconds(peer.msgs["/ego/accel_cmd"][1][1].header.stamp) == 10.5
-    assert node._pending is None and node._wait_timer is None
+    assert node._wait.held is None and node._wait._timer is None
     # the answer's own diagnostics (stamped 10.5): no second wait timed out
     assert ros_graph.spin_until(lambda: peer.diag_at(10.5) is not None, 30.0)
     assert peer.diag_at(10.5).get("prediction_wait_timeouts") == "1"

@@ -6,6 +6,7 @@ rclpy helpers of the nodes (they work on a node or on ROS messages):
 - ``qos``: the QoS profile of every topic
 - ``diagnostics``: the /diagnostics counters and level of a node
 - ``input_gate``: a node's bound-source parameter and gate for a subscribed topic
+- ``wall_wait``: a message held for at most a wall-clock time (a node waiting for a peer's input)
 
 Message <-> core-type conversions shared by several packages:
 

@@ -24,11 +24,11 @@ import sys
 from collections import Counter
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ecolc_common import msg_auth
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
+from ecolc_common.wall_wait import WallWait
 from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds
@@ -64,12 +64,12 @@ class ControllerNode(Node):
         key_file = self.declare_parameter("auth_key_file", "").value
         self._signer = (msg_auth.Signer(msg_auth.load_key(key_file), msg_auth.accel_command_payload)
                         if key_file else None)
-        self._pending: EgoState | None = None       # ego state waiting for its prediction
-        self._pending_replan = False                # ... and whether it re-plans then
-        self._wait_timer = None                      # one-shot wall-clock limit of that wait
         self.modes, self.n_commands = Counter(), 0
 
         self._group = MutuallyExclusiveCallbackGroup()
+        # the ego state waiting for its prediction, and whether it re-plans then
+        self._wait = WallWait(self, self.prediction_wait_s, self._on_wait_timeout, self._group)
+        self._pending_replan = False
         self.pub = self.create_publisher(AccelCommand, "/ego/accel_cmd", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
         # SPaT first: the executor takes waiting samples in subscription order, so the
@@ -95,38 +95,24 @@ class ControllerNode(Node):
                 f"{self.core.mpc.params.horizon_s:g} s; start predictor and controller with the same "
                 "horizon_s (the safe law drives meanwhile)", once=True)
             return
-        if self._pending is not None and self.cycle.prediction_answers(to_seconds(self._pending.header.stamp)):
+        if self._wait.held is not None and self.cycle.prediction_answers(to_seconds(self._wait.held.header.stamp)):
             self._answer_pending()
 
     def _on_ego(self, msg: EgoState) -> None:
-        if self._pending is not None:      # its prediction never came: answer with what we have
+        if self._wait.held is not None:    # its prediction never came: answer with what we have
             self._answer_pending()
         action = self.cycle.ego_action(to_seconds(msg.header.stamp))
         if action in (STEP, REPLAN):
             self._answer(msg, replan=action == REPLAN)
         else:
-            self._pending, self._pending_replan = msg, action == WAIT
-            # Wall-clock one-shot: under use_sim_time the ROS clock stands still while we
-            # wait (a 10 ms polling timer cost ~4 % of a core while idle).
-            self._wait_timer = self.create_timer(self.prediction_wait_s, self._on_wait_timeout,
-                                                 callback_group=self._group,
-                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def _take_pending(self) -> EgoState:
-        """The waiting ego state; the wait and its timer end."""
-        pending, self._pending = self._pending, None
-        if self._wait_timer is not None:
-            self._wait_timer.cancel()
-            self.destroy_timer(self._wait_timer)
-            self._wait_timer = None
-        return pending
+            self._pending_replan = action == WAIT
+            self._wait.hold(msg)
 
     def _answer_pending(self) -> None:
-        replan = self._pending_replan
-        self._answer(self._take_pending(), replan=replan)
+        self._answer(self._wait.take(), replan=self._pending_replan)
 
     def _on_wait_timeout(self) -> None:
-        if self._pending is not None:   # the timer is destroyed with the wait it limits
+        if self._wait.held is not None:   # the timer is destroyed with the wait it limits
             self.diagnostics.count("prediction_wait_timeouts")
             self._answer_pending()
 

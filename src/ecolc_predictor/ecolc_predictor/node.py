@@ -26,12 +26,12 @@ from __future__ import annotations
 import sys
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ecolc_common import msg_auth
 from ecolc_common.diagnostics import OK, WARN, DiagnosticsReporter
 from ecolc_common.input_gate import InputGate
+from ecolc_common.wall_wait import WallWait
 from ecolc_common.node_util import declare_dataclass_params, declare_road_layout, spin_node
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
@@ -74,9 +74,9 @@ class PredictorNode(Node):
         # wall seconds a due estimate waits for its step's /ego/state and /v2v when they are
         # flowing but not in yet (processes: DDS does not order them against the estimate)
         self.input_wait_s = float(self.declare_parameter("input_wait_s", 0.05).value)
-        self._held, self._hold_timer = None, None   # the estimate waiting for its inputs
 
-        group = self._group = MutuallyExclusiveCallbackGroup()
+        group = MutuallyExclusiveCallbackGroup()
+        self._wait = WallWait(self, self.input_wait_s, self._on_hold_timeout, group)   # an estimate and its inputs
         self.pub = self.create_publisher(TrafficPrediction, "/traffic/prediction", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
         self.v2v_gate = InputGate(self, self.diagnostics, "/v2v", "v2v_source_node", "sumo_bridge",
@@ -116,21 +116,13 @@ class PredictorNode(Node):
                                 self._v2v.stamp_s if self._v2v else None, self.period_s)
 
     def _release_if_complete(self) -> None:
-        if self._held is not None and not self._in_flight(to_seconds(self._held.header.stamp)):
-            self._cycle(self._take_held())
-
-    def _take_held(self) -> TrafficState:
-        held, self._held = self._held, None
-        if self._hold_timer is not None:
-            self._hold_timer.cancel()
-            self.destroy_timer(self._hold_timer)
-            self._hold_timer = None
-        return held
+        if self._wait.held is not None and not self._in_flight(to_seconds(self._wait.held.header.stamp)):
+            self._cycle(self._wait.take())
 
     def _on_hold_timeout(self) -> None:
-        if self._held is not None:     # the timer is destroyed with the hold it limits
+        if self._wait.held is not None:     # the timer is destroyed with the hold it limits
             self.diagnostics.count("input_wait_timeouts")
-            self._cycle(self._take_held())
+            self._cycle(self._wait.take())
 
     def _on_spat(self, msg: SPaT) -> None:
         spat = convert.spat_from_msg(msg)
@@ -145,15 +137,11 @@ class PredictorNode(Node):
         self._plan = convert.plan_from_msg(msg)
 
     def _on_estimate(self, msg: TrafficState) -> None:
-        if self._held is not None:     # a newer estimate: the held one goes with what it has
-            self._cycle(self._take_held())
+        if self._wait.held is not None:     # a newer estimate: the held one goes with what it has
+            self._cycle(self._wait.take())
         t_s = to_seconds(msg.header.stamp)
         if self.cycle.due(t_s) and self._in_flight(t_s):
-            self._held = msg
-            # wall clock: under use_sim_time the ROS clock stands still while we wait
-            self._hold_timer = self.create_timer(self.input_wait_s, self._on_hold_timeout,
-                                                 callback_group=self._group,
-                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._wait.hold(msg)
             return
         self._cycle(msg)
 
