@@ -1,4 +1,5 @@
-# PRE-DECLARED, NOT YET RUN: the ceiling of cut-in foresight in a world with mandatory
+# PRE-DECLARED (fixed before its first run; results in results/worlds/, REPORT "Worlds with
+# mandatory lane changes"): the ceiling of cut-in foresight in a world with mandatory
 # lane changes (a bus stop in the slow lane; scenarios/bus_stop.yaml), with
 #   the shipped controller and LC model (the code's defaults).
 # Fixed before any run of this file: 70 % MPR, the world's own volumes, fresh seeds 401-500
@@ -13,9 +14,10 @@
 # varies far less (paired sd 4.0 pp in the paper's world, seeds 1-20: 18 pairs for 2 pp), so
 # the oracle runs seeds 401-500.
 # Compared on identical seeds: eco-nolc vs krauss, eco-lc vs eco-nolc; the ceiling (eco-oracle
-# vs eco-nolc) and the capture ratio come from the oracle on the same seeds:
+# vs eco-nolc) and the capture ratio come from the oracle on its seeds 401-500 (with its own
+# eco-nolc and eco-lc runs there):
 name: worlds_bus_stop_shipped
-description: "pre-declared, not yet run: a bus stop in the slow lane, shipped controller, 70 % MPR, seeds 401-595"
+description: "pre-declared: a bus stop in the slow lane, shipped controller, 70 % MPR, seeds 401-595"
 study:
   kind: pre_declared
   command: >-

@@ -27,7 +27,11 @@ and writes ``<results>/worlds.json`` and REPORT.md's section :data:`SECTION_HEAD
 * the capture ratio (eco-lc's gain over the ceiling's) where the ceiling's CI lies below 0
   (:func:`ecolc_eval.studies.oracle_replay.capture_ratio`);
 * the cut-ins in front of the CAV per run, and the CAV's braking energy in the reaction
-  window after each (:mod:`ecolc_eval.studies.cut_in_braking`, from the sweep's bags).
+  window after each beside its braking in an average window of the same runs
+  (:mod:`ecolc_eval.studies.cut_in_braking`, from the sweep's bags);
+* time-space diagrams of the seed where eco-lc costs most against eco-nolc, per world and
+  setting (``<results>/worlds/<world>_<setting>_seed<N>_<controller>.png``; not with
+  ``--no-figures``).
 
 ``--run`` first runs each pre-declared file's ``study.command`` (:func:`run_world_files`: the
 oracle and the sweep, finished runs taken from their caches); ``--render-only`` rewrites the
