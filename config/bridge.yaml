@@ -19,6 +19,7 @@ sumo_bridge:
     oracle_horizon_s: 0.0
     overrides:
     - ''
+    peer_wait_s: 0.0
     prediction_period_s: 1.0
     publish_ground_truth: true
     realtime_factor: 1.0

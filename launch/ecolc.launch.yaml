@@ -36,6 +36,7 @@ launch:
   - arg: {name: input_wait_s, default: "5.0", description: "predictor: wall seconds to hold an estimate for the /ego/state and /v2v of its step (processes: DDS does not order them)"}
   - arg: {name: ego_wait_s, default: "5.0", description: "estimator: wall seconds to hold a /v2v array for the ego state of its step (processes: DDS does not order the two)"}
   - arg: {name: start_delay_s, default: "3.0", description: "bridge: wall seconds before the first step (discovery of the other processes)"}
+  - arg: {name: peer_wait_s, default: "60.0", description: "bridge: then at most these wall seconds until the answering nodes are matched"}
 
   # the recorder first: it subscribes to each topic as it sees it
   - node:
@@ -95,6 +96,7 @@ launch:
         - {name: realtime_factor, value: $(var realtime_factor)}
         - {name: lockstep_timeout_s, value: $(var lockstep_timeout_s)}
         - {name: start_delay_s, value: $(var start_delay_s)}
+        - {name: peer_wait_s, value: $(var peer_wait_s)}
         - {name: auth_key_file, value: $(var auth_key_file)}
         # with the vehicle nodes running, every lockstep step also waits for the
         # step's estimate and, on the prediction grid, its prediction

@@ -45,6 +45,12 @@ sumo_bridge:
     min: 0
     max: 3600
     description: wall time before the first step
+  peer_wait_s:
+    type: double
+    unit: s
+    min: 0
+    max: 3600
+    description: then at most this wall time until the answering nodes are matched (0 = no wait)
   start_paused:
     type: bool
     description: 'no step until start() is called (in-process callers that wait for the DDS match)'

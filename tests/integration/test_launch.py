@@ -22,6 +22,7 @@ def test_by_hand_from_the_launch_file_equals_the_in_process_run(tmp_path):
                               env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     by_hand = json.loads((tmp_path / "by_hand" / "summary.json").read_text())
-    assert by_hand["bridge"]["lockstep_timeouts"] == 0     # every node answered every step
+    # every node answered every step (the bridge's warning names the step and the answer)
+    assert by_hand["bridge"]["lockstep_timeouts"] == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     for key in ("energy_road_load_J", "travel_time_s", "stops", "min_gap_m", "lane_changes_in_front", "collisions"):
         assert by_hand[key] == demo.summary[key], key

@@ -29,6 +29,9 @@ class BridgeParams:
     # wall time before the first step [s], so that subscribers (a recorder) have
     # discovered the topics and miss nothing
     start_delay_s: float = 0.0
+    # as its own process: then wait at most this long [s] for the answering nodes to be
+    # matched before the first step (sumo_bridge.peer_wait; 0 = do not wait)
+    peer_wait_s: float = 0.0
     # no step before start() is called, e.g. by an in-process caller once every peer is
     # matched (ecolc_system.graph.start_when_matched)
     start_paused: bool = False

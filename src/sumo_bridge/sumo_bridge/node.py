@@ -37,6 +37,7 @@ from sumo_bridge.lockstep import STEP_TIMER_S, StepClock, msg_stamp_ns
 from sumo_bridge.paths import new_run_dir
 from sumo_bridge.scenario import ScenarioError, default_scenario_path, load_scenario, parse_override_items
 from sumo_bridge.sim import SimulationError, SumoSession
+from sumo_bridge.peer_wait import bridge_peers
 from sumo_bridge.step_outputs import StepOutputs
 
 
@@ -69,12 +70,14 @@ class SumoBridge(Node):
         group = MutuallyExclusiveCallbackGroup()
         self.outputs = StepOutputs(self, self.scenario, p.publish_ground_truth, p.oracle_horizon_s > 0.0,
                                    msg_auth.Signer(key, msg_auth.v2v_array_payload) if key else None)
-        self.create_subscription(AccelCommand, "/ego/accel_cmd", self._on_command, DATA_QOS, callback_group=group)
+        answers = {"/ego/accel_cmd": self.create_subscription(AccelCommand, "/ego/accel_cmd", self._on_command,
+                                                              DATA_QOS, callback_group=group)}
         for wanted, cls, topic, callback in (
                 (p.wait_for_estimate, TrafficState, "/traffic/estimate", self._on_estimate),
                 (p.wait_for_prediction, TrafficPrediction, "/traffic/prediction", self._on_prediction)):
             if wanted:   # lockstep answers besides the command
-                self.create_subscription(cls, topic, callback, DATA_QOS, callback_group=group)
+                answers[topic] = self.create_subscription(cls, topic, callback, DATA_QOS, callback_group=group)
+        self._peers = bridge_peers(p, self.outputs, answers, self.get_logger().warning)   # by hand: who answers
         # (a no-argument callback: an rclpy that hands a timer callback its TimerInfo
         # must not fill poll's wait_expired)
         self._timer = self.create_timer(STEP_TIMER_S, lambda: self.poll(), callback_group=group)
@@ -131,14 +134,12 @@ class SumoBridge(Node):
         return self.clock.lockstep.wait_left_s(time.monotonic())
 
     def poll(self, wait_expired: bool = False) -> None:
-        """What the stepping timer does (also for a caller that drives the bridge itself,
-        :class:`ecolc_system.loopback.LoopbackGraph`): start SUMO once started, take the
-        next step unless answers are awaited; ``wait_expired``: the awaited answers count
-        as timed out now (the lockstep timeout: counted, the last command holds)."""
+        """The stepping timer's work (or a driver's, :class:`ecolc_system.loopback.LoopbackGraph`): start
+        SUMO once started and the peers match, step unless answers are awaited (``wait_expired``: they time out)."""
         if self.finished:
             return
         if self._session is None:
-            if self._start_requested and time.monotonic() - self._created >= self.params.start_delay_s:
+            if self._start_requested and self._peers.ready(time.monotonic() - self._created - self.params.start_delay_s):
                 self._start_session()
             return
         tick = self.clock.tick(time.monotonic(), wait_expired)
@@ -198,8 +199,7 @@ class SumoBridge(Node):
         if session.done:
             self._finish()
 
-    def _pace_timer(self) -> None:
-        """Give the stepping timer the clock's period (takes effect after its next call)."""
+    def _pace_timer(self) -> None:   # the stepping timer takes the clock's period (from its next call)
         period_s = self.clock.timer_period_s()
         if period_s != self._timer_s:
             self._timer.timer_period_ns = int(period_s * 1e9)
