@@ -1,7 +1,8 @@
 """A message held for at most a wall-clock time: the nodes' waits for a peer's input.
 
 Under ``use_sim_time`` the ROS clock stands still while a lockstep step waits, so a wait
-is limited on the steady clock: :meth:`WallWait.hold` keeps a message and starts a
+is limited on the steady clock (the estimator's wait for an ego state, the predictor's for
+its step's inputs, the controller's for a prediction): :meth:`WallWait.hold` keeps a message and starts a
 one-shot timer of ``wait_s`` that calls ``on_timeout``; :meth:`WallWait.take` ends the
 wait (the timer is cancelled and destroyed) and returns the message. A polling timer
 instead cost about 4 % of a core while idle.

@@ -18,7 +18,6 @@ from __future__ import annotations
 import sys
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ecolc_common import msg_auth
@@ -27,6 +26,7 @@ from ecolc_common.input_gate import InputGate
 from ecolc_common.node_util import declare_dataclass_params, spin_node
 from ecolc_common.qos import DATA_QOS
 from ecolc_common.timeconv import to_seconds, to_time_msg
+from ecolc_common.wall_wait import WallWait
 from ecolc_estimator import convert
 from ecolc_estimator.estimator_cycle import COUNT, CYCLE, EstimatorCycle
 from ecolc_estimator.estimator_core import EstimatorCore
@@ -65,9 +65,11 @@ class EstimatorNode(Node):
                               **declare_dataclass_params(self, "limits", ReportLimits, LIMIT_PARAMS))
         self.core = EstimatorCore(grid, cell, ukf, limits, self.period_s)
         self._spat, self.n_cycles, self.n_predict_only = None, 0, 0
-        self._wait_timer, self._wait_for_s = None, None   # wall-clock limit of the ego wait, and its stamp
 
         self._group = MutuallyExclusiveCallbackGroup()
+        # the ego wait: the stamp of the held array, limited in wall time
+        self._ego_wait = WallWait(self, self.trigger.ego_wait_s, lambda: self._do(self.trigger.on_wait_timeout()),
+                                  self._group)
         self.pub = self.create_publisher(TrafficState, "/traffic/estimate", DATA_QOS)
         self.diagnostics = DiagnosticsReporter(self)
         self.v2v_gate = InputGate(self, self.diagnostics, "/v2v", "v2v_source_node", "sumo_bridge",
@@ -111,16 +113,10 @@ class EstimatorNode(Node):
                 self.diagnostics.count(a.text)
             else:
                 self.get_logger().warning(a.text, throttle_duration_sec=5.0)
-        if self.trigger.held_s != self._wait_for_s:
-            if self._wait_timer is not None:
-                self._wait_timer.cancel()
-                self.destroy_timer(self._wait_timer)
-                self._wait_timer = None
-            self._wait_for_s = self.trigger.held_s
-            if self._wait_for_s is not None:   # wall clock: under use_sim_time the ROS clock stands still
-                self._wait_timer = self.create_timer(
-                    self.trigger.ego_wait_s, lambda: self._do(self.trigger.on_wait_timeout()),
-                    callback_group=self._group, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.trigger.held_s != self._ego_wait.held:
+            self._ego_wait.take()
+            if self.trigger.held_s is not None:
+                self._ego_wait.hold(self.trigger.held_s)
 
     def _run_cycle(self, t_s: float, reports) -> None:
         spat, core = self._spat, self.core

@@ -32,7 +32,7 @@ from typing import Dict, Optional, Sequence
 
 import numpy as np
 
-from ecolc_common.schedule import is_due, on_grid
+from ecolc_common.schedule import TIME_EPS_S, is_due, on_grid
 from ecolc_model import cell_model as cm
 from ecolc_model.grid import CellGrid
 from ecolc_model.lane_change import LaneChangeEvent
@@ -48,9 +48,6 @@ STATUS_OK = "ok"
 STATUS_SKIPPED = "skipped"
 STATUS_NEGATIVE_STAMP = "estimates_rejected_negative_stamp"
 STATUS_MALFORMED = "estimates_rejected_malformed"
-
-
-TIME_EPS_S = 1e-6
 
 
 def inputs_in_flight(t_s: float, ego_stamp_s: Optional[float], v2v_stamp_s: Optional[float],

@@ -203,9 +203,10 @@ def build(results: Path, read_track=None, draw: bool = True) -> dict:
                           oracle_path(results, world, setting, "full"))
             if not (rp.is_file() or op.is_file()):
                 continue
-            entry = world_entry(world, setting, _load(rp), _load(op), _load(fp), read_track)
-            if draw and rp.is_file() and entry.get("cut_ins", {}).get("eco-lc", {}).get("runs_with_cut_ins"):
-                c = by_controller(_load(rp))
+            runs = _load(rp)
+            entry = world_entry(world, setting, runs, _load(op), _load(fp), read_track)
+            if draw and runs and entry["cut_ins"]["eco-lc"]["runs_with_cut_ins"]:
+                c = by_controller(runs)
                 entry["figures"] = draw_look(results, entry, c.get("eco-nolc", {}), c.get("eco-lc", {}))
             worlds.append(entry)
     return {"study": "worlds with mandatory lane changes", "mpr": 0.7,
